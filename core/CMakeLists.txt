@@ -1,0 +1,9 @@
+# One library per module. Layering (enforced by these links):
+# util <- store, video <- track, embed <- cluster, train, search, eval <- project
+add_subdirectory(util)
+add_subdirectory(store)
+add_subdirectory(synth)
+add_subdirectory(video)
+add_subdirectory(track)
+add_subdirectory(cluster)
+add_subdirectory(project)

@@ -1,0 +1,1 @@
+# (module cluster: filled in by its owner)

@@ -1,0 +1,1 @@
+# (module synth: filled in by its owner)

@@ -1,0 +1,1 @@
+# (module track: filled in by its owner)

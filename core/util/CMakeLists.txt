@@ -1,0 +1,3 @@
+reef_add_library(reef_util
+  SOURCES npy.cpp fileio.cpp json.cpp
+  DEPS Threads::Threads)

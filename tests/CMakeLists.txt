@@ -1,0 +1,18 @@
+# Test references in Python must be Debian's interpreter (it has numpy, scipy, torch, sklearn).
+set(REEF_PYTHON_EXE "/usr/bin/python3" CACHE FILEPATH "Python with Debian's numpy/scipy/torch")
+set(REEF_PYTHON_EXE "${REEF_PYTHON_EXE}" PARENT_SCOPE)
+
+foreach(module util store synth video track cluster project)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/${module}/CMakeLists.txt)
+    add_subdirectory(core/${module})
+  endif()
+endforeach()
+if(REEF_BUILD_GUI AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ui/CMakeLists.txt)
+  add_subdirectory(ui)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
+  add_subdirectory(app)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,1 @@
+reef_add_gtest(store_test SOURCES store_test.cpp DEPS reef_store)

@@ -1,0 +1,92 @@
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+
+#include "core/util/error.h"
+#include "core/util/fileio.h"
+#include "core/util/job.h"
+#include "core/util/json.h"
+#include "core/util/npy.h"
+
+using namespace reef;
+
+TEST(Npy, RoundTripF32AndF64) {
+  std::string path = "/tmp/reef_util_test_a.npy";
+  std::vector<float> a = {1.5f, -2.f, 3.25f, 4.f, 5.f, 6.f};
+  writeNpyF32(path, {2, 3}, a.data());
+  NpyArray r = readNpy(path);
+  ASSERT_EQ(r.shape, (std::vector<std::int64_t>{2, 3}));
+  EXPECT_EQ(r.dtype, "<f4");
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(r.data[i], a[i]);
+  std::vector<double> b = {0.1, 0.2, 0.3};
+  writeNpyF64(path, {3}, b.data());
+  r = readNpy(path);
+  ASSERT_EQ(r.shape, (std::vector<std::int64_t>{3}));
+  EXPECT_EQ(r.data[1], 0.2);
+}
+
+TEST(Npy, ReadsWhatNumpyWrites) {
+  const char* py = REEF_PYTHON;
+  std::string cmd = std::string(py) +
+                    " -c \"import numpy as np; np.save('/tmp/reef_util_np.npy', "
+                    "np.arange(24, dtype=np.float32).reshape(2,3,4)); np.save('/tmp/reef_util_np1.npy', np.arange(5))\" 2>/dev/null";
+  if (std::system(cmd.c_str()) != 0) GTEST_SKIP() << "no numpy in " << py;
+  NpyArray r = readNpy("/tmp/reef_util_np.npy");
+  ASSERT_EQ(r.shape, (std::vector<std::int64_t>{2, 3, 4}));
+  EXPECT_EQ(r.data[23], 23.0);
+  NpyArray r1 = readNpy("/tmp/reef_util_np1.npy");
+  ASSERT_EQ(r1.shape, (std::vector<std::int64_t>{5}));
+  EXPECT_EQ(r1.data[4], 4.0);
+  // And numpy reads what we write.
+  std::vector<float> a = {1, 2, 3, 4, 5, 6};
+  writeNpyF32("/tmp/reef_util_ours.npy", {3, 2}, a.data());
+  std::string check = std::string(py) +
+                      " -c \"import numpy as np, sys; a = np.load('/tmp/reef_util_ours.npy'); "
+                      "sys.exit(0 if a.shape == (3, 2) and a.dtype == np.float32 and a[2, 1] == 6 else 1)\"";
+  EXPECT_EQ(std::system(check.c_str()), 0);
+}
+
+TEST(Npy, RejectsBadFilesWithTheirName) {
+  std::string path = "/tmp/reef_util_bad.npy";
+  { std::ofstream(path) << "garbage"; }
+  try {
+    readNpy(path);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
+  }
+  std::vector<float> a(100, 1.f);
+  writeNpyF32(path, {10, 10}, a.data());
+  std::string bytes = readFile(path);
+  EXPECT_THROW(parseNpy(bytes.substr(0, bytes.size() - 8), "cut"), Error);
+  EXPECT_THROW(readNpy("/tmp/definitely/not/here.npy"), Error);
+}
+
+TEST(Json, DumpsStableEscapedText) {
+  Json j = Json::object().set("b", 2).set("a", "x\"y\n").set("list", Json::array().push(1.5).push(true).push(Json()));
+  EXPECT_EQ(j.dump(), "{\"b\":2,\"a\":\"x\\\"y\\n\",\"list\":[1.5,true,null]}");
+  j.set("b", 3);
+  EXPECT_EQ(j.dump().substr(0, 7), "{\"b\":3,");
+}
+
+TEST(Job, CancelIsObservedAndThrows) {
+  SilentJobContext ctx;
+  EXPECT_FALSE(ctx.cancelled());
+  EXPECT_NO_THROW(ctx.checkCancelled());
+  ctx.cancel();
+  EXPECT_TRUE(ctx.cancelled());
+  EXPECT_THROW(ctx.checkCancelled(), Cancelled);
+  int reports = 0;
+  CallbackJobContext cb([&](std::int64_t d, std::int64_t t, const std::string&) { reports += static_cast<int>(d + t); });
+  cb.report(2, 3, "x");
+  EXPECT_EQ(reports, 5);
+}
+
+TEST(FileIo, AtomicWriteReplacesWholeFile) {
+  std::string path = "/tmp/reef_util_atomic.txt";
+  writeFileAtomic(path, "first version");
+  writeFileAtomic(path, "2nd");
+  EXPECT_EQ(readFile(path), "2nd");
+  EXPECT_THROW(writeFileAtomic("/proc/definitely-not-writable/x", "a"), Error);
+}
