@@ -1,1 +1,10 @@
-# GUI
+# The Qt widgets of ReefSearch Studio. Links the project services, never the other way round.
+add_library(reef_ui STATIC
+  job_runner.cpp job_runner.h
+  job_panel.cpp job_panel.h
+  main_window.cpp main_window.h)
+set_target_properties(reef_ui PROPERTIES AUTOMOC ON)
+target_include_directories(reef_ui PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(reef_ui PUBLIC QT_NO_KEYWORDS)
+target_link_libraries(reef_ui PUBLIC reef_project Qt5::Widgets)
+reef_set_warnings(reef_ui)

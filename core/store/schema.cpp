@@ -18,7 +18,7 @@ CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE sources (
   id INTEGER PRIMARY KEY,
   path TEXT NOT NULL UNIQUE,
-  kind TEXT NOT NULL CHECK (kind IN ('video', 'images')),
+  kind TEXT NOT NULL CHECK (kind IN ('video', 'image_folder')),
   width INTEGER NOT NULL, height INTEGER NOT NULL,
   fps REAL NOT NULL, frame_count INTEGER NOT NULL,
   frames_read INTEGER NOT NULL DEFAULT 0,

@@ -1,0 +1,14 @@
+#pragma once
+// The CLI's subcommands. Each returns the process exit code (0 ok, 1 failure) and throws
+// UsageError for bad usage (exit 2); reef::Error is caught by main and printed on one line.
+
+namespace reef::cli {
+
+int cmdNew(int argc, char** argv);
+int cmdInfo(int argc, char** argv);
+int cmdSynth(int argc, char** argv);
+int cmdDemo(int argc, char** argv);
+int cmdTrack(int argc, char** argv);
+int cmdLinkage(int argc, char** argv);
+
+}  // namespace reef::cli

@@ -1,0 +1,73 @@
+// reefsearch: the command-line front end. Wiring only: every command calls core/project services.
+
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <string>
+
+#include "app/cli/args.h"
+#include "app/cli/commands.h"
+#include "core/util/error.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+  const char* summary;
+};
+
+const Command kCommands[] = {
+    {"new", reef::cli::cmdNew, "create an empty project file"},
+    {"info", reef::cli::cmdInfo, "show what a project holds"},
+    {"synth", reef::cli::cmdSynth, "write a synthetic reef video with ground truth"},
+    {"demo", reef::cli::cmdDemo, "build the demo project (synthetic reef through every stage)"},
+    {"track", reef::cli::cmdTrack, "extract ORB-tracked patch sequences from videos or image folders"},
+
+};
+
+void usage(FILE* out) {
+  std::fprintf(out,
+               "usage: reefsearch COMMAND [ARGS...]\n\n"
+               "ReefSearch turns unlabelled reef video into a visual similarity operator for a robot.\n\n"
+               "commands:\n");
+  for (const auto& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
+  std::fprintf(out, "\nrun 'reefsearch COMMAND --help' for the options of a command.\n"
+                    "exit codes: 0 success, 1 failure (reason on stderr), 2 usage error.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(stderr);
+    return 2;
+  }
+  std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    usage(stdout);
+    return 0;
+  }
+  if (name == "--version") {
+    std::printf("reefsearch 0.1.0\n");
+    return 0;
+  }
+  for (const auto& c : kCommands) {
+    if (name != c.name) continue;
+    try {
+      return c.run(argc - 2, argv + 2);
+    } catch (const reef::cli::UsageError& e) {
+      std::fprintf(stderr, "reefsearch %s: %s\n", c.name, e.what());
+      return 2;
+    } catch (const reef::Cancelled&) {
+      std::fprintf(stderr, "error: cancelled; nothing of the unfinished step was written\n");
+      return 1;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "reefsearch: unknown command '%s'\n\n", name.c_str());
+  usage(stderr);
+  return 2;
+}

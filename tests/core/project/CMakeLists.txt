@@ -1,0 +1,1 @@
+reef_add_gtest(project_test SOURCES project_test.cpp DEPS reef_project)

@@ -1,0 +1,336 @@
+#include "ui/main_window.h"
+
+#include <QAction>
+#include <QApplication>
+#include <QCloseEvent>
+#include <QDockWidget>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QHeaderView>
+#include <QLabel>
+#include <QMenu>
+#include <QMenuBar>
+#include <QMessageBox>
+#include <QSettings>
+#include <QStandardItemModel>
+#include <QStatusBar>
+#include <QTableView>
+#include <QVBoxLayout>
+
+#include "core/project/demo.h"
+#include "core/project/import.h"
+#include "core/project/project.h"
+#include "core/util/job.h"
+#include "ui/job_panel.h"
+#include "ui/job_runner.h"
+
+namespace reef::ui {
+
+namespace {
+const char* kRecentKey = "recentProjects";
+constexpr int kMaxRecent = 10;
+
+QTableView* makeTable(QStandardItemModel* model, QWidget* parent) {
+  auto* view = new QTableView(parent);
+  view->setModel(model);
+  view->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  view->setSelectionBehavior(QAbstractItemView::SelectRows);
+  view->verticalHeader()->hide();
+  view->horizontalHeader()->setStretchLastSection(true);
+  view->setAlternatingRowColors(true);
+  return view;
+}
+}  // namespace
+
+MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
+  setWindowTitle(tr("ReefSearch Studio"));
+  m_runner = new JobRunner(this);
+
+  auto* central = new QWidget(this);
+  auto* layout = new QVBoxLayout(central);
+  m_header = new QLabel(central);
+  m_header->setObjectName(QStringLiteral("projectHeader"));
+  m_header->setTextFormat(Qt::RichText);
+  m_header->setWordWrap(true);
+  m_summary = new QStandardItemModel(0, 2, this);
+  m_summary->setHorizontalHeaderLabels({tr("What the project holds"), tr("Count")});
+  m_summaryView = makeTable(m_summary, central);
+  m_summaryView->horizontalHeader()->setSectionResizeMode(0, QHeaderView::ResizeToContents);
+  m_sources = new QStandardItemModel(0, 6, this);
+  m_sources->setHorizontalHeaderLabels(
+      {tr("Source"), tr("Kind"), tr("Size"), tr("fps"), tr("Frames read"), tr("Sequences")});
+  m_sourcesView = makeTable(m_sources, central);
+  layout->addWidget(m_header);
+  layout->addWidget(m_summaryView, 3);
+  layout->addWidget(new QLabel(tr("<b>Sources</b>"), central));
+  layout->addWidget(m_sourcesView, 2);
+  setCentralWidget(central);
+
+  m_jobPanel = new JobPanel(m_runner, this);
+  auto* dock = new QDockWidget(tr("Jobs"), this);
+  dock->setObjectName(QStringLiteral("jobsDock"));
+  dock->setWidget(m_jobPanel);
+  dock->setFeatures(QDockWidget::DockWidgetMovable | QDockWidget::DockWidgetFloatable);
+  addDockWidget(Qt::BottomDockWidgetArea, dock);
+
+  buildActions();
+  buildMenus();
+  connect(m_runner, &JobRunner::finished, this, [this](bool ok, bool, const QString& message) {
+    updateActions();
+    refresh();
+    if (!ok && !message.isEmpty()) showError(tr("Job failed"), message);
+  });
+
+  QSettings settings;
+  restoreGeometry(settings.value(QStringLiteral("geometry")).toByteArray());
+  restoreState(settings.value(QStringLiteral("windowState")).toByteArray());
+  if (!settings.contains(QStringLiteral("geometry"))) resize(1000, 720);
+  refresh();
+  updateActions();
+}
+
+MainWindow::~MainWindow() = default;
+
+void MainWindow::buildActions() {
+  m_newAction = new QAction(tr("&New Project..."), this);
+  m_newAction->setShortcut(QKeySequence::New);
+  connect(m_newAction, &QAction::triggered, this, [this] {
+    QString path = QFileDialog::getSaveFileName(this, tr("New project"), QString(), tr("ReefSearch projects (*.reef)"));
+    if (path.isEmpty()) return;
+    if (!path.endsWith(QStringLiteral(".reef"))) path += QStringLiteral(".reef");
+    createProject(path);
+  });
+  m_openAction = new QAction(tr("&Open Project..."), this);
+  m_openAction->setShortcut(QKeySequence::Open);
+  connect(m_openAction, &QAction::triggered, this, [this] {
+    QString path = QFileDialog::getOpenFileName(this, tr("Open project"), QString(), tr("ReefSearch projects (*.reef);;All files (*)"));
+    if (!path.isEmpty()) openProject(path);
+  });
+  m_importVideoAction = new QAction(tr("Import &Video..."), this);
+  m_importVideoAction->setShortcut(QKeySequence(tr("Ctrl+I")));
+  connect(m_importVideoAction, &QAction::triggered, this, [this] {
+    QStringList files = QFileDialog::getOpenFileNames(this, tr("Import videos"), QString(),
+                                                      tr("Videos (*.mp4 *.avi *.mov *.mkv *.MP4 *.AVI *.MOV *.MKV);;All files (*)"));
+    if (!files.isEmpty()) importSources(files);
+  });
+  m_importFolderAction = new QAction(tr("Import Image &Folder..."), this);
+  m_importFolderAction->setShortcut(QKeySequence(tr("Ctrl+Shift+I")));
+  connect(m_importFolderAction, &QAction::triggered, this, [this] {
+    QString dir = QFileDialog::getExistingDirectory(this, tr("Import an image folder"));
+    if (!dir.isEmpty()) importSources({dir});
+  });
+  m_demoAction = new QAction(tr("Build &Demo Project"), this);
+  connect(m_demoAction, &QAction::triggered, this, [this] {
+    QString dir = QFileDialog::getExistingDirectory(this, tr("Folder for the demo project"));
+    if (!dir.isEmpty()) buildDemo(dir, false);
+  });
+  m_quitAction = new QAction(tr("&Quit"), this);
+  m_quitAction->setShortcut(QKeySequence::Quit);
+  connect(m_quitAction, &QAction::triggered, this, &QWidget::close);
+}
+
+void MainWindow::buildMenus() {
+  QMenu* file = menuBar()->addMenu(tr("&File"));
+  file->addAction(m_newAction);
+  file->addAction(m_openAction);
+  m_recentMenu = file->addMenu(tr("Open &Recent"));
+  file->addSeparator();
+  file->addAction(m_importVideoAction);
+  file->addAction(m_importFolderAction);
+  file->addSeparator();
+  file->addAction(m_demoAction);
+  file->addSeparator();
+  file->addAction(m_quitAction);
+  QMenu* help = menuBar()->addMenu(tr("&Help"));
+  help->addAction(tr("&About ReefSearch"), this, [this] {
+    auto* box = new QMessageBox(QMessageBox::Information, tr("About ReefSearch"),
+                                tr("<b>ReefSearch Studio 0.1.0</b><p>Turns unlabelled reef video into a visual "
+                                   "similarity operator for an underwater robot, following Koreitem et al., "
+                                   "<i>One-Shot Informed Robotic Visual Search in the Wild</i>.</p>"),
+                                QMessageBox::Ok, this);
+    box->setAttribute(Qt::WA_DeleteOnClose);
+    box->open();
+  });
+  updateRecentMenu();
+}
+
+QStringList MainWindow::recentProjects() { return QSettings().value(kRecentKey).toStringList(); }
+
+void MainWindow::addRecent(const QString& path) {
+  QString abs = QFileInfo(path).absoluteFilePath();
+  QStringList list = recentProjects();
+  list.removeAll(abs);
+  list.prepend(abs);
+  while (list.size() > kMaxRecent) list.removeLast();
+  QSettings().setValue(kRecentKey, list);
+  updateRecentMenu();
+}
+
+void MainWindow::updateRecentMenu() {
+  m_recentMenu->clear();
+  const QStringList list = recentProjects();
+  for (const QString& path : list) {
+    QAction* a = m_recentMenu->addAction(QFileInfo(path).fileName() + QStringLiteral("  —  ") + path);
+    connect(a, &QAction::triggered, this, [this, path] { openProject(path); });
+  }
+  m_recentMenu->setEnabled(!list.isEmpty());
+}
+
+void MainWindow::showError(const QString& title, const QString& message) {
+  m_lastError = message;
+  statusBar()->showMessage(message, 15000);
+  // Non-blocking: a modal exec() would freeze jobs' progress and headless tests.
+  auto* box = new QMessageBox(QMessageBox::Warning, title, message, QMessageBox::Ok, this);
+  box->setAttribute(Qt::WA_DeleteOnClose);
+  box->open();
+}
+
+bool MainWindow::openProject(const QString& path) {
+  try {
+    auto project = Project::open(path.toStdString(), OpenMode::ReadWrite);
+    m_project = std::move(project);
+    m_projectPath = QFileInfo(path).absoluteFilePath();
+  } catch (const std::exception& e) {
+    showError(tr("Cannot open project"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  addRecent(m_projectPath);
+  setWindowTitle(tr("%1 — ReefSearch Studio").arg(QFileInfo(m_projectPath).fileName()));
+  refresh();
+  updateActions();
+  statusBar()->showMessage(tr("Opened %1").arg(m_projectPath), 5000);
+  Q_EMIT projectOpened(m_projectPath);
+  return true;
+}
+
+bool MainWindow::createProject(const QString& path) {
+  try {
+    Project::create(path.toStdString());
+  } catch (const std::exception& e) {
+    showError(tr("Cannot create project"), QString::fromUtf8(e.what()));
+    return false;
+  }
+  return openProject(path);
+}
+
+void MainWindow::buildDemo(const QString& dir, bool rebuild) {
+  auto result = std::make_shared<DemoResult>();
+  std::string d = dir.toStdString();
+  bool started = m_runner->start(tr("Building the demo project"), [d, rebuild, result](JobContext& ctx) {
+    DemoOptions o;
+    o.rebuild = rebuild;
+    *result = reef::buildDemo(d, o, ctx);
+  });
+  if (!started) {
+    showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
+    return;
+  }
+  updateActions();
+  auto* conn = new QMetaObject::Connection;
+  *conn = connect(m_runner, &JobRunner::finished, this, [this, result, conn](bool ok, bool, const QString&) {
+    disconnect(*conn);
+    delete conn;
+    if (ok) openProject(QString::fromStdString(result->projectPath));
+  });
+}
+
+void MainWindow::importSources(const QStringList& paths) {
+  if (!m_project) {
+    showError(tr("No project"), tr("Open or create a project first."));
+    return;
+  }
+  std::string project = m_projectPath.toStdString();
+  std::vector<std::string> sources;
+  for (const QString& p : paths) sources.push_back(p.toStdString());
+  bool started = m_runner->start(tr("Importing %n source(s)", nullptr, paths.size()), [project, sources](JobContext& ctx) {
+    // The job opens its own connection; each source is one transaction.
+    auto p = Project::open(project, OpenMode::ReadWrite);
+    ImportOptions options;
+    std::string failures;
+    for (const auto& s : sources) {
+      try {
+        runRecordedJob(*p, "track", options.toJson().set("source", s), [&] {
+          ImportReport r = importSource(*p, s, options, ctx);
+          if (!r.skipped)
+            ctx.note(r.path + ": " + std::to_string(r.stats.sequences) + " sequences, " +
+                     std::to_string(r.stats.randomSequences) + " random patches, " +
+                     std::to_string(r.stats.patches) + " patches");
+        });
+      } catch (const Cancelled&) {
+        throw;
+      } catch (const std::exception& e) {
+        ctx.note(std::string("error: ") + e.what());
+        failures += std::string(failures.empty() ? "" : "\n") + e.what();
+      }
+    }
+    if (!failures.empty()) throw Error(failures);
+  });
+  if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
+  updateActions();
+}
+
+void MainWindow::refresh() {
+  m_summary->removeRows(0, m_summary->rowCount());
+  m_sources->removeRows(0, m_sources->rowCount());
+  if (!m_project) {
+    m_header->setText(tr("<h2>No project open</h2><p>Create a project (Ctrl+N), open one (Ctrl+O), or build the "
+                         "demo project from the File menu.</p>"));
+    return;
+  }
+  try {
+    ProjectInfo i = m_project->info();
+    m_header->setText(tr("<h2>%1</h2><p>%2 — project version %3</p>")
+                          .arg(QFileInfo(m_projectPath).fileName().toHtmlEscaped(), m_projectPath.toHtmlEscaped())
+                          .arg(i.schemaVersion));
+    const std::pair<QString, std::int64_t> rows[] = {
+        {tr("Sources"), i.sources},         {tr("Frames read"), i.frames},
+        {tr("Sequences"), i.sequences},     {tr("  tracked"), i.trackedSequences},
+        {tr("  random"), i.randomSequences}, {tr("Patches"), i.patches},
+        {tr("Embeddings"), i.embeddings},   {tr("Models"), i.models},
+        {tr("Clusterings"), i.clusterings}, {tr("Clusters"), i.clusters},
+        {tr("Classes"), i.classes},         {tr("Exemplars"), i.exemplars},
+        {tr("Journal entries"), i.journal}, {tr("Jobs run"), i.jobs},
+    };
+    for (const auto& [name, count] : rows) {
+      auto* value = new QStandardItem(QString::number(count));
+      value->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+      m_summary->appendRow({new QStandardItem(name), value});
+    }
+    auto& q = m_project->db().prepare(
+        "SELECT s.path, s.kind, s.width, s.height, s.fps, s.frames_read, "
+        "(SELECT count(*) FROM sequences q WHERE q.source_id = s.id) FROM sources s ORDER BY s.id");
+    while (q.step()) {
+      QList<QStandardItem*> row;
+      row << new QStandardItem(QString::fromStdString(q.text(0)));
+      row << new QStandardItem(QString::fromStdString(q.text(1)));
+      row << new QStandardItem(QStringLiteral("%1x%2").arg(q.int64(2)).arg(q.int64(3)));
+      row << new QStandardItem(QString::number(q.real(4), 'g', 4));
+      row << new QStandardItem(QString::number(q.int64(5)));
+      row << new QStandardItem(QString::number(q.int64(6)));
+      m_sources->appendRow(row);
+    }
+    q.reset();
+  } catch (const std::exception& e) {
+    m_header->setText(tr("<h2>Cannot read the project</h2><p>%1</p>").arg(QString::fromUtf8(e.what()).toHtmlEscaped()));
+  }
+}
+
+void MainWindow::updateActions() {
+  bool busy = m_runner->isRunning();
+  m_importVideoAction->setEnabled(m_project && !busy);
+  m_importFolderAction->setEnabled(m_project && !busy);
+  m_demoAction->setEnabled(!busy);
+}
+
+void MainWindow::closeEvent(QCloseEvent* event) {
+  if (m_runner->isRunning()) {
+    m_runner->cancel();
+    m_runner->wait();
+  }
+  QSettings settings;
+  settings.setValue(QStringLiteral("geometry"), saveGeometry());
+  settings.setValue(QStringLiteral("windowState"), saveState());
+  event->accept();
+}
+
+}  // namespace reef::ui

@@ -1,0 +1,87 @@
+#pragma once
+// The main window of ReefSearch Studio: open/create a project, recent projects, a summary of what
+// the project holds, importing sources, and the job panel. Keeps no project connection on worker
+// threads: every job opens its own.
+
+#include <QMainWindow>
+#include <QString>
+
+#include <memory>
+
+class QAction;
+class QLabel;
+class QMenu;
+class QTableView;
+class QStandardItemModel;
+
+namespace reef {
+class Project;
+}
+
+namespace reef::ui {
+
+class JobRunner;
+class JobPanel;
+
+class MainWindow : public QMainWindow {
+  Q_OBJECT
+ public:
+  explicit MainWindow(QWidget* parent = nullptr);
+  ~MainWindow() override;
+
+  // Opens a project (read-write); on failure shows the reason and keeps the current one.
+  bool openProject(const QString& path);
+  // Creates a new project file and opens it.
+  bool createProject(const QString& path);
+  // Builds (or reuses) the demo project in `dir` on a worker thread, then opens it.
+  void buildDemo(const QString& dir, bool rebuild);
+  // Imports sources (videos or image folders) on a worker thread.
+  void importSources(const QStringList& paths);
+
+  QString projectPath() const { return m_projectPath; }
+  // The last error shown to the user (for tests; empty when none).
+  QString lastError() const { return m_lastError; }
+  JobRunner* jobRunner() const { return m_runner; }
+  JobPanel* jobPanel() const { return m_jobPanel; }
+  QStandardItemModel* summaryModel() const { return m_summary; }
+  QStandardItemModel* sourcesModel() const { return m_sources; }
+  // Re-reads the project's counts and sources.
+  void refresh();
+
+  // Recent projects as kept in QSettings (most recent first, at most 10).
+  static QStringList recentProjects();
+
+ Q_SIGNALS:
+  void projectOpened(const QString& path);
+
+ protected:
+  void closeEvent(QCloseEvent* event) override;
+
+ private:
+  void buildActions();
+  void buildMenus();
+  void updateRecentMenu();
+  void addRecent(const QString& path);
+  void showError(const QString& title, const QString& message);
+  void updateActions();
+
+  std::unique_ptr<Project> m_project;
+  QString m_projectPath;
+  QString m_lastError;
+  JobRunner* m_runner;
+  JobPanel* m_jobPanel;
+  QStandardItemModel* m_summary;
+  QStandardItemModel* m_sources;
+  QLabel* m_header;
+  QTableView* m_summaryView;
+  QTableView* m_sourcesView;
+  QMenu* m_recentMenu = nullptr;
+  QAction* m_newAction = nullptr;
+  QAction* m_openAction = nullptr;
+  QAction* m_importVideoAction = nullptr;
+  QAction* m_importFolderAction = nullptr;
+  QAction* m_demoAction = nullptr;
+  QAction* m_quitAction = nullptr;
+};
+
+}  // namespace reef::ui
