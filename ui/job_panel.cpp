@@ -34,6 +34,7 @@ JobPanel::JobPanel(JobRunner* runner, QWidget* parent) : QWidget(parent), m_runn
   m_log = new QPlainTextEdit(this);
   m_log->setReadOnly(true);
   m_log->setMaximumBlockCount(2000);
+  m_log->setMaximumHeight(110);
 
   auto* row = new QHBoxLayout;
   row->addWidget(m_bar, 1);

@@ -6,6 +6,7 @@
 #include <QDockWidget>
 #include <QFileDialog>
 #include <QFileInfo>
+#include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
 #include <QMenu>
@@ -36,8 +37,10 @@ QTableView* makeTable(QStandardItemModel* model, QWidget* parent) {
   view->setEditTriggers(QAbstractItemView::NoEditTriggers);
   view->setSelectionBehavior(QAbstractItemView::SelectRows);
   view->verticalHeader()->hide();
+  view->verticalHeader()->setDefaultSectionSize(view->fontMetrics().height() + 8);
   view->horizontalHeader()->setStretchLastSection(true);
   view->setAlternatingRowColors(true);
+  view->setWordWrap(false);
   return view;
 }
 }  // namespace
@@ -56,20 +59,32 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   m_summary->setHorizontalHeaderLabels({tr("What the project holds"), tr("Count")});
   m_summaryView = makeTable(m_summary, central);
   m_summaryView->horizontalHeader()->setSectionResizeMode(0, QHeaderView::ResizeToContents);
+  m_summaryView->setMaximumWidth(420);
   m_sources = new QStandardItemModel(0, 6, this);
   m_sources->setHorizontalHeaderLabels(
       {tr("Source"), tr("Kind"), tr("Size"), tr("fps"), tr("Frames read"), tr("Sequences")});
   m_sourcesView = makeTable(m_sources, central);
+  m_sourcesView->horizontalHeader()->setStretchLastSection(false);
+  m_sourcesView->horizontalHeader()->setSectionResizeMode(0, QHeaderView::Stretch);
+  m_sourcesView->setTextElideMode(Qt::ElideMiddle);
+  auto* columns = new QHBoxLayout;
+  auto* left = new QVBoxLayout;
+  left->addWidget(new QLabel(tr("<b>Summary</b>"), central));
+  left->addWidget(m_summaryView);
+  auto* right = new QVBoxLayout;
+  right->addWidget(new QLabel(tr("<b>Sources</b>"), central));
+  right->addWidget(m_sourcesView);
+  columns->addLayout(left, 2);
+  columns->addLayout(right, 3);
   layout->addWidget(m_header);
-  layout->addWidget(m_summaryView, 3);
-  layout->addWidget(new QLabel(tr("<b>Sources</b>"), central));
-  layout->addWidget(m_sourcesView, 2);
+  layout->addLayout(columns, 1);
   setCentralWidget(central);
 
   m_jobPanel = new JobPanel(m_runner, this);
   auto* dock = new QDockWidget(tr("Jobs"), this);
   dock->setObjectName(QStringLiteral("jobsDock"));
   dock->setWidget(m_jobPanel);
+  m_jobPanel->setMaximumHeight(200);
   dock->setFeatures(QDockWidget::DockWidgetMovable | QDockWidget::DockWidgetFloatable);
   addDockWidget(Qt::BottomDockWidgetArea, dock);
 
@@ -310,6 +325,7 @@ void MainWindow::refresh() {
       m_sources->appendRow(row);
     }
     q.reset();
+    for (int c = 1; c < m_sources->columnCount(); ++c) m_sourcesView->resizeColumnToContents(c);
   } catch (const std::exception& e) {
     m_header->setText(tr("<h2>Cannot read the project</h2><p>%1</p>").arg(QString::fromUtf8(e.what()).toHtmlEscaped()));
   }
