@@ -111,6 +111,19 @@ CREATE INDEX members_by_cluster ON cluster_members(cluster_id);
 CREATE INDEX clusters_by_clustering ON clusters(clustering_id);
 CREATE INDEX embeddings_by_sequence ON embeddings(sequence_id);
 )SQL",
+    // 2 -> 3: the curation step: journal entries belong to a clustering; pairs of clusters the
+    // person marked "not the same" (or whose merge suggestion they rejected); cluster provenance.
+    R"SQL(
+ALTER TABLE journal ADD COLUMN clustering_id INTEGER REFERENCES clusterings(id) ON DELETE CASCADE;
+CREATE INDEX journal_by_clustering ON journal(clustering_id, id);
+CREATE TABLE cluster_links (
+  clustering_id INTEGER NOT NULL REFERENCES clusterings(id) ON DELETE CASCADE,
+  a INTEGER NOT NULL, b INTEGER NOT NULL,
+  kind TEXT NOT NULL CHECK (kind IN ('not_same', 'rejected')),
+  PRIMARY KEY (clustering_id, a, b, kind),
+  CHECK (a < b));
+ALTER TABLE clusters ADD COLUMN label INTEGER NOT NULL DEFAULT -1;
+)SQL",
 };
 
 static_assert(kSchemaVersion >= 1, "schema version");

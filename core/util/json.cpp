@@ -1,7 +1,12 @@
 #include "core/util/json.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "core/util/error.h"
 
 namespace reef {
 
@@ -100,5 +105,207 @@ void Json::write(std::string& out, int indent, int depth) const {
     }
   }
 }
+
+bool Json::asBool() const {
+  REEF_CHECK(m_type == Type::Bool, "JSON: expected a boolean");
+  return m_bool;
+}
+double Json::asDouble() const {
+  REEF_CHECK(m_type == Type::Number, "JSON: expected a number");
+  return m_number;
+}
+std::int64_t Json::asInt() const {
+  REEF_CHECK(m_type == Type::Number && m_number == std::floor(m_number) && std::fabs(m_number) < 9.2e18,
+             "JSON: expected an integer");
+  return static_cast<std::int64_t>(m_number);
+}
+const std::string& Json::asString() const {
+  REEF_CHECK(m_type == Type::String, "JSON: expected a string");
+  return m_string;
+}
+const std::vector<Json>& Json::items() const {
+  REEF_CHECK(m_type == Type::Array, "JSON: expected an array");
+  return m_items;
+}
+const std::vector<std::pair<std::string, Json>>& Json::fields() const {
+  REEF_CHECK(m_type == Type::Object, "JSON: expected an object");
+  return m_fields;
+}
+bool Json::has(const std::string& key) const {
+  if (m_type != Type::Object) return false;
+  for (auto& f : m_fields)
+    if (f.first == key) return true;
+  return false;
+}
+const Json& Json::operator[](const std::string& key) const {
+  for (auto& f : fields())
+    if (f.first == key) return f.second;
+  REEF_FAIL("JSON: missing key '", key, "'");
+}
+const Json& Json::operator[](size_t index) const {
+  const auto& v = items();
+  REEF_CHECK(index < v.size(), "JSON: index ", index, " out of range");
+  return v[index];
+}
+size_t Json::size() const {
+  if (m_type == Type::Array) return m_items.size();
+  if (m_type == Type::Object) return m_fields.size();
+  return 0;
+}
+
+namespace {
+
+class Parser {
+ public:
+  Parser(const std::string& text, const std::string& what) : m_s(text), m_what(what) {}
+  Json document() {
+    Json v = value(0);
+    space();
+    if (m_pos != m_s.size()) fail("trailing characters");
+    return v;
+  }
+
+ private:
+  [[noreturn]] void fail(const char* why) const { REEF_FAIL(m_what, ": invalid JSON at offset ", m_pos, " (", why, ")"); }
+  void space() {
+    while (m_pos < m_s.size() && (m_s[m_pos] == ' ' || m_s[m_pos] == '\n' || m_s[m_pos] == '\r' || m_s[m_pos] == '\t')) ++m_pos;
+  }
+  bool literal(const char* word) {
+    size_t n = std::strlen(word);
+    if (m_s.compare(m_pos, n, word) == 0) {
+      m_pos += n;
+      return true;
+    }
+    return false;
+  }
+  Json value(int depth) {
+    if (depth > 128) fail("nested too deeply");
+    space();
+    if (m_pos >= m_s.size()) fail("unexpected end");
+    char c = m_s[m_pos];
+    if (c == '{') {
+      ++m_pos;
+      Json obj = Json::object();
+      space();
+      if (m_pos < m_s.size() && m_s[m_pos] == '}') {
+        ++m_pos;
+        return obj;
+      }
+      for (;;) {
+        space();
+        if (m_pos >= m_s.size() || m_s[m_pos] != '"') fail("expected a key");
+        std::string key = string();
+        space();
+        if (m_pos >= m_s.size() || m_s[m_pos] != ':') fail("expected ':'");
+        ++m_pos;
+        obj.set(key, value(depth + 1));
+        space();
+        if (m_pos < m_s.size() && m_s[m_pos] == ',') { ++m_pos; continue; }
+        if (m_pos < m_s.size() && m_s[m_pos] == '}') { ++m_pos; return obj; }
+        fail("expected ',' or '}'");
+      }
+    }
+    if (c == '[') {
+      ++m_pos;
+      Json arr = Json::array();
+      space();
+      if (m_pos < m_s.size() && m_s[m_pos] == ']') {
+        ++m_pos;
+        return arr;
+      }
+      for (;;) {
+        arr.push(value(depth + 1));
+        space();
+        if (m_pos < m_s.size() && m_s[m_pos] == ',') { ++m_pos; continue; }
+        if (m_pos < m_s.size() && m_s[m_pos] == ']') { ++m_pos; return arr; }
+        fail("expected ',' or ']'");
+      }
+    }
+    if (c == '"') return Json(string());
+    if (literal("true")) return Json(true);
+    if (literal("false")) return Json(false);
+    if (literal("null")) return Json();
+    if (c == '-' || (c >= '0' && c <= '9')) {
+      size_t start = m_pos;
+      if (m_s[m_pos] == '-') ++m_pos;
+      bool integral = true;
+      while (m_pos < m_s.size() && std::strchr("0123456789.eE+-", m_s[m_pos])) {
+        if (!std::isdigit(static_cast<unsigned char>(m_s[m_pos]))) integral = false;
+        ++m_pos;
+      }
+      std::string num = m_s.substr(start, m_pos - start);
+      char* end = nullptr;
+      double d = std::strtod(num.c_str(), &end);
+      if (end != num.c_str() + num.size()) fail("bad number");
+      if (integral && std::fabs(d) < 9e15) return Json(static_cast<std::int64_t>(d));
+      return Json(d);
+    }
+    fail("unexpected character");
+  }
+  static void utf8(std::string& out, unsigned cp) {
+    if (cp < 0x80) out += static_cast<char>(cp);
+    else if (cp < 0x800) { out += static_cast<char>(0xC0 | (cp >> 6)); out += static_cast<char>(0x80 | (cp & 0x3F)); }
+    else if (cp < 0x10000) { out += static_cast<char>(0xE0 | (cp >> 12)); out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F)); out += static_cast<char>(0x80 | (cp & 0x3F)); }
+    else { out += static_cast<char>(0xF0 | (cp >> 18)); out += static_cast<char>(0x80 | ((cp >> 12) & 0x3F)); out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F)); out += static_cast<char>(0x80 | (cp & 0x3F)); }
+  }
+  unsigned hex4() {
+    if (m_pos + 4 > m_s.size()) fail("bad escape");
+    unsigned v = 0;
+    for (int i = 0; i < 4; ++i) {
+      char h = m_s[m_pos++];
+      v <<= 4;
+      if (h >= '0' && h <= '9') v |= static_cast<unsigned>(h - '0');
+      else if (h >= 'a' && h <= 'f') v |= static_cast<unsigned>(h - 'a' + 10);
+      else if (h >= 'A' && h <= 'F') v |= static_cast<unsigned>(h - 'A' + 10);
+      else fail("bad escape");
+    }
+    return v;
+  }
+  std::string string() {
+    ++m_pos;  // opening quote
+    std::string out;
+    for (;;) {
+      if (m_pos >= m_s.size()) fail("unterminated string");
+      char c = m_s[m_pos++];
+      if (c == '"') return out;
+      if (static_cast<unsigned char>(c) < 0x20) fail("control character in string");
+      if (c != '\\') {
+        out += c;
+        continue;
+      }
+      if (m_pos >= m_s.size()) fail("bad escape");
+      char e = m_s[m_pos++];
+      switch (e) {
+        case '"': out += '"'; break;
+        case '\\': out += '\\'; break;
+        case '/': out += '/'; break;
+        case 'b': out += '\b'; break;
+        case 'f': out += '\f'; break;
+        case 'n': out += '\n'; break;
+        case 'r': out += '\r'; break;
+        case 't': out += '\t'; break;
+        case 'u': {
+          unsigned cp = hex4();
+          if (cp >= 0xD800 && cp < 0xDC00 && m_pos + 6 <= m_s.size() && m_s[m_pos] == '\\' && m_s[m_pos + 1] == 'u') {
+            m_pos += 2;
+            unsigned lo = hex4();
+            if (lo < 0xDC00 || lo >= 0xE000) fail("bad surrogate pair");
+            cp = 0x10000 + ((cp - 0xD800) << 10) + (lo - 0xDC00);
+          }
+          utf8(out, cp);
+          break;
+        }
+        default: fail("bad escape");
+      }
+    }
+  }
+  const std::string& m_s;
+  std::string m_what;
+  size_t m_pos = 0;
+};
+
+}  // namespace
+
+Json Json::parse(const std::string& text, const std::string& what) { return Parser(text, what).document(); }
 
 }  // namespace reef

@@ -32,6 +32,22 @@ class Json {
   Json& push(Json value);
 
   Type type() const { return m_type; }
+  bool isNull() const { return m_type == Type::Null; }
+
+  // Reading (throw reef::Error on a type mismatch or a missing key).
+  bool asBool() const;
+  double asDouble() const;
+  std::int64_t asInt() const;
+  const std::string& asString() const;
+  const std::vector<Json>& items() const;                              // array elements
+  const std::vector<std::pair<std::string, Json>>& fields() const;     // object fields in order
+  bool has(const std::string& key) const;
+  const Json& operator[](const std::string& key) const;                // object member
+  const Json& operator[](size_t index) const;                          // array element
+  size_t size() const;                                                 // array or object size
+
+  // Parses JSON text (RFC 8259; depth-limited). Throws reef::Error naming `what` and the offset.
+  static Json parse(const std::string& text, const std::string& what = "JSON");
   // Compact (indent < 0) or pretty-printed text.
   std::string dump(int indent = -1) const;
 

@@ -90,3 +90,26 @@ TEST(FileIo, AtomicWriteReplacesWholeFile) {
   EXPECT_EQ(readFile(path), "2nd");
   EXPECT_THROW(writeFileAtomic("/proc/definitely-not-writable/x", "a"), Error);
 }
+
+TEST(Json, ParsesWhatItDumpsAndRejectsGarbage) {
+  Json j = Json::object()
+               .set("name", "sand \"ripples\"\n")
+               .set("n", static_cast<std::int64_t>(123456789012))
+               .set("x", -1.25e-3)
+               .set("ok", false)
+               .set("list", Json::array().push(1).push(Json()).push(Json::object().set("k", "v")));
+  Json back = Json::parse(j.dump());
+  EXPECT_EQ(back.dump(), j.dump());
+  EXPECT_EQ(back["name"].asString(), "sand \"ripples\"\n");
+  EXPECT_EQ(back["n"].asInt(), 123456789012);
+  EXPECT_DOUBLE_EQ(back["x"].asDouble(), -1.25e-3);
+  EXPECT_EQ(back["list"][2]["k"].asString(), "v");
+  EXPECT_TRUE(back["list"][1].isNull());
+  EXPECT_EQ(Json::parse("\"\\u00e9\\ud83d\\ude00\"").asString(), "\xc3\xa9\xf0\x9f\x98\x80");
+  for (const char* bad : {"", "{", "[1,]", "{\"a\" 1}", "tru", "\"abc", "1 2", "{\"a\":}", "[\"\\x\"]"}) {
+    EXPECT_THROW(Json::parse(bad), Error) << bad;
+  }
+  EXPECT_THROW(Json::parse(std::string(1000, '[')), Error);
+  EXPECT_THROW(back["missing"], Error);
+  EXPECT_THROW(back["name"].asInt(), Error);
+}

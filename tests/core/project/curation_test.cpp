@@ -1,0 +1,251 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "core/project/curation.h"
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/util/error.h"
+
+using namespace reef;
+
+namespace {
+
+std::string tempPath() {
+  char tmpl[] = "/tmp/reef_curation_XXXXXX";
+  char* d = mkdtemp(tmpl);
+  if (!d) throw std::runtime_error("mkdtemp");
+  return std::string(d) + "/p.reef";
+}
+
+// A project with `n` sequences clustered round-robin into `k` clusters.
+std::unique_ptr<Project> makeProject(const std::string& path, int n, int k) {
+  auto p = Project::create(path);
+  Database& db = p->db();
+  Transaction tx(db);
+  db.exec("INSERT INTO sources(id, path, kind, width, height, fps, frame_count) VALUES (1, 'v.mp4', 'video', 640, 480, 10, 100)");
+  std::vector<std::int64_t> seqs;
+  std::vector<int> labels;
+  auto& s = db.prepare("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (1, 'tracked', 0, 1, 2)");
+  for (int i = 0; i < n; ++i) {
+    s.run();
+    seqs.push_back(db.lastInsertId());
+    labels.push_back(i % k);
+  }
+  tx.commit();
+  saveClustering(*p, 0, Json::object().set("k", k), seqs, labels, {});
+  return p;
+}
+
+// Everything an edit can change, as text, for before/after comparisons.
+std::string snapshot(Project& p) {
+  std::ostringstream out;
+  Database& db = p.db();
+  for (const char* sql : {"SELECT id, name, coalesce(class_id, 0), reviewed, junk, label FROM clusters ORDER BY id",
+                          "SELECT sequence_id, cluster_id FROM cluster_members ORDER BY sequence_id",
+                          "SELECT id, name, color FROM classes ORDER BY id",
+                          "SELECT a, b, kind FROM cluster_links ORDER BY a, b, kind"}) {
+    auto& q = db.prepare(sql);
+    while (q.step()) {
+      for (int c = 0; c < 6; ++c) out << q.text(c) << ",";
+      out << "\n";
+    }
+    q.reset();
+    out << "--\n";
+  }
+  return out.str();
+}
+
+void checkInvariants(Project& p, std::int64_t clustering, int sequences) {
+  Database& db = p.db();
+  // Every sequence in exactly one cluster of the clustering.
+  ASSERT_EQ(db.queryInt("SELECT count(*) FROM cluster_members WHERE clustering_id = " + std::to_string(clustering)), sequences);
+  ASSERT_EQ(db.queryInt("SELECT count(DISTINCT sequence_id) FROM cluster_members"), sequences);
+  // Members point at clusters of the same clustering; no empty clusters.
+  ASSERT_EQ(db.queryInt("SELECT count(*) FROM cluster_members m JOIN clusters c ON c.id = m.cluster_id WHERE c.clustering_id != m.clustering_id"), 0);
+  ASSERT_EQ(db.queryInt("SELECT count(*) FROM clusters c WHERE NOT EXISTS (SELECT 1 FROM cluster_members m WHERE m.cluster_id = c.id)"), 0);
+  // Classes referenced exist.
+  ASSERT_EQ(db.queryInt("SELECT count(*) FROM clusters WHERE class_id IS NOT NULL AND class_id NOT IN (SELECT id FROM classes)"), 0);
+  ASSERT_EQ(db.queryInt("PRAGMA foreign_key_check"), 0);
+}
+
+}  // namespace
+
+TEST(Curation, MergeUndoRedoRoundTrip) {
+  auto p = makeProject(tempPath(), 30, 6);
+  Curation c(*p);
+  auto clusters = c.clusters();
+  ASSERT_EQ(clusters.size(), 6u);
+  std::string before = snapshot(*p);
+  EditResult r = c.merge({clusters[0].id, clusters[1].id, clusters[2].id});
+  EXPECT_EQ(r.removedClusters, (std::vector<std::int64_t>{clusters[1].id, clusters[2].id}));
+  EXPECT_EQ(c.cluster(clusters[0].id).size, 15);
+  EXPECT_EQ(c.clusters().size(), 4u);
+  std::string after = snapshot(*p);
+  EditResult u = c.undo();
+  EXPECT_EQ(snapshot(*p), before);
+  EXPECT_EQ(u.addedClusters.size(), 2u);
+  c.redo();
+  EXPECT_EQ(snapshot(*p), after);
+  EXPECT_THROW(c.redo(), Error);
+}
+
+TEST(Curation, HistorySurvivesReopening) {
+  std::string path = tempPath();
+  std::string initial, merged;
+  {
+    auto p = makeProject(path, 20, 5);
+    initial = snapshot(*p);
+    Curation c(*p);
+    auto cl = c.clusters();
+    c.merge({cl[0].id, cl[1].id});
+    c.createClass("coral", "#ff8800");
+    c.assignClass({cl[0].id}, c.lastCreatedClass());
+    merged = snapshot(*p);
+  }
+  auto p = Project::open(path);
+  Curation c(*p);
+  EXPECT_EQ(snapshot(*p), merged);
+  auto h = c.history();
+  ASSERT_EQ(h.size(), 3u);
+  EXPECT_EQ(h[0].kind, "merge");
+  EXPECT_EQ(h[2].kind, "assign");
+  c.undo();
+  c.undo();
+  c.undo();
+  EXPECT_EQ(snapshot(*p), initial);
+  EXPECT_FALSE(c.canUndo());
+  EXPECT_TRUE(c.canRedo());
+}
+
+TEST(Curation, NewEditAfterUndoDropsTheRedoPath) {
+  auto p = makeProject(tempPath(), 12, 4);
+  Curation c(*p);
+  auto cl = c.clusters();
+  c.setReviewed({cl[0].id}, true);
+  c.undo();
+  ASSERT_TRUE(c.canRedo());
+  c.setJunk({cl[1].id}, true);
+  EXPECT_FALSE(c.canRedo());
+  auto h = c.history();
+  ASSERT_EQ(h.size(), 2u);
+  EXPECT_EQ(h[0].state, 2);  // dropped, kept for the audit trail
+}
+
+TEST(Curation, SplitAndMoveValidateAndRemoveEmptiedClusters) {
+  auto p = makeProject(tempPath(), 12, 2);
+  Curation c(*p);
+  auto cl = c.clusters();
+  auto m = c.members(cl[0].id);
+  ASSERT_EQ(m.size(), 6u);
+  EXPECT_THROW(c.split(cl[0].id, {{m[0], m[1]}, {m[2]}}), Error);                      // not all members
+  EXPECT_THROW(c.split(cl[0].id, {{m[0], m[1], m[2]}, {m[2], m[3], m[4], m[5]}}), Error);  // twice
+  EditResult s = c.split(cl[0].id, {{m[0], m[1]}, {m[2], m[3]}, {m[4], m[5]}});
+  EXPECT_EQ(s.addedClusters.size(), 2u);
+  EXPECT_EQ(c.cluster(cl[0].id).size, 2);
+  // Move both sequences of the first cluster to a new one: the old one disappears.
+  EditResult mv = c.moveSequences({m[0], m[1]}, 0);
+  EXPECT_EQ(mv.removedClusters, (std::vector<std::int64_t>{cl[0].id}));
+  EXPECT_EQ(mv.addedClusters.size(), 1u);
+  EXPECT_THROW(c.cluster(cl[0].id), Error);
+  c.undo();
+  EXPECT_EQ(c.cluster(cl[0].id).size, 2);
+  checkInvariants(*p, c.clusteringId(), 12);
+}
+
+TEST(Curation, DeletingAClassIsUndoneWithItsAssignments) {
+  auto p = makeProject(tempPath(), 10, 5);
+  Curation c(*p);
+  auto cl = c.clusters();
+  c.createClass("sand", "#e0d090");
+  std::int64_t sand = c.lastCreatedClass();
+  EXPECT_THROW(c.createClass("sand", "#000000"), Error);
+  EXPECT_THROW(c.createClass("x", "red"), Error);
+  c.assignClass({cl[0].id, cl[1].id, cl[2].id}, sand);
+  std::string assigned = snapshot(*p);
+  c.deleteClass(sand);
+  EXPECT_EQ(c.cluster(cl[0].id).classId, 0);
+  EXPECT_TRUE(c.classes().empty());
+  c.undo();
+  EXPECT_EQ(snapshot(*p), assigned);
+  EXPECT_EQ(c.cluster(cl[2].id).classId, sand);
+}
+
+TEST(Curation, LinksRememberNotSameAndRejections) {
+  auto p = makeProject(tempPath(), 10, 5);
+  Curation c(*p);
+  auto cl = c.clusters();
+  c.link(cl[3].id, cl[1].id, "not_same");
+  EXPECT_TRUE(c.notSame(cl[1].id, cl[3].id));
+  EXPECT_FALSE(c.notSame(cl[1].id, cl[2].id));
+  c.link(cl[1].id, cl[2].id, "rejected");
+  EXPECT_TRUE(c.rejected(cl[2].id, cl[1].id));
+  c.undo();
+  EXPECT_FALSE(c.rejected(cl[2].id, cl[1].id));
+  EXPECT_THROW(c.link(cl[1].id, cl[1].id, "not_same"), Error);
+}
+
+TEST(Curation, AFailedEditChangesNothing) {
+  auto p = makeProject(tempPath(), 10, 5);
+  Curation c(*p);
+  std::string before = snapshot(*p);
+  EXPECT_THROW(c.merge({c.clusters()[0].id, 999999}), Error);
+  EXPECT_THROW(c.assignClass({c.clusters()[0].id}, 4242), Error);
+  EXPECT_EQ(snapshot(*p), before);
+  EXPECT_FALSE(c.canUndo());
+}
+
+// Random merge / split / move / assign / review / undo / redo steps; after every step the
+// invariants hold, and undoing everything returns the initial state.
+TEST(Curation, RandomEditsKeepInvariantsAndUndoAllRestores) {
+  const int n = 60;
+  auto p = makeProject(tempPath(), n, 12);
+  Curation c(*p);
+  const std::string initial = snapshot(*p);
+  std::mt19937 rng(7);
+  auto pick = [&](size_t size) { return static_cast<size_t>(std::uniform_int_distribution<size_t>(0, size - 1)(rng)); };
+  int steps = 1500;
+  for (int step = 0; step < steps; ++step) {
+    auto cl = c.clusters();
+    int action = static_cast<int>(pick(8));
+    try {
+      if (action == 0 && cl.size() >= 2) {
+        size_t a = pick(cl.size()), b = pick(cl.size());
+        if (a != b) c.merge({cl[a].id, cl[b].id});
+      } else if (action == 1) {
+        auto& target = cl[pick(cl.size())];
+        auto m = c.members(target.id);
+        if (m.size() >= 2) {
+          std::vector<std::vector<std::int64_t>> g(2);
+          for (size_t i = 0; i < m.size(); ++i) g[i < m.size() / 2 ? 0 : 1].push_back(m[i]);
+          c.split(target.id, g);
+        }
+      } else if (action == 2) {
+        auto m = c.members(cl[pick(cl.size())].id);
+        std::int64_t to = pick(3) == 0 ? 0 : cl[pick(cl.size())].id;
+        c.moveSequences({m[pick(m.size())]}, to);
+      } else if (action == 3) {
+        if (c.classes().size() < 4) c.createClass("class" + std::to_string(step), "#112233");
+        auto classes = c.classes();
+        c.assignClass({cl[pick(cl.size())].id}, classes[pick(classes.size())].id);
+      } else if (action == 4) {
+        c.setReviewed({cl[pick(cl.size())].id}, pick(2) == 0);
+      } else if (action == 5 && c.canUndo()) {
+        c.undo();
+      } else if (action == 6 && c.canRedo()) {
+        c.redo();
+      } else if (action == 7 && !c.classes().empty() && pick(4) == 0) {
+        c.deleteClass(c.classes()[0].id);
+      }
+    } catch (const Error& e) {
+      // Only the "already there" refusal of a move is an expected outcome here.
+      ASSERT_NE(std::string(e.what()).find("already in cluster"), std::string::npos) << e.what();
+    }
+    checkInvariants(*p, c.clusteringId(), n);
+  }
+  while (c.canUndo()) c.undo();
+  EXPECT_EQ(snapshot(*p), initial);
+}
