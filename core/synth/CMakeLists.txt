@@ -1,1 +1,4 @@
-# (module synth: filled in by its owner)
+# core/synth: the procedural reef video with ground truth (demo data and test bed).
+reef_add_library(reef_synth
+  SOURCES synth.cpp synth_world.cpp synth_dataset.cpp
+  DEPS reef_util ${OpenCV_LIBS})
