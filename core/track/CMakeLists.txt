@@ -1,1 +1,2 @@
-# (module track: filled in by its owner)
+# ORB patch-sequence tracking and random patches.
+reef_add_library(reef_track SOURCES tracker.cpp DEPS reef_video ${OpenCV_LIBS})

@@ -113,8 +113,11 @@ FrameSource::FrameSource(const std::string& path, const FrameSourceOptions& opti
   if (m_options.downscale > 0.0) {
     m_scale = m_options.downscale;
   } else {
+    // 1/k for the smallest whole k that brings the long side to <= autoMaxSide: whole factors
+    // take cv::resize's fast INTER_AREA path (1 ms for 1080p -> 540p, against 10 ms for -> 720p).
     const int longSide = std::max(w, h);
-    m_scale = longSide <= m_options.autoMaxSide ? 1.0 : double(m_options.autoMaxSide) / longSide;
+    const int k = (longSide + m_options.autoMaxSide - 1) / m_options.autoMaxSide;
+    m_scale = 1.0 / std::max(1, k);
   }
   m_frameSize = cv::Size(std::max(1, cvRound(w * m_scale)), std::max(1, cvRound(h * m_scale)));
   REEF_CHECK(m_frameSize.width >= kMinFrameSide && m_frameSize.height >= kMinFrameSide, path,
@@ -276,6 +279,9 @@ bool FrameSource::read(Frame& frame) {
     reachEnd();
     return false;
   }
+  REEF_CHECK(buffer.cols == m_info.width && buffer.rows == m_info.height && buffer.type() == CV_8UC3, m_info.path,
+             ": frame ", m_position, " is ", buffer.cols, "x", buffer.rows, ", but the video started at ", m_info.width,
+             "x", m_info.height, " (resolution changes are not supported)");
   finish(buffer, frame);
   frame.index = m_position;
   ++m_position;

@@ -46,11 +46,14 @@ struct FrameSourceOptions {
   // means every frame (skip 1).
   double targetFps = 10.0;
   // Factor applied to each sampled frame before detection (0.5 halves width and height), in
-  // (0, 1]. 0 = automatic: 1 when the long side is <= autoMaxSide, else autoMaxSide / long side.
-  // Measured on the 1920x1080 Brackish clips, the Sea-thru stills (960 wide) and SUBVO (1280x720):
-  // see core/track/README.md. The downscaled frame must still be >= 128 x 128.
+  // (0, 1]; resampled with INTER_AREA. 0 = automatic: 1/k for the smallest whole k such that the
+  // long side / k <= autoMaxSide. With the default 1280: 1920x1080 -> 1/2 (960x540, what the
+  // paper's authors used), 1280x720 and smaller -> 1, 3840x2160 -> 1/3. Whole divisors are ~9x
+  // cheaper to resample than e.g. 2/3. Measured on the Brackish clips, the Sea-thru stills (960
+  // wide) and SUBVO (1280x720): see core/track/README.md. The downscaled frame must still be
+  // >= 128 x 128.
   double downscale = 0.0;
-  int autoMaxSide = 1280;  // long side in pixels that automatic downscaling aims for (>= 128)
+  int autoMaxSide = 1280;  // long side in pixels that automatic downscaling allows (>= 128)
   // At most this many sampled frames are handed out (0 = no limit).
   std::int64_t maxFrames = 0;
   // Nominal frame rate of an image folder (one image = one frame), 0 < folderFps <= 1000.
@@ -98,8 +101,9 @@ class FrameSource {
   // the first one.
   bool read(Frame& frame);
 
-  // Source frames consumed so far (decoded or skipped), i.e. the position in the source.
-  std::int64_t framesRead() const { return m_position; }
+  // Source frames consumed so far (decoded or skipped), i.e. the position in the source; 0 before
+  // the first read() (the frame decoded while opening is not counted until it is handed out).
+  std::int64_t framesRead() const { return m_sampled == 0 && !m_ended ? 0 : m_position; }
   // Frames handed out by read() so far.
   std::int64_t framesSampled() const { return m_sampled; }
   // True once a video ended before the frame count its header claimed (see header comment).
