@@ -2,6 +2,11 @@
 add_library(reef_ui STATIC
   job_runner.cpp job_runner.h
   job_panel.cpp job_panel.h
+  thumbnail_loader.cpp thumbnail_loader.h
+  cluster_models.cpp cluster_models.h
+  delegates.cpp delegates.h
+  edit_command.cpp edit_command.h
+  workbench.cpp workbench.h
   main_window.cpp main_window.h)
 set_target_properties(reef_ui PROPERTIES AUTOMOC ON)
 target_include_directories(reef_ui PUBLIC ${PROJECT_SOURCE_DIR})

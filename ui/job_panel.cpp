@@ -36,11 +36,18 @@ JobPanel::JobPanel(JobRunner* runner, QWidget* parent) : QWidget(parent), m_runn
   m_log->setMaximumBlockCount(2000);
   m_log->setMaximumHeight(110);
 
+  auto* logToggle = new QPushButton(tr("Log"), this);
+  logToggle->setCheckable(true);
+  logToggle->setToolTip(tr("Show the log of notes and earlier jobs"));
+  m_log->setVisible(false);
+  connect(logToggle, &QPushButton::toggled, m_log, &QWidget::setVisible);
   auto* row = new QHBoxLayout;
+  row->addWidget(m_title);
   row->addWidget(m_bar, 1);
   row->addWidget(m_cancel);
+  row->addWidget(logToggle);
   auto* layout = new QVBoxLayout(this);
-  layout->addWidget(m_title);
+  layout->setContentsMargins(4, 2, 4, 2);
   layout->addLayout(row);
   layout->addWidget(m_status);
   layout->addWidget(m_log, 1);

@@ -15,6 +15,7 @@
 #include <QSettings>
 #include <QStandardItemModel>
 #include <QStatusBar>
+#include <QTabWidget>
 #include <QTableView>
 #include <QVBoxLayout>
 
@@ -24,6 +25,7 @@
 #include "core/util/job.h"
 #include "ui/job_panel.h"
 #include "ui/job_runner.h"
+#include "ui/workbench.h"
 
 namespace reef::ui {
 
@@ -49,6 +51,8 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setWindowTitle(tr("ReefSearch Studio"));
   m_runner = new JobRunner(this);
 
+  m_tabs = new QTabWidget(this);
+  m_workbench = new Workbench(this);
   auto* central = new QWidget(this);
   auto* layout = new QVBoxLayout(central);
   m_header = new QLabel(central);
@@ -78,13 +82,16 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   columns->addLayout(right, 3);
   layout->addWidget(m_header);
   layout->addLayout(columns, 1);
-  setCentralWidget(central);
+  m_tabs->addTab(central, tr("&Overview"));
+  m_tabs->addTab(m_workbench, tr("&Merge workbench"));
+  setCentralWidget(m_tabs);
+  connect(m_workbench, &Workbench::errorOccurred, this, [this](const QString& m) { showError(tr("Edit failed"), m); });
+  connect(m_workbench, &Workbench::statusMessage, this, [this](const QString& m) { statusBar()->showMessage(m, 6000); });
 
   m_jobPanel = new JobPanel(m_runner, this);
   auto* dock = new QDockWidget(tr("Jobs"), this);
   dock->setObjectName(QStringLiteral("jobsDock"));
   dock->setWidget(m_jobPanel);
-  m_jobPanel->setMaximumHeight(200);
   dock->setFeatures(QDockWidget::DockWidgetMovable | QDockWidget::DockWidgetFloatable);
   addDockWidget(Qt::BottomDockWidgetArea, dock);
 
@@ -156,7 +163,15 @@ void MainWindow::buildMenus() {
   file->addAction(m_demoAction);
   file->addSeparator();
   file->addAction(m_quitAction);
+  QMenu* edit = menuBar()->addMenu(tr("&Edit"));
+  QMenu* curate = menuBar()->addMenu(tr("&Curate"));
+  for (QAction* a : m_workbench->actionList()) {
+    const QString id = a->objectName();
+    if (id == QLatin1String("undo") || id == QLatin1String("redo") || id == QLatin1String("find")) edit->addAction(a);
+    else if (id != QLatin1String("help")) curate->addAction(a);
+  }
   QMenu* help = menuBar()->addMenu(tr("&Help"));
+  help->addAction(m_workbench->action(QStringLiteral("help")));
   help->addAction(tr("&About ReefSearch"), this, [this] {
     auto* box = new QMessageBox(QMessageBox::Information, tr("About ReefSearch"),
                                 tr("<b>ReefSearch Studio 0.1.0</b><p>Turns unlabelled reef video into a visual "
@@ -210,6 +225,9 @@ bool MainWindow::openProject(const QString& path) {
     return false;
   }
   addRecent(m_projectPath);
+  m_workbench->setProject(m_projectPath);
+  m_clusteringsSeen = m_project->info().clusterings;
+  if (m_workbench->hasClustering()) m_tabs->setCurrentWidget(m_workbench);
   setWindowTitle(tr("%1 — ReefSearch Studio").arg(QFileInfo(m_projectPath).fileName()));
   refresh();
   updateActions();
@@ -294,6 +312,10 @@ void MainWindow::refresh() {
   }
   try {
     ProjectInfo i = m_project->info();
+    if (m_clusteringsSeen >= 0 && i.clusterings != m_clusteringsSeen) {
+      m_clusteringsSeen = i.clusterings;  // a job made a new clustering: curate that one
+      m_workbench->setProject(m_projectPath);
+    }
     m_header->setText(tr("<h2>%1</h2><p>%2 — project version %3</p>")
                           .arg(QFileInfo(m_projectPath).fileName().toHtmlEscaped(), m_projectPath.toHtmlEscaped())
                           .arg(i.schemaVersion));
@@ -331,6 +353,8 @@ void MainWindow::refresh() {
   }
 }
 
+void MainWindow::showWorkbench(bool on) { m_tabs->setCurrentIndex(on ? 1 : 0); }
+
 void MainWindow::updateActions() {
   bool busy = m_runner->isRunning();
   m_importVideoAction->setEnabled(m_project && !busy);
@@ -339,6 +363,7 @@ void MainWindow::updateActions() {
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {
+  m_workbench->closeProject();
   if (m_runner->isRunning()) {
     m_runner->cancel();
     m_runner->wait();

@@ -22,6 +22,7 @@ namespace reef::ui {
 
 class JobRunner;
 class JobPanel;
+class Workbench;
 
 class MainWindow : public QMainWindow {
   Q_OBJECT
@@ -44,6 +45,9 @@ class MainWindow : public QMainWindow {
   JobRunner* jobRunner() const { return m_runner; }
   JobPanel* jobPanel() const { return m_jobPanel; }
   QStandardItemModel* summaryModel() const { return m_summary; }
+  Workbench* workbench() const { return m_workbench; }
+  // Shows the merge workbench tab (true) or the overview (false).
+  void showWorkbench(bool on);
   QStandardItemModel* sourcesModel() const { return m_sources; }
   // Re-reads the project's counts and sources.
   void refresh();
@@ -73,6 +77,9 @@ class MainWindow : public QMainWindow {
   QStandardItemModel* m_summary;
   QStandardItemModel* m_sources;
   QLabel* m_header;
+  Workbench* m_workbench;
+  class QTabWidget* m_tabs;
+  std::int64_t m_clusteringsSeen = -1;
   QTableView* m_summaryView;
   QTableView* m_sourcesView;
   QMenu* m_recentMenu = nullptr;

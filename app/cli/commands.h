@@ -10,5 +10,6 @@ int cmdSynth(int argc, char** argv);
 int cmdDemo(int argc, char** argv);
 int cmdTrack(int argc, char** argv);
 int cmdLinkage(int argc, char** argv);
+int cmdCluster(int argc, char** argv);
 
 }  // namespace reef::cli

@@ -23,6 +23,8 @@ const Command kCommands[] = {
     {"synth", reef::cli::cmdSynth, "write a synthetic reef video with ground truth"},
     {"demo", reef::cli::cmdDemo, "build the demo project (synthetic reef through every stage)"},
     {"track", reef::cli::cmdTrack, "extract ORB-tracked patch sequences from videos or image folders"},
+    {"linkage", reef::cli::cmdLinkage, "Ward linkage of an .npy matrix (scipy format out)"},
+    {"cluster", reef::cli::cmdCluster, "Ward over-clustering of a project's sequence embeddings"},
 
 };
 

@@ -1,0 +1,95 @@
+// linkage and cluster: Ward agglomerative clustering.
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+#include "app/cli/args.h"
+#include "app/cli/commands.h"
+#include "app/cli/progress.h"
+#include "core/cluster/ward.h"
+#include "core/project/cluster_service.h"
+#include "core/project/project.h"
+#include "core/util/error.h"
+#include "core/util/npy.h"
+
+namespace reef::cli {
+
+int cmdLinkage(int argc, char** argv) {
+  Args args("linkage", "INPUT.npy --out Z.npy [--threads T] [--json]",
+            "Exact Ward linkage of the rows of a float32 or float64 N x D matrix, by the\n"
+            "nearest-neighbour-chain family of algorithms in O(N*D) memory. Writes the (N-1) x 4\n"
+            "float64 linkage in scipy.cluster.hierarchy format (a, b, height, size).");
+  args.positionals("INPUT.npy", 1, 1, "the observations, one per row");
+  args.option("out", "Z.npy", "output linkage file");
+  args.option("threads", "T", "threads (0 = all cores)", "0");
+  args.option("json", "", "print timing and sizes as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  if (!args.has("out")) throw UsageError("--out Z.npy is required");
+  NpyArray x = readNpy(args.positional()[0]);
+  REEF_CHECK(x.shape.size() == 2, args.positional()[0], ": expected an N x D matrix, got ", x.shape.size(), " dimensions");
+  REEF_CHECK(x.dtype == "<f4" || x.dtype == "<f8", args.positional()[0], ": expected float32 or float64, got ", x.dtype);
+  const std::int64_t n = x.shape[0], d = x.shape[1];
+  std::vector<float> rows(x.data.begin(), x.data.end());
+  WardOptions o;
+  o.numThreads = static_cast<int>(args.getInt("threads"));
+  WardStats stats;
+  auto t0 = std::chrono::steady_clock::now();
+  WardLinkage z;
+  {
+    TerminalProgress progress(args.has("json"));
+    z = wardLinkage(rows.data(), n, d, o, progress, &stats);
+  }
+  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  writeNpyF64(args.get("out"), {z.rows(), 4}, z.z.data());
+  if (args.has("json")) {
+    std::cout << Json::object().set("n", n).set("d", d).set("seconds", seconds).set("kernel", stats.kernel)
+                     .set("out", args.get("out")).dump(2) << "\n";
+  } else {
+    std::printf("linkage of %lld x %lld in %.2f s -> %s\n", static_cast<long long>(n), static_cast<long long>(d), seconds,
+                args.get("out").c_str());
+  }
+  return 0;
+}
+
+int cmdCluster(int argc, char** argv) {
+  Args args("cluster", "PROJECT.reef [--clusters K | --height H] [--pca N] [--model NAME] [--json]",
+            "Over-clusters the embedded sequences of a model with Ward linkage and stores the\n"
+            "dendrogram, the cut, the clusters and their members; the result becomes the clustering\n"
+            "the workbench curates (the previous one and its history stay in the project).");
+  args.positionals("PROJECT.reef", 1, 1, "the project");
+  args.option("clusters", "K", "cut into K clusters (default: about one per 20 sequences, at most 1000)");
+  args.option("height", "H", "cut at this Ward height instead");
+  args.option("pca", "N", "reduce to N principal components first (0 = off)", "0");
+  args.option("model", "NAME", "whose embeddings (default: the newest model with embeddings)");
+  args.option("threads", "T", "threads (0 = all cores)", "0");
+  args.option("json", "", "print the result as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  ClusterOptions o;
+  if (args.has("clusters")) o.clusters = static_cast<int>(args.getInt("clusters"));
+  if (args.has("height")) o.height = args.getDouble("height");
+  o.pca = static_cast<int>(args.getInt("pca"));
+  o.model = args.get("model");
+  o.threads = static_cast<int>(args.getInt("threads"));
+  o.check();
+  auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
+  ClusterReport r;
+  {
+    TerminalProgress progress;
+    runRecordedJob(*project, "cluster", o.toJson(), [&] { r = clusterProject(*project, o, progress); });
+  }
+  if (args.has("json")) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("clustered %lld sequences (%lld dimensions, model %s) into %lld clusters in %.1f s\n",
+              static_cast<long long>(r.sequences), static_cast<long long>(r.dimensions), r.model.c_str(),
+              static_cast<long long>(r.clusters), r.seconds);
+  std::printf("  sizes: smallest %lld, median %.1f, largest %lld\n  histogram (size from: count):",
+              static_cast<long long>(r.smallest), r.medianSize, static_cast<long long>(r.largest));
+  for (auto& [lo, c] : r.sizeHistogram) std::printf(" %lld:%lld", static_cast<long long>(lo), static_cast<long long>(c));
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace reef::cli

@@ -1,0 +1,147 @@
+// export, simulate, synth-project: the labels out of a project, the simulated annotator, and
+// synthetic large projects for benchmarks.
+
+#include <cstdio>
+#include <iostream>
+
+#include "app/cli/args.h"
+#include "app/cli/commands.h"
+#include "app/cli/progress.h"
+#include "core/project/export.h"
+#include "core/project/project.h"
+#include "core/project/simulate.h"
+#include "core/project/synth_project.h"
+
+namespace reef::cli {
+
+// (Also to be declared in app/cli/commands.h.)
+int cmdExport(int argc, char** argv);
+int cmdSimulate(int argc, char** argv);
+int cmdSynthProject(int argc, char** argv);
+
+int cmdExport(int argc, char** argv) {
+  Args args("export", "PROJECT.reef --format csv|imagefolder|coco --out PATH [--json]",
+            "Exports the labels of the current clustering: every patch of every sequence whose cluster\n"
+            "has a class (junk clusters skipped).\n"
+            "  csv          one row per patch: sequence_id, patch_id, class, cluster_id, source,\n"
+            "               frame_index, x, y, w, h\n"
+            "  imagefolder  PATH/<class>/<sequence>_<patch>.jpg|png, the stored image bytes as they are;\n"
+            "               PATH must be new or an empty folder\n"
+            "  coco         COCO detection JSON of the labelled boxes on their source frames\n"
+            "Files are written atomically: a failure leaves no half export.");
+  args.positionals("PROJECT.reef", 1, 1, "the project");
+  args.option("format", "F", "csv, imagefolder or coco", "csv");
+  args.option("out", "PATH", "the file (csv, coco) or folder (imagefolder) to write");
+  args.option("json", "", "print the results as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  if (!args.has("out") || args.get("out").empty()) throw UsageError("--out PATH is required");
+  const ExportFormat format = parseExportFormat(args.get("format"));
+  auto project = Project::open(args.positional()[0], OpenMode::ReadOnly);
+  const bool json = args.has("json");
+  TerminalProgress progress(json);  // also routes Ctrl-C to cancel
+  ExportReport r = exportLabels(*project, format, args.get("out"), progress);
+  progress.finish();
+  if (json) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%s: %lld patches of %lld sequences in %lld clusters, %lld classes", r.path.c_str(),
+              static_cast<long long>(r.patches), static_cast<long long>(r.sequences), static_cast<long long>(r.clusters),
+              static_cast<long long>(r.classes));
+  if (format == ExportFormat::Coco) std::printf(", %lld images", static_cast<long long>(r.images));
+  std::printf("\n  %.1f MB in %.2f s\n", static_cast<double>(r.bytes) / 1e6, r.seconds);
+  return 0;
+}
+
+int cmdSimulate(int argc, char** argv) {
+  SimulationOptions d;
+  Args args("simulate", "PROJECT.reef --labels FILE [--target C] [--page N] [--merge-review N] [--keep] [--json]",
+            "Runs a scripted annotator who knows the true class of every sequence (FILE: a CSV\n"
+            "sequence_id,class) through two flows, each on its own copy of the project, and counts\n"
+            "the UI actions until the target share of sequences sits in a cluster of their class:\n"
+            "  paper      one view and one key per cluster (view, class digit, next)\n"
+            "  workbench  merge queue, novel-cluster seeding, pages of suggested classes\n"
+            "The project itself is only read.");
+  args.positionals("PROJECT.reef", 1, 1, "the project (with a current clustering and embeddings)");
+  args.option("labels", "FILE", "ground truth CSV: sequence_id,class");
+  args.option("target", "C", "coverage to reach, in (0, 1]", std::to_string(d.targetCoverage));
+  args.option("page", "N", "tiles per suggestion page", std::to_string(d.pageSize));
+  args.option("merge-review", "N", "merge candidates the person reviews (-1: clusters / 10)", std::to_string(d.mergeReview));
+  args.option("seed-per-class", "N", "clusters per class labelled before trusting suggestions", std::to_string(d.seedPerClass));
+  args.option("work-dir", "DIR", "folder for the two working copies (default: a new one under $TMPDIR)");
+  args.option("keep", "", "keep the two working copies (their paths are printed)");
+  args.option("json", "", "print the results as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  if (!args.has("labels") || args.get("labels").empty()) throw UsageError("--labels FILE is required");
+  SimulationOptions o;
+  o.targetCoverage = args.getDouble("target");
+  o.pageSize = static_cast<int>(args.getInt("page"));
+  o.mergeReview = static_cast<int>(args.getInt("merge-review"));
+  o.seedPerClass = static_cast<int>(args.getInt("seed-per-class"));
+  o.workDir = args.get("work-dir");
+  o.keepCopies = args.has("keep");
+  o.check();
+  const bool json = args.has("json");
+  TerminalProgress progress(json);  // also routes Ctrl-C to cancel
+  SimulationReport r = simulateAnnotator(args.positional()[0], args.get("labels"), o, progress);
+  progress.finish();
+  if (json) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%lld sequences in %lld clusters, %lld classes; target coverage %.2f\n", static_cast<long long>(r.sequences),
+              static_cast<long long>(r.clusters), static_cast<long long>(r.classes), o.targetCoverage);
+  for (const FlowResult* f : {&r.paper, &r.ours}) {
+    std::printf("%-10s %6lld actions (classes %lld, views %lld, keys %lld, clicks %lld), %lld edits, coverage %.3f%s\n",
+                f->flow.c_str(), static_cast<long long>(f->actions), static_cast<long long>(f->classActions),
+                static_cast<long long>(f->viewActions), static_cast<long long>(f->keyActions),
+                static_cast<long long>(f->clickActions), static_cast<long long>(f->edits), f->coverage,
+                f->reached ? "" : " (target not reached)");
+    if (!f->copyPath.empty()) std::printf("           copy: %s\n", f->copyPath.c_str());
+  }
+  std::printf("workbench: %lld merges accepted, %lld rejected, %lld seeded, %lld pages, suggestions %lld/%lld right\n",
+              static_cast<long long>(r.ours.mergesAccepted), static_cast<long long>(r.ours.mergesRejected),
+              static_cast<long long>(r.ours.seeded), static_cast<long long>(r.ours.pages),
+              static_cast<long long>(r.ours.tilesCorrect), static_cast<long long>(r.ours.tilesShown));
+  std::printf("ratio workbench/paper %.3f (goal <= 0.333), %.1f s\n", r.ratio, r.seconds);
+  return 0;
+}
+
+int cmdSynthProject(int argc, char** argv) {
+  SynthProjectOptions d;
+  Args args("synth-project", "PROJECT.reef --sequences N --clusters K [--seed S] [--json]",
+            "Writes a synthetic project for benchmarks: one fake source, N tracked sequences of 2-4\n"
+            "small JPEG patches, a model 'synthetic' with 64-d embeddings, and a current clustering of K\n"
+            "clusters over 6 hidden classes. The true class of every sequence goes to\n"
+            "PROJECT.reef.labels.csv (for reefsearch simulate).");
+  args.positionals("PROJECT.reef", 1, 1, "the new project file");
+  args.option("sequences", "N", "number of sequences", std::to_string(d.sequences));
+  args.option("clusters", "K", "number of clusters", std::to_string(d.clusters));
+  args.option("seed", "S", "random seed (same seed, same project)", std::to_string(d.seed));
+  args.option("classes", "C", "hidden true classes", std::to_string(d.classes));
+  args.option("json", "", "print the results as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  SynthProjectOptions o;
+  o.sequences = args.getInt("sequences");
+  o.clusters = static_cast<int>(args.getInt("clusters"));
+  if (args.getInt("seed") < 0) throw UsageError("--seed must be >= 0");
+  o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
+  o.classes = static_cast<int>(args.getInt("classes"));
+  o.check();
+  const bool json = args.has("json");
+  TerminalProgress progress(json);  // also routes Ctrl-C to cancel
+  SynthProjectReport r = generateProject(args.positional()[0], o, progress);
+  progress.finish();
+  if (json) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%s: %lld sequences, %lld patches (%.1f MB of JPEG, %lld encoded), %lld clusters, %lld classes\n",
+              r.path.c_str(), static_cast<long long>(r.sequences), static_cast<long long>(r.patches),
+              static_cast<double>(r.imageBytes) / 1e6, static_cast<long long>(r.distinctImages),
+              static_cast<long long>(r.clusters), static_cast<long long>(r.classes));
+  std::printf("  ground truth: %s\n  %.1f s\n", r.labelsPath.c_str(), r.seconds);
+  return 0;
+}
+
+}  // namespace reef::cli

@@ -1,0 +1,284 @@
+// describe, embed and weights: descriptors of images, sequence embeddings of a project, and the
+// ResNet18 weight file.
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "app/cli/args.h"
+#include "app/cli/progress.h"
+#include "core/embed/descriptor.h"
+#include "core/embed/fetch.h"
+#include "core/embed/resnet18.h"
+#include "core/embed/sequence_embedding.h"
+#include "core/embed/weights.h"
+#include "core/project/embed_service.h"
+#include "core/project/project.h"
+#include "core/util/error.h"
+#include "core/util/npy.h"
+
+namespace reef::cli {
+
+int cmdDescribe(int argc, char** argv);
+int cmdEmbed(int argc, char** argv);
+int cmdWeights(int argc, char** argv);
+
+namespace {
+
+void declareBackendOptions(Args& args) {
+  BackendOptions d;
+  args.option("backend", "B", "descriptor backend: classic (no download) or resnet18 (ImageNet ResNet18 layer4)",
+              d.backend);
+  args.option("weights", "FILE",
+              "resnet18 weights (.pth state dict or .safetensors); 'random' for random initialisation; default: the "
+              "file 'reefsearch weights fetch' wrote (" + defaultWeightsPath() + ") when present, else random");
+  args.option("threads", "T", "compute threads (0 = all cores)", std::to_string(d.threads));
+  args.option("batch", "N", "images per forward pass", std::to_string(d.batchSize));
+  args.option("mode", "M", "resnet18 execution: script (fastest), channels_last or eager", d.mode);
+  args.option("seed", "S", "random-initialisation seed (resnet18 without weights)", "0");
+}
+
+BackendOptions backendOptionsFrom(const Args& args) {
+  BackendOptions o;
+  o.backend = args.get("backend");
+  o.weights = args.get("weights");
+  o.threads = static_cast<int>(args.getInt("threads"));
+  o.batchSize = static_cast<int>(args.getInt("batch"));
+  o.mode = args.get("mode");
+  o.randomSeed = static_cast<std::uint64_t>(args.getInt("seed"));
+  try {
+    o.check();
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  return o;
+}
+
+// "N" (square) or "WxH"; each a positive multiple of 32.
+cv::Size parseSize(const std::string& s) {
+  int w = 0, h = 0;
+  try {
+    size_t a = 0, b = 0;
+    auto x = s.find('x');
+    if (x == std::string::npos) {
+      w = h = std::stoi(s, &a);
+      if (a != s.size()) throw std::invalid_argument("");
+    } else {
+      w = std::stoi(s.substr(0, x), &a);
+      h = std::stoi(s.substr(x + 1), &b);
+      if (a != x || b != s.size() - x - 1) throw std::invalid_argument("");
+    }
+  } catch (const std::exception&) {
+    throw UsageError("--size expects N or WxH, e.g. 512 or 640x480, got '" + s + "'");
+  }
+  if (w <= 0 || h <= 0 || w % kCellSize || h % kCellSize || w > 8192 || h > 8192)
+    throw UsageError("--size " + s + ": sides must be positive multiples of 32 (one descriptor cell per 32x32 pixels)");
+  return {w, h};
+}
+
+void printWarning(const DescriptorBackend& backend) {
+  if (!backend.warning().empty()) std::fprintf(stderr, "%s\n", backend.warning().c_str());
+}
+
+}  // namespace
+
+int cmdDescribe(int argc, char** argv) {
+  Args args("describe", "IMAGE... --out OUT.npy [--backend resnet18|classic] [--weights FILE] [--size N] [--json]",
+            "Writes the dense descriptors of each image as float32 N x C x H x W in .npy format, one cell\n"
+            "per 32x32 pixels (a 128x128 patch gives 4x4, a 512x512 frame 16x16; resnet18 C = 512,\n"
+            "classic C = 48). Without --size the images are used as they are: they must share one size\n"
+            "whose sides are multiples of 32. Nothing is written when any image fails.");
+  args.positionals("IMAGE...", 1, -1, "image files (anything OpenCV decodes)");
+  args.option("out", "OUT.npy", "output file");
+  args.option("size", "N|WxH", "resize every image to NxN (or WxH) first; multiples of 32");
+  declareBackendOptions(args);
+  args.option("json", "", "print the result as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  if (!args.has("out")) throw UsageError("--out OUT.npy is required");
+  const std::string out = args.get("out");
+  BackendOptions bo = backendOptionsFrom(args);
+  cv::Size size;
+  const bool resize = args.has("size");
+  if (resize) size = parseSize(args.get("size"));
+
+  std::vector<cv::Mat> images;
+  for (const auto& path : args.positional()) {
+    cv::Mat img;
+    try {
+      img = cv::imread(path, cv::IMREAD_COLOR);
+    } catch (const cv::Exception&) {
+      img.release();
+    }
+    REEF_CHECK(!img.empty(), path, ": cannot read or decode the image; nothing was written");
+    if (resize && img.size() != size) {
+      cv::Mat r;
+      cv::resize(img, r, size, 0, 0, (img.cols > size.width) ? cv::INTER_AREA : cv::INTER_LINEAR);
+      img = r;
+    }
+    if (!images.empty() && img.size() != images[0].size())
+      REEF_FAIL(path, ": ", img.cols, "x", img.rows, " differs from ", args.positional()[0], " (", images[0].cols, "x",
+                images[0].rows, "); pass --size to describe images of different sizes");
+    REEF_CHECK(img.cols % kCellSize == 0 && img.rows % kCellSize == 0, path, ": ", img.cols, "x", img.rows,
+               " is not a multiple of 32; pass --size N (e.g. --size ", std::max(32, img.cols / 32 * 32), ")");
+    images.push_back(img);
+  }
+
+  DescriptorBatch all;
+  std::unique_ptr<DescriptorBackend> backend;
+  double seconds = 0;
+  {
+    TerminalProgress progress;
+    backend = createBackend(bo, nullptr);
+    printWarning(*backend);
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::size_t step = static_cast<std::size_t>(bo.batchSize);
+    for (std::size_t b = 0; b < images.size(); b += step) {
+      progress.checkCancelled();
+      std::vector<cv::Mat> chunk(images.begin() + static_cast<std::ptrdiff_t>(b),
+                                 images.begin() + static_cast<std::ptrdiff_t>(std::min(images.size(), b + step)));
+      DescriptorBatch d = backend->describe(chunk);
+      if (all.n == 0) {
+        all.channels = d.channels;
+        all.rows = d.rows;
+        all.cols = d.cols;
+      }
+      all.n += d.n;
+      all.data.insert(all.data.end(), d.data.begin(), d.data.end());
+      progress.report(static_cast<std::int64_t>(b + chunk.size()), static_cast<std::int64_t>(images.size()),
+                      "describing");
+    }
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  writeNpyF32(out, {all.n, all.channels, all.rows, all.cols}, all.data.data());
+  if (args.has("json")) {
+    Json shape = Json::array().push(all.n).push(all.channels).push(all.rows).push(all.cols);
+    std::cout << Json::object()
+                     .set("out", out)
+                     .set("shape", shape)
+                     .set("model", backend->modelName())
+                     .set("params", backend->params())
+                     .set("seconds", seconds)
+                     .dump(2)
+              << "\n";
+  } else {
+    std::printf("%s: %d x %d x %d x %d float32 (%s), %.1f ms per image\n", out.c_str(), all.n, all.channels, all.rows,
+                all.cols, backend->modelName().c_str(), all.n ? 1000.0 * seconds / all.n : 0.0);
+  }
+  return 0;
+}
+
+int cmdEmbed(int argc, char** argv) {
+  EmbedOptions d;
+  Args args("embed", "PROJECT.reef [--backend B] [--weights FILE] [--rule R] [--json]",
+            "Embeds every patch sequence of the project that has no embedding yet for the chosen model\n"
+            "(backend + weights), for clustering. Each sequence becomes one L2-normalised vector made\n"
+            "from its patches' descriptors (--rule). Resumable: Ctrl-C or a failure keeps what was\n"
+            "written (in chunks of 256 sequences); run it again to continue.");
+  args.positionals("PROJECT.reef", 1, 1, "the project");
+  declareBackendOptions(args);
+  args.option("rule", "R",
+              "sequence embedding: mean-K (mean of K patches spread over the sequence), mean-all, random (one random "
+              "patch, the paper's rule), first or middle",
+              d.rule);
+  args.option("size", "N", "patch input size in pixels (patches are resized when they differ)",
+              std::to_string(d.inputSize));
+  args.option("json", "", "print the result as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  EmbedOptions o;
+  o.backend = backendOptionsFrom(args);
+  o.rule = args.get("rule");
+  o.ruleSeed = o.backend.randomSeed;
+  o.inputSize = static_cast<int>(args.getInt("size"));
+  try {
+    o.check();
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
+  EmbedReport r;
+  {
+    TerminalProgress progress;
+    auto backend = createBackend(o.backend, nullptr);
+    printWarning(*backend);
+    runRecordedJob(*project, "embed", o.toJson(), [&] { r = embedSequences(*project, *backend, o, progress); });
+  }
+  if (args.has("json")) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("model %s (id %lld%s): %lld sequences embedded, %lld already had one, %lld total\n",
+              r.modelName.c_str(), static_cast<long long>(r.modelId), r.modelCreated ? ", new" : "",
+              static_cast<long long>(r.embedded), static_cast<long long>(r.skipped),
+              static_cast<long long>(r.sequences));
+  std::printf("  %lld patches described in %.1f s (%.0f patches/s), %lld floats per sequence\n",
+              static_cast<long long>(r.patches), r.seconds, r.seconds > 0 ? r.patches / r.seconds : 0.0,
+              static_cast<long long>(r.dim));
+  return 0;
+}
+
+int cmdWeights(int argc, char** argv) {
+  Args args("weights", "fetch [--url U] [--out FILE] [--sha256 HEX] | check FILE [--json]",
+            "fetch: downloads the official torchvision resnet18 ImageNet weights (with curl or wget; file://\n"
+            "       URLs are copied) and keeps them only when the SHA-256 matches the prefix in the file name\n"
+            "       (torchvision's own check; or --sha256 in full) and the file is a valid resnet18 state dict.\n"
+            "check: reads a weight file and checks it as resnet18 (names, shapes, finite values).");
+  args.positionals("fetch | check FILE", 1, 2, "the action");
+  args.option("url", "U", "where to download from", kResNet18ImageNetUrl);
+  args.option("out", "FILE", "where to write (default: " + defaultWeightsPath() + " for the official file)");
+  args.option("sha256", "HEX", "the expected full SHA-256 (required when the URL's file name has no -<hex> part)");
+  args.option("force", "", "download again even when a verified file is present");
+  args.option("json", "", "print the result as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  const auto& pos = args.positional();
+  const bool json = args.has("json");
+  if (pos[0] == "fetch") {
+    if (pos.size() != 1) throw UsageError("fetch takes no file argument (use --out)");
+    FetchOptions o;
+    o.url = args.get("url");
+    o.out = args.get("out");
+    o.sha256 = args.get("sha256");
+    o.force = args.has("force");
+    FetchReport r;
+    {
+      TerminalProgress progress;
+      r = fetchWeights(o, progress);
+    }
+    if (json) {
+      std::cout << r.toJson().dump(2) << "\n";
+    } else {
+      std::printf("%s: %s (%lld bytes, sha256 %s)\n  verified: %s\n", r.path.c_str(),
+                  r.alreadyPresent ? "already present" : "downloaded", static_cast<long long>(r.bytes),
+                  r.sha256.c_str(), r.verified.c_str());
+    }
+    return 0;
+  }
+  if (pos[0] == "check") {
+    if (pos.size() != 2) throw UsageError("check needs the weight FILE");
+    WeightFile f = readWeightFile(pos[1]);
+    checkResNet18Weights(f.tensors, pos[1]);
+    const std::string sha = resnet18WeightsSha256(f.tensors);
+    if (json) {
+      std::cout << Json::object()
+                       .set("path", f.path)
+                       .set("format", f.format)
+                       .set("tensors", static_cast<std::int64_t>(f.tensors.size()))
+                       .set("file_sha256", f.sha256)
+                       .set("weights_sha256", sha)
+                       .set("official_imagenet", f.sha256.rfind(kResNet18ImageNetSha256Prefix, 0) == 0)
+                       .dump(2)
+                << "\n";
+    } else {
+      std::printf("%s: a valid resnet18 state dict (%s, %zu tensors)\n  file sha256    %s\n  weights sha256 %s\n",
+                  f.path.c_str(), f.format.c_str(), f.tensors.size(), f.sha256.c_str(), sha.c_str());
+    }
+    return 0;
+  }
+  throw UsageError("unknown action '" + pos[0] + "' (use fetch or check)");
+}
+
+}  // namespace reef::cli

@@ -1,0 +1,331 @@
+#include "core/project/cluster_service.h"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <unordered_map>
+
+#include "core/cluster/ward.h"
+#include "core/project/curation.h"
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/util/error.h"
+#include "core/util/job.h"
+
+namespace reef {
+
+namespace {
+
+struct Embedded {
+  std::vector<std::int64_t> sequences;
+  std::vector<float> rows;  // n x d row-major
+  std::int64_t d = 0;
+};
+
+// Reads the embeddings of `modelId` for the given sequences (all of the model when empty).
+Embedded loadEmbeddings(Database& db, std::int64_t modelId, const std::vector<std::int64_t>& only) {
+  Embedded e;
+  auto take = [&](Statement& q) {
+    std::int64_t rows = q.int64(1), cols = q.int64(2);
+    auto blob = q.blob(3);
+    std::int64_t d = rows * cols;
+    REEF_CHECK(d > 0 && static_cast<std::int64_t>(blob.size()) == d * 4, db.path(), ": embedding of sequence ",
+               q.int64(0), " is damaged (", blob.size(), " bytes for ", rows, "x", cols, ")");
+    if (e.d == 0) e.d = d;
+    REEF_CHECK(d == e.d, db.path(), ": embeddings of one model disagree in size (", d, " and ", e.d, ")");
+    size_t at = e.rows.size();
+    e.rows.resize(at + static_cast<size_t>(d));
+    std::memcpy(e.rows.data() + at, blob.data(), blob.size());
+    for (std::int64_t j = 0; j < d; ++j)
+      REEF_CHECK(std::isfinite(e.rows[at + static_cast<size_t>(j)]), db.path(), ": the embedding of sequence ",
+                 q.int64(0), " holds a NaN or infinite value");
+    e.sequences.push_back(q.int64(0));
+  };
+  if (only.empty()) {
+    auto& q = db.prepare("SELECT sequence_id, rows, cols, data FROM embeddings WHERE model_id = ? ORDER BY sequence_id");
+    q.bind(1, modelId);
+    while (q.step()) take(q);
+    q.reset();
+  } else {
+    auto& q = db.prepare("SELECT sequence_id, rows, cols, data FROM embeddings WHERE model_id = ? AND sequence_id = ?");
+    for (auto s : only) {
+      q.bind(1, modelId).bind(2, s);
+      if (q.step()) take(q);
+      q.reset();
+    }
+  }
+  return e;
+}
+
+// Flat clusters from a linkage: the partition after the first n - k merges (cutToK) or after every
+// merge below a height (cutAtHeight); labels 0..K-1 in order of first appearance.
+std::vector<int> labelsAfter(const WardLinkage& z, std::int64_t merges) {
+  const std::int64_t n = z.n;
+  std::vector<std::int64_t> parent(static_cast<size_t>(2 * n));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](std::int64_t x) {
+    while (parent[size_t(x)] != x) x = parent[size_t(x)] = parent[size_t(parent[size_t(x)])];
+    return x;
+  };
+  for (std::int64_t i = 0; i < merges; ++i) {
+    parent[size_t(find(static_cast<std::int64_t>(z.a(i))))] = n + i;
+    parent[size_t(find(static_cast<std::int64_t>(z.b(i))))] = n + i;
+  }
+  std::unordered_map<std::int64_t, int> label;
+  std::vector<int> out(static_cast<size_t>(n));
+  for (std::int64_t i = 0; i < n; ++i) {
+    auto r = find(i);
+    auto it = label.find(r);
+    if (it == label.end()) it = label.emplace(r, static_cast<int>(label.size())).first;
+    out[size_t(i)] = it->second;
+  }
+  return out;
+}
+std::vector<int> cutToK(const WardLinkage& z, int k) {
+  REEF_CHECK(k >= 1 && k <= z.n, "cannot cut ", z.n, " sequences into ", k, " clusters");
+  return labelsAfter(z, z.n - k);
+}
+std::vector<int> cutAtHeight(const WardLinkage& z, double h) {
+  std::int64_t m = 0;
+  while (m < z.rows() && z.height(m) <= h) ++m;
+  return labelsAfter(z, m);
+}
+
+std::int64_t bucketOf(std::int64_t size) {
+  if (size <= 2) return size;
+  std::int64_t lo = 3;
+  for (std::int64_t hi : {5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000}) {
+    if (size <= hi) return lo;
+    lo = hi + 1;
+  }
+  return lo;
+}
+
+// Rows projected onto their first `k` principal components (Eigen, covariance eigen-decomposition).
+std::vector<float> pcaProject(const std::vector<float>& rows, std::int64_t n, std::int64_t d, int k) {
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(rows.data(), n, d);
+  Mat centred = X.cast<double>();
+  Eigen::RowVectorXd mean = centred.colwise().mean();
+  centred.rowwise() -= mean;
+  Eigen::MatrixXd cov = (centred.transpose() * centred) / std::max<double>(1.0, static_cast<double>(n - 1));
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov);
+  REEF_CHECK(eig.info() == Eigen::Success, "PCA failed to converge");
+  // Largest eigenvalues are last.
+  Eigen::MatrixXd basis = eig.eigenvectors().rightCols(k).rowwise().reverse();
+  Mat projected = centred * basis;
+  std::vector<float> out(static_cast<size_t>(n * k));
+  for (std::int64_t i = 0; i < n; ++i)
+    for (int j = 0; j < k; ++j) out[static_cast<size_t>(i * k + j)] = static_cast<float>(projected(i, j));
+  return out;
+}
+
+}  // namespace
+
+void ClusterOptions::check() const {
+  REEF_CHECK(clusters >= 0, "--clusters must be positive");
+  REEF_CHECK(height >= 0 && std::isfinite(height), "--height must be a positive number");
+  REEF_CHECK(!(clusters > 0 && height > 0), "give either --clusters or --height, not both");
+  REEF_CHECK(pca >= 0 && pca <= 4096, "--pca must be between 0 (off) and 4096");
+  REEF_CHECK(threads >= 0 && threads <= 256, "threads must be between 0 and 256");
+}
+
+Json ClusterOptions::toJson() const {
+  return Json::object().set("model", model).set("clusters", clusters).set("height", height).set("pca", pca)
+      .set("method", "ward");
+}
+
+int defaultClusterCount(std::int64_t n) {
+  // Over-clustering: about one cluster per 20 sequences, at least 2, at most 1000 (what a person
+  // can review in a session), never more than n.
+  std::int64_t k = std::max<std::int64_t>(2, std::min<std::int64_t>(1000, (n + 19) / 20));
+  return static_cast<int>(std::min<std::int64_t>(k, n));
+}
+
+Json ClusterReport::toJson() const {
+  Json hist = Json::object();
+  for (auto& [lo, c] : sizeHistogram) hist.set(std::to_string(lo), c);
+  return Json::object()
+      .set("clustering_id", clusteringId)
+      .set("model", model)
+      .set("model_id", modelId)
+      .set("sequences", sequences)
+      .set("dimensions", dimensions)
+      .set("clusters", clusters)
+      .set("largest", largest)
+      .set("smallest", smallest)
+      .set("median_size", medianSize)
+      .set("size_histogram", hist)
+      .set("seconds", seconds)
+      .set("seconds_linkage", secondsLinkage);
+}
+
+ClusterReport clusterProject(Project& project, const ClusterOptions& options, JobContext& ctx) {
+  options.check();
+  auto start = std::chrono::steady_clock::now();
+  Database& db = project.db();
+  ClusterReport report;
+  if (options.model.empty()) {
+    report.modelId = db.queryInt("SELECT model_id FROM embeddings GROUP BY model_id ORDER BY max(rowid) DESC LIMIT 1");
+    REEF_CHECK(report.modelId != 0, project.path(), ": no sequence has an embedding yet (run reefsearch embed first)");
+  } else {
+    auto& q = db.prepare("SELECT id FROM models WHERE name = ?");
+    q.bind(1, options.model);
+    REEF_CHECK(q.step(), project.path(), ": no model named '", options.model, "'");
+    report.modelId = q.int64(0);
+    q.reset();
+  }
+  {
+    auto& q = db.prepare("SELECT name FROM models WHERE id = ?");
+    q.bind(1, report.modelId);
+    if (q.step()) report.model = q.text(0);
+    q.reset();
+  }
+  ctx.report(0, 0, "loading embeddings");
+  Embedded e = loadEmbeddings(db, report.modelId, {});
+  const std::int64_t n = static_cast<std::int64_t>(e.sequences.size());
+  REEF_CHECK(n >= 2, project.path(), ": clustering needs at least two embedded sequences (model '", report.model,
+             "' has ", n, ")");
+  std::int64_t d = e.d;
+  if (options.pca > 0 && options.pca < d) {
+    ctx.report(0, 0, "PCA");
+    e.rows = pcaProject(e.rows, n, d, options.pca);
+    d = options.pca;
+  }
+  report.sequences = n;
+  report.dimensions = d;
+  int k = options.clusters > 0 ? options.clusters : defaultClusterCount(n);
+  REEF_CHECK(options.height > 0 || k <= n, "cannot cut ", n, " sequences into ", k, " clusters");
+
+  WardOptions wo;
+  wo.numThreads = options.threads;
+  auto t0 = std::chrono::steady_clock::now();
+  WardLinkage z = wardLinkage(e.rows.data(), n, d, wo, ctx);
+  report.secondsLinkage = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ctx.checkCancelled();
+  std::vector<int> labels = options.height > 0 ? cutAtHeight(z, options.height) : cutToK(z, k);
+
+  Json params = options.toJson().set("cut_clusters", options.height > 0 ? 0 : k).set("dimensions", d)
+                    .set("sequences", n).set("model_id", report.modelId);
+  report.clusteringId = saveClustering(project, report.modelId, params, e.sequences, labels, z.z);
+
+  std::vector<std::int64_t> sizes;
+  {
+    std::vector<std::int64_t> count(static_cast<size_t>(*std::max_element(labels.begin(), labels.end()) + 1), 0);
+    for (int l : labels) ++count[static_cast<size_t>(l)];
+    for (auto c : count)
+      if (c > 0) sizes.push_back(c);
+  }
+  std::sort(sizes.begin(), sizes.end());
+  report.clusters = static_cast<std::int64_t>(sizes.size());
+  report.smallest = sizes.front();
+  report.largest = sizes.back();
+  report.medianSize = sizes.size() % 2 ? static_cast<double>(sizes[sizes.size() / 2])
+                                       : 0.5 * static_cast<double>(sizes[sizes.size() / 2 - 1] + sizes[sizes.size() / 2]);
+  for (auto s : sizes) ++report.sizeHistogram[bucketOf(s)];
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return report;
+}
+
+std::vector<std::vector<std::int64_t>> proposeSplit(Project& project, Curation& curation, std::int64_t cluster, int k) {
+  REEF_CHECK(k >= 2, "a split needs at least two parts");
+  std::vector<std::int64_t> members = curation.members(cluster);
+  REEF_CHECK(static_cast<std::int64_t>(members.size()) >= k, "cluster ", cluster, " has ", members.size(),
+             " sequences: too few to split into ", k);
+  Database& db = project.db();
+  auto& q = db.prepare("SELECT coalesce(model_id, 0) FROM clusterings WHERE id = ?");
+  q.bind(1, curation.clusteringId());
+  std::int64_t model = q.step() ? q.int64(0) : 0;
+  q.reset();
+  REEF_CHECK(model != 0, "this clustering has no model, so its members cannot be re-clustered");
+  Embedded e = loadEmbeddings(db, model, members);
+  REEF_CHECK(e.sequences.size() == members.size(), "only ", e.sequences.size(), " of the ", members.size(),
+             " sequences of cluster ", cluster, " have embeddings; embed them first");
+  SilentJobContext silent;
+  WardLinkage z = wardLinkage(e.rows.data(), static_cast<std::int64_t>(e.sequences.size()), e.d, WardOptions{}, silent);
+  std::vector<int> labels = cutToK(z, k);
+  std::vector<std::vector<std::int64_t>> groups(static_cast<size_t>(k));
+  for (size_t i = 0; i < labels.size(); ++i) groups[static_cast<size_t>(labels[i])].push_back(e.sequences[i]);
+  groups.erase(std::remove_if(groups.begin(), groups.end(), [](const auto& g) { return g.empty(); }), groups.end());
+  std::stable_sort(groups.begin(), groups.end(), [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  return groups;
+}
+
+namespace {
+std::int64_t modelOf(Project& project, Curation& curation) {
+  auto& q = project.db().prepare("SELECT coalesce(model_id, 0) FROM clusterings WHERE id = ?");
+  q.bind(1, curation.clusteringId());
+  std::int64_t model = q.step() ? q.int64(0) : 0;
+  q.reset();
+  return model;
+}
+
+void normaliseRows(std::vector<float>& rows, std::int64_t d) {
+  const std::int64_t n = d ? static_cast<std::int64_t>(rows.size()) / d : 0;
+  for (std::int64_t i = 0; i < n; ++i) {
+    double s = 0;
+    for (std::int64_t j = 0; j < d; ++j) s += double(rows[size_t(i * d + j)]) * rows[size_t(i * d + j)];
+    float inv = s > 0 ? static_cast<float>(1.0 / std::sqrt(s)) : 0.f;
+    for (std::int64_t j = 0; j < d; ++j) rows[size_t(i * d + j)] *= inv;
+  }
+}
+}  // namespace
+
+std::vector<std::int64_t> orderByAtypicality(Project& project, Curation& curation,
+                                             const std::vector<std::int64_t>& sequences) {
+  std::int64_t model = modelOf(project, curation);
+  if (!model || sequences.empty()) return sequences;
+  Embedded e = loadEmbeddings(project.db(), model, sequences);
+  if (e.sequences.empty()) return sequences;
+  normaliseRows(e.rows, e.d);
+  const std::int64_t n = static_cast<std::int64_t>(e.sequences.size());
+  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(e.rows.data(), n, e.d);
+  Eigen::RowVectorXf mean = X.colwise().mean();
+  float norm = mean.norm();
+  if (norm > 0) mean /= norm;
+  Eigen::VectorXf sim = X * mean.transpose();
+  std::vector<size_t> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return sim(Eigen::Index(a)) < sim(Eigen::Index(b)); });
+  std::vector<std::int64_t> out;
+  out.reserve(sequences.size());
+  std::vector<bool> seen;
+  for (size_t i : order) out.push_back(e.sequences[i]);
+  std::vector<std::int64_t> sortedEmbedded = e.sequences;
+  std::sort(sortedEmbedded.begin(), sortedEmbedded.end());
+  for (auto s : sequences)
+    if (!std::binary_search(sortedEmbedded.begin(), sortedEmbedded.end(), s)) out.push_back(s);
+  return out;
+}
+
+std::map<std::int64_t, double> clusterCohesion(Project& project, Curation& curation) {
+  std::map<std::int64_t, double> out;
+  std::int64_t model = modelOf(project, curation);
+  if (!model) return out;
+  Embedded e = loadEmbeddings(project.db(), model, {});
+  if (e.sequences.empty()) return out;
+  normaliseRows(e.rows, e.d);
+  std::unordered_map<std::int64_t, size_t> rowOf;
+  for (size_t i = 0; i < e.sequences.size(); ++i) rowOf[e.sequences[i]] = i;
+  std::unordered_map<std::int64_t, std::pair<Eigen::VectorXd, std::int64_t>> sums;
+  auto& q = project.db().prepare("SELECT sequence_id, cluster_id FROM cluster_members WHERE clustering_id = ?");
+  q.bind(1, curation.clusteringId());
+  while (q.step()) {
+    auto it = rowOf.find(q.int64(0));
+    if (it == rowOf.end()) continue;
+    auto& acc = sums[q.int64(1)];
+    if (acc.first.size() == 0) acc.first = Eigen::VectorXd::Zero(e.d);
+    acc.first += Eigen::Map<const Eigen::VectorXf>(e.rows.data() + it->second * size_t(e.d), e.d).cast<double>();
+    ++acc.second;
+  }
+  q.reset();
+  // Mean cosine to the mean direction = |sum| / n for unit vectors.
+  for (auto& [cluster, acc] : sums) out[cluster] = acc.first.norm() / static_cast<double>(acc.second);
+  return out;
+}
+
+}  // namespace reef

@@ -1,0 +1,75 @@
+#include "core/project/frames.h"
+
+#include <dirent.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <algorithm>
+#include <vector>
+
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/util/error.h"
+#include "core/util/fileio.h"
+#include "core/video/frame_source.h"
+
+namespace reef {
+
+PatchLocation locatePatch(Project& project, std::int64_t patchId) {
+  auto& q = project.db().prepare(
+      "SELECT p.sequence_id, s.source_id, src.path, src.kind, p.frame_index, p.x, p.y, p.w, p.h "
+      "FROM patches p JOIN sequences s ON s.id = p.sequence_id JOIN sources src ON src.id = s.source_id WHERE p.id = ?");
+  q.bind(1, patchId);
+  REEF_CHECK(q.step(), "no patch ", patchId, " in the project");
+  PatchLocation l;
+  l.patchId = patchId;
+  l.sequenceId = q.int64(0);
+  l.sourceId = q.int64(1);
+  l.sourcePath = q.text(2);
+  l.sourceKind = q.text(3);
+  l.frameIndex = q.int64(4);
+  l.box = cv::Rect(static_cast<int>(q.int64(5)), static_cast<int>(q.int64(6)), static_cast<int>(q.int64(7)),
+                   static_cast<int>(q.int64(8)));
+  q.reset();
+  return l;
+}
+
+cv::Mat readSourceFrame(const std::string& path, const std::string& kind, std::int64_t frameIndex) {
+  REEF_CHECK(pathExists(path), path, ": the source is no longer there (moved or deleted?)");
+  REEF_CHECK(frameIndex >= 0, path, ": bad frame index ", frameIndex);
+  if (kind == "image_folder") {
+    std::vector<std::string> names;
+    DIR* dir = ::opendir(path.c_str());
+    REEF_CHECK(dir, path, ": cannot list the folder");
+    while (dirent* e = ::readdir(dir)) {
+      std::string n = e->d_name;
+      if (isImageFileName(n)) names.push_back(n);
+    }
+    ::closedir(dir);
+    std::sort(names.begin(), names.end(), naturalLess);
+    REEF_CHECK(frameIndex < static_cast<std::int64_t>(names.size()), path, ": has only ", names.size(),
+               " images, no frame ", frameIndex);
+    std::string file = path + "/" + names[static_cast<size_t>(frameIndex)];
+    cv::Mat img = cv::imread(file, cv::IMREAD_COLOR);
+    REEF_CHECK(!img.empty(), file, ": cannot decode the image");
+    return img;
+  }
+  cv::VideoCapture cap(path);
+  REEF_CHECK(cap.isOpened(), path, ": cannot open the video");
+  // Seeking is exact for intra-only codecs (MJPG) and usually for others; read forward from the
+  // seek point when the container reports another position.
+  cap.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(frameIndex));
+  std::int64_t at = static_cast<std::int64_t>(cap.get(cv::CAP_PROP_POS_FRAMES));
+  if (at < 0 || at > frameIndex) {
+    cap.release();
+    cap.open(path);
+    at = 0;
+  }
+  cv::Mat frame;
+  for (; at < frameIndex; ++at) REEF_CHECK(cap.grab(), path, ": the video ends before frame ", frameIndex);
+  REEF_CHECK(cap.read(frame) && !frame.empty(), path, ": cannot decode frame ", frameIndex);
+  return frame;
+}
+
+}  // namespace reef

@@ -1,0 +1,29 @@
+#pragma once
+// Looking up where a patch came from: its source, frame and box, and the frame itself (for the
+// workbench's "show the frame" and for exemplars drawn on frames).
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <string>
+
+namespace reef {
+
+class Project;
+
+struct PatchLocation {
+  std::int64_t patchId = 0, sequenceId = 0, sourceId = 0;
+  std::string sourcePath;
+  std::string sourceKind;  // "video" or "image_folder"
+  std::int64_t frameIndex = 0;
+  cv::Rect box;            // in source frame pixels
+};
+
+// Throws reef::Error when the patch does not exist.
+PatchLocation locatePatch(Project& project, std::int64_t patchId);
+
+// Reads frame `frameIndex` of a source at its original resolution (BGR). Throws reef::Error naming
+// the file when it has gone, cannot be decoded, or has fewer frames.
+cv::Mat readSourceFrame(const std::string& path, const std::string& kind, std::int64_t frameIndex);
+
+}  // namespace reef

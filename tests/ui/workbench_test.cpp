@@ -1,0 +1,281 @@
+// QtTest of the merge workbench: models under QAbstractItemModelTester, edits by keyboard, undo and
+// redo against the database, history after reopening, a failing edit.
+
+#include <QAbstractItemModelTester>
+#include <QApplication>
+#include <QItemSelectionModel>
+#include <QListView>
+#include <QSettings>
+#include <QSignalSpy>
+#include <QSortFilterProxyModel>
+#include <QStandardPaths>
+#include <QTemporaryDir>
+#include <QUndoStack>
+#include <QtTest>
+
+#include "core/project/curation.h"
+#include "core/project/import.h"
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/synth/synth.h"
+#include "core/util/job.h"
+#include "ui/cluster_models.h"
+#include "ui/main_window.h"
+#include "ui/thumbnail_loader.h"
+#include "ui/workbench.h"
+
+using namespace reef;
+using namespace reef::ui;
+
+class WorkbenchTest : public QObject {
+  Q_OBJECT
+
+ private:
+  QTemporaryDir m_dir;
+  QString m_template;
+  int m_counter = 0;
+
+  // A fresh copy of a project with tracked sequences clustered into 8 clusters.
+  QString freshProject() {
+    QString path = m_dir.path() + QStringLiteral("/p%1.reef").arg(++m_counter);
+    QFile::copy(m_template, path);
+    return path;
+  }
+
+  static qint64 count(const QString& path, const std::string& sql) {
+    Database db(path.toStdString(), OpenMode::ReadOnly);
+    return db.queryInt(sql);
+  }
+
+  // Keyboard shortcuts need an active window.
+  static void show(QWidget& w) {
+    w.show();
+    QApplication::setActiveWindow(&w);
+    w.activateWindow();
+    QVERIFY(QTest::qWaitForWindowActive(&w));
+  }
+
+  static void select(Workbench& w, const QVector<int>& proxyRows) {
+    QItemSelection sel;
+    for (int r : proxyRows) {
+      QModelIndex i = w.clusterProxy()->index(r, 0);
+      sel.select(i, i);
+    }
+    w.clusterView()->selectionModel()->setCurrentIndex(w.clusterProxy()->index(proxyRows[0], 0), QItemSelectionModel::NoUpdate);
+    w.clusterView()->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
+  }
+
+ private Q_SLOTS:
+  void initTestCase() {
+    QStandardPaths::setTestModeEnabled(true);
+    QSettings().clear();
+    QVERIFY(m_dir.isValid());
+    SynthOptions o;
+    o.frames = 30;
+    o.width = 320;
+    o.height = 240;
+    SilentJobContext ctx;
+    writeSynthDataset(o, (m_dir.path() + "/synth").toStdString(), ctx);
+    m_template = m_dir.path() + "/template.reef";
+    auto p = Project::create(m_template.toStdString());
+    importSource(*p, (m_dir.path() + "/synth/reef.avi").toStdString(), ImportOptions{}, ctx);
+    std::vector<std::int64_t> seqs;
+    std::vector<int> labels;
+    auto& q = p->db().prepare("SELECT id FROM sequences ORDER BY id");
+    while (q.step()) {
+      seqs.push_back(q.int64(0));
+      labels.push_back(static_cast<int>(seqs.size() % 8));
+    }
+    q.reset();
+    QVERIFY(seqs.size() >= 16);
+    saveClustering(*p, 0, Json::object(), seqs, labels, {});
+    p->db().exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  }
+
+  void modelsPassTheTesterAndLoad() {
+    Workbench w;
+    QAbstractItemModelTester t1(w.clusterModel(), QAbstractItemModelTester::FailureReportingMode::QtTest);
+    QAbstractItemModelTester t2(w.clusterProxy(), QAbstractItemModelTester::FailureReportingMode::QtTest);
+    QAbstractItemModelTester t3(w.sequenceModel(), QAbstractItemModelTester::FailureReportingMode::QtTest);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    QCOMPARE(w.clusterModel()->rowCount(), 8);
+    select(w, {0});
+    QVERIFY(w.sequenceModel()->rowCount() > 0);
+    QCOMPARE(qint64(w.sequenceModel()->rowCount()),
+             w.clusterProxy()->index(0, 0).data(SizeRole).toLongLong());
+    // Largest first.
+    QVERIFY(w.clusterProxy()->index(0, 0).data(SizeRole).toLongLong() >= w.clusterProxy()->index(7, 0).data(SizeRole).toLongLong());
+    // Edits in these models run the tester on row signals too.
+    select(w, {0, 1});
+    QVERIFY(w.mergeSelected());
+    QCOMPARE(w.clusterModel()->rowCount(), 7);
+    w.undoStack()->undo();
+    QCOMPARE(w.clusterModel()->rowCount(), 8);
+  }
+
+  void keyboardMergeUndoRedoMatchTheDatabase() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    select(w, {0, 1, 2});
+    qint64 target = w.clusterProxy()->index(0, 0).data(IdRole).toLongLong();
+    qint64 merged = 0;
+    for (int r = 0; r < 3; ++r) merged += w.clusterProxy()->index(r, 0).data(SizeRole).toLongLong();
+    w.clusterView()->setFocus();
+    QTest::keyClick(w.clusterView(), Qt::Key_M);
+    QCOMPARE(w.clusterModel()->rowCount(), 6);
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters"), 6);
+    QCOMPARE(count(path, "SELECT count(*) FROM cluster_members WHERE cluster_id = " + std::to_string(target)), merged);
+    QTest::keyClick(w.clusterView(), Qt::Key_Z, Qt::ControlModifier);
+    QCOMPARE(w.clusterModel()->rowCount(), 8);
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters"), 8);
+    QCOMPARE(count(path, "SELECT count(*) FROM journal WHERE undone = 1"), 1);
+    QTest::keyClick(w.clusterView(), Qt::Key_Z, Qt::ControlModifier | Qt::ShiftModifier);
+    QCOMPARE(w.clusterModel()->rowCount(), 6);
+    QCOMPARE(count(path, "SELECT count(*) FROM journal WHERE undone = 0"), 1);
+  }
+
+  void classesAssignReviewAndTheNextLoop() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    QVERIFY(w.createClass("branching coral"));
+    QVERIFY(w.createClass("sand"));
+    QCOMPARE(count(path, "SELECT count(*) FROM classes"), 2);
+    w.clusterView()->setFocus();
+    select(w, {0});
+    qint64 first = w.clusterProxy()->index(0, 0).data(IdRole).toLongLong();
+    QTest::keyClick(w.clusterView(), Qt::Key_2);  // assign "sand"
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters c JOIN classes k ON k.id = c.class_id WHERE k.name = 'sand' AND c.id = " + std::to_string(first)), 1);
+    QTest::keyClick(w.clusterView(), Qt::Key_Return);  // reviewed, go to the next
+    QCOMPARE(count(path, "SELECT reviewed FROM clusters WHERE id = " + std::to_string(first)), 1);
+    QVERIFY(w.selectedClusters().size() == 1 && w.selectedClusters()[0] != first);
+    QTest::keyClick(w.clusterView(), Qt::Key_1);
+    QTest::keyClick(w.clusterView(), Qt::Key_Return);
+    QCOMPARE(w.progress().reviewed, 2);
+    QVERIFY(w.progress().covered > 0);
+    QCOMPARE(w.progress().classes, 2);
+    // 0 clears; undo restores.
+    select(w, {0});
+    qint64 id = w.selectedClusters()[0];
+    qint64 before = count(path, "SELECT coalesce(class_id, 0) FROM clusters WHERE id = " + std::to_string(id));
+    QTest::keyClick(w.clusterView(), Qt::Key_0);
+    QCOMPARE(count(path, "SELECT coalesce(class_id, 0) FROM clusters WHERE id = " + std::to_string(id)), 0);
+    w.undoStack()->undo();
+    QCOMPARE(count(path, "SELECT coalesce(class_id, 0) FROM clusters WHERE id = " + std::to_string(id)), before);
+    // A key without a class refuses politely.
+    QVERIFY(!w.assignSelected(7));
+    QVERIFY(w.lastError().contains("no class 8"));
+  }
+
+  void moveSequencesToANewClusterAndJunk() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    select(w, {0});
+    QVERIFY(w.sequenceModel()->rowCount() >= 2);
+    QItemSelection sel;
+    sel.select(w.sequenceModel()->index(0), w.sequenceModel()->index(1));
+    w.sequenceView()->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
+    QVector<qint64> moved = w.selectedSequences();
+    QCOMPARE(moved.size(), 2);
+    w.sequenceView()->setFocus();
+    QTest::keyClick(w.sequenceView(), Qt::Key_N);
+    QCOMPARE(w.clusterModel()->rowCount(), 9);
+    qint64 newCluster = count(path, "SELECT cluster_id FROM cluster_members WHERE sequence_id = " + std::to_string(moved[0]));
+    QCOMPARE(count(path, "SELECT count(*) FROM cluster_members WHERE cluster_id = " + std::to_string(newCluster)), 2);
+    // Drop onto a tile: the same service through the model's drop signal.
+    int other = w.clusterModel()->rowOf(newCluster) == 0 ? 1 : 0;
+    qint64 target = w.clusterModel()->idAt(other);
+    QVERIFY(w.moveSequences(moved, target));
+    QCOMPARE(w.clusterModel()->rowCount(), 8);  // the emptied new cluster disappears
+    QCOMPARE(count(path, "SELECT cluster_id FROM cluster_members WHERE sequence_id = " + std::to_string(moved[1])), target);
+    select(w, {0, 1});
+    w.clusterView()->setFocus();
+    QTest::keyClick(w.clusterView(), Qt::Key_J);
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE junk = 1"), 2);
+  }
+
+  void historySurvivesReopening() {
+    QString path = freshProject();
+    {
+      Workbench w;
+      QVERIFY(w.setProject(path));
+      select(w, {0, 1});
+      QVERIFY(w.mergeSelected());
+      QVERIFY(w.createClass("rubble"));
+      QCOMPARE(w.undoStack()->count(), 2);
+    }
+    Workbench w;
+    QVERIFY(w.setProject(path));
+    QCOMPARE(w.undoStack()->count(), 2);
+    QCOMPARE(w.undoStack()->index(), 2);
+    QVERIFY(w.undoStack()->canUndo());
+    w.undoStack()->undo();
+    w.undoStack()->undo();
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters"), 8);
+    QCOMPARE(count(path, "SELECT count(*) FROM classes"), 0);
+    QCOMPARE(w.clusterModel()->rowCount(), 8);
+  }
+
+  void aFailingEditLeavesModelAndDatabaseConsistent() {
+    QString path = freshProject();
+    Workbench w;
+    QVERIFY(w.setProject(path));
+    QSignalSpy errors(&w, &Workbench::errorOccurred);
+    // Another process holds the write lock: the edit fails after the busy timeout.
+    Database other(path.toStdString(), OpenMode::ReadWrite, 100);
+    other.exec("BEGIN IMMEDIATE");
+    select(w, {0, 1});
+    w.mergeSelected();
+    QCOMPARE(errors.count(), 1);
+    QVERIFY(w.lastError().contains("locked"));
+    QCOMPARE(w.undoStack()->count(), 0);
+    QCOMPARE(w.clusterModel()->rowCount(), 8);
+    other.exec("ROLLBACK");
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters"), 8);
+    QCOMPARE(count(path, "SELECT count(*) FROM journal"), 0);
+    // And the next edit works.
+    select(w, {0, 1});
+    QVERIFY(w.mergeSelected());
+    QCOMPARE(w.clusterModel()->rowCount(), 7);
+  }
+
+  void thumbnailsLoadOffTheGuiThread() {
+    QString path = freshProject();
+    ThumbnailLoader loader;
+    loader.setProject(path);
+    qint64 patch = count(path, "SELECT min(id) FROM patches");
+    QSignalSpy loaded(&loader, &ThumbnailLoader::loaded);
+    QVERIFY(loader.patch(patch).isNull());  // first ask: queued
+    QVERIFY(loaded.wait(5000));
+    QImage img = loader.patch(patch);
+    QCOMPARE(img.size(), QSize(128, 128));
+    QVERIFY(loader.cachedBytes() >= 128 * 128 * 4);
+  }
+
+  void workbenchInTheWindowScreenshot() {
+    QString path = freshProject();
+    MainWindow win;
+    win.resize(1280, 800);
+    win.show();
+    QVERIFY(win.openProject(path));
+    QVERIFY(win.workbench()->hasClustering());
+    win.workbench()->createClass("branching coral");
+    select(*win.workbench(), {0});
+    win.workbench()->assignSelected(0);
+    select(*win.workbench(), {1});
+    // Let the thumbnails arrive.
+    QTRY_VERIFY_WITH_TIMEOUT(win.workbench()->thumbnails()->pending() == 0, 10000);
+    QTest::qWait(200);
+    QDir().mkpath(REEF_SCREENSHOT_DIR);
+    QVERIFY(win.grab().save(QString(REEF_SCREENSHOT_DIR) + "/workbench.png"));
+  }
+};
+
+QTEST_MAIN(WorkbenchTest)
+#include "workbench_test.moc"

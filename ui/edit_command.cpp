@@ -1,0 +1,48 @@
+#include "ui/edit_command.h"
+
+#include "ui/workbench.h"
+
+namespace reef::ui {
+
+EditCommand::EditCommand(Workbench* workbench, const QString& text, Edit edit)
+    : m_workbench(workbench), m_edit(std::move(edit)), m_first(true) {
+  setText(text);
+}
+
+EditCommand::EditCommand(Workbench* workbench, const QString& text) : m_workbench(workbench), m_first(false) {
+  setText(text);
+}
+
+void EditCommand::redo() {
+  if (m_workbench->replaying()) return;
+  Curation* c = m_workbench->curation();
+  try {
+    if (m_first) {
+      m_first = false;
+      EditResult r = m_edit(*c);
+      if (r.journalId == 0) {  // nothing changed: not an undo step
+        m_failed = true;
+        setObsolete(true);
+        return;
+      }
+      m_workbench->applyResult(r);
+    } else {
+      m_workbench->applyResult(c->redo());
+    }
+  } catch (const std::exception& e) {
+    m_failed = true;
+    setObsolete(true);
+    m_workbench->reportError(text(), QString::fromUtf8(e.what()));
+  }
+}
+
+void EditCommand::undo() {
+  if (m_workbench->replaying()) return;
+  try {
+    m_workbench->applyResult(m_workbench->curation()->undo());
+  } catch (const std::exception& e) {
+    m_workbench->reportError(QStringLiteral("Undo %1").arg(text()), QString::fromUtf8(e.what()));
+  }
+}
+
+}  // namespace reef::ui

@@ -1,0 +1,174 @@
+#pragma once
+// The merge workbench: every cluster of the current clustering as a tile (overview), the sequences
+// of the selected clusters as filmstrips (detail), the classes with their keys, and the edits
+// (merge, split, move, discard, classes, reviewed, "not the same") as QUndoCommands over the
+// project's Curation service. Keyboard first: every action has a shortcut (see actionList()).
+
+#include <QElapsedTimer>
+#include <QHash>
+#include <QImage>
+#include <QString>
+#include <QVector>
+#include <QWidget>
+
+#include <memory>
+
+class QAction;
+class QLabel;
+class QLineEdit;
+class QComboBox;
+class QListView;
+class QListWidget;
+class QSortFilterProxyModel;
+class QStackedWidget;
+class QTimer;
+class QUndoStack;
+
+namespace reef {
+class Project;
+class Curation;
+class Assistant;
+struct EditResult;
+}  // namespace reef
+
+namespace reef::ui {
+
+class ClusterListModel;
+class SequenceListModel;
+class ThumbnailLoader;
+class SequenceDelegate;
+class ClusterProxyModel;
+
+struct SessionProgress {
+  int clusters = 0, reviewed = 0, classes = 0, junk = 0;
+  qint64 sequences = 0, covered = 0;  // sequences in clusters that have a class
+  qint64 secondsSpent = 0;            // in this project's workbench, all sessions
+};
+
+class Workbench : public QWidget {
+  Q_OBJECT
+ public:
+  explicit Workbench(QWidget* parent = nullptr);
+  ~Workbench() override;
+
+  // Opens the project's current clustering with a read-write connection of its own. Returns false
+  // (and shows why in place of the views) when the project has no clustering or cannot be opened.
+  bool setProject(const QString& path);
+  void closeProject();
+  bool hasClustering() const { return m_curation != nullptr; }
+
+  // --- edits (all through the undo stack; false with lastError() when refused) ---------------
+  bool mergeSelected();
+  // Splits the selected cluster into k by Ward on its members' embeddings, after a preview
+  // (interactive) or at once (preview = false).
+  bool splitSelected(int k, bool preview = true);
+  bool moveSelectedSequencesToNewCluster();
+  bool moveSequences(const QVector<qint64>& sequences, qint64 cluster);
+  // Assigns the selected clusters to the class with this index in the class list (0-based);
+  // -1 clears their class.
+  bool assignSelected(int classIndex);
+  bool toggleReviewedSelected();
+  bool toggleJunkSelected();
+  bool renameSelected(const QString& name);
+  bool markSelectedNotSame();
+  bool createClass(const QString& name, const QString& color = QString());
+  bool renameClass(qint64 classId, const QString& name);
+  bool recolorClass(qint64 classId, const QString& color);
+  bool deleteClass(qint64 classId);
+  // Selects the next cluster (in view order) that is not reviewed; false when none is left.
+  bool selectNextUnreviewed();
+
+  // --- merge-candidate queue ---------------------------------------------------------------
+  // Shows the nearest remaining pair; accept merges it, reject remembers "not this one".
+  bool nextCandidate();
+  bool acceptCandidate();
+  bool rejectCandidate();
+  QPair<qint64, qint64> currentCandidate() const { return m_candidate; }
+
+  // --- state for the window and tests --------------------------------------------------------
+  QUndoStack* undoStack() const { return m_undo; }
+  ClusterListModel* clusterModel() const { return m_clusters; }
+  SequenceListModel* sequenceModel() const { return m_sequences; }
+  QSortFilterProxyModel* clusterProxy() const;
+  QListView* clusterView() const { return m_clusterView; }
+  QListView* sequenceView() const { return m_sequenceView; }
+  ThumbnailLoader* thumbnails() const { return m_thumbs; }
+  Curation* curation() const { return m_curation.get(); }
+  Project* project() const { return m_project.get(); }
+  QString lastError() const { return m_lastError; }
+  SessionProgress progress() const;
+  // Every action with its shortcut, for menus and the help overlay.
+  QList<QAction*> actionList() const { return m_actions; }
+  QAction* action(const QString& id) const { return m_actionById.value(id); }
+  std::vector<std::int64_t> selectedClusters() const;
+  QVector<qint64> selectedSequences() const;
+  void selectClusters(const QVector<qint64>& ids);
+  void showHelp();
+  // Sort order of the overview (index into the sort box: size, id, class, reviewed, cohesion,
+  // similarity to the selected cluster).
+  void setSortMode(int mode);
+  // Opens the source frame of the current sequence with its box drawn.
+  bool showFrameOfSelection();
+  QImage lastFrameShown() const { return m_lastFrameShown; }
+  // The page of class suggestions for unlabelled clusters, least confident first; confirming
+  // assigns them all (one undo step per class, grouped in one macro).
+  void showSuggestions();
+  // Non-interactive form: the current page (up to `pageSize`) as (cluster, suggested class).
+  QVector<QPair<qint64, qint64>> suggestionPage(int pageSize = 24);
+  bool confirmSuggestions(const QVector<QPair<qint64, qint64>>& page);
+
+  // Used by EditCommand.
+  bool replaying() const { return m_replaying; }
+  void applyResult(const EditResult& result);
+  void reportError(const QString& what, const QString& message);
+  // Rebuilds the undo stack and the models from the project's journal (after a failure, or at open).
+  void resync();
+
+ Q_SIGNALS:
+  void progressChanged(const QString& summary);
+  void errorOccurred(const QString& message);
+  void statusMessage(const QString& message);
+
+ private:
+  void buildActions();
+  void rebuildClassList();
+  void onClusterSelectionChanged();
+  void updateProgress();
+  void push(const QString& text, std::function<EditResult(Curation&)> edit);
+  void saveTimeSpent();
+
+  std::unique_ptr<Project> m_project;
+  std::unique_ptr<Curation> m_curation;
+  std::unique_ptr<Assistant> m_assistant;  // null when the clustering has no embeddings
+  QString m_assistantError;
+  QString m_path;
+  QUndoStack* m_undo;
+  ThumbnailLoader* m_thumbs;
+  ClusterListModel* m_clusters;
+  ClusterProxyModel* m_proxy;
+  SequenceListModel* m_sequences;
+  SequenceDelegate* m_sequenceDelegate;
+  QStackedWidget* m_stack;
+  QLabel* m_placeholder;
+  QListView* m_clusterView;
+  QListView* m_sequenceView;
+  QListWidget* m_classList;
+  QLineEdit* m_search;
+  QComboBox* m_sort;
+  QComboBox* m_filter;
+  QLabel* m_progressLabel;
+  QLabel* m_candidateLabel;
+  QTimer* m_playTimer;
+  int m_playStep = 0;
+  QList<QAction*> m_actions;
+  QHash<QString, QAction*> m_actionById;
+  QString m_lastError;
+  bool m_replaying = false;
+  bool m_resyncQueued = false;
+  QPair<qint64, qint64> m_candidate{0, 0};
+  QElapsedTimer m_session;
+  QImage m_lastFrameShown;
+  qint64 m_secondsBefore = 0;
+};
+
+}  // namespace reef::ui
