@@ -106,7 +106,7 @@ void ClusterListModel::apply(const EditResult& r) {
     int row = rowOf(id);
     if (row < 0) continue;
     m_rows[static_cast<size_t>(row)] = fetch(id);
-    m_reps.insert(id, representatives(id));
+    if (r.membersChanged) m_reps.insert(id, representatives(id));
     QModelIndex i = index(row);
     Q_EMIT dataChanged(i, i);
   }
@@ -240,6 +240,7 @@ void SequenceListModel::reload() {
 }
 
 void SequenceListModel::apply(const EditResult& r) {
+  if (!r.membersChanged) return;  // names, classes, marks: the filmstrips stay as they are
   bool touched = false;
   for (auto id : m_clusters) {
     if (std::find(r.changedClusters.begin(), r.changedClusters.end(), id) != r.changedClusters.end() ||

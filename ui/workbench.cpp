@@ -26,6 +26,8 @@
 #include <QUndoStack>
 #include <QVBoxLayout>
 
+#include <chrono>
+
 #include "core/project/assist.h"
 #include "core/project/cluster_service.h"
 #include "core/project/curation.h"
@@ -267,6 +269,9 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   });
   m_playTimer->start();
   connect(m_undo, &QUndoStack::indexChanged, this, [this] { updateProgress(); });
+  m_checkpointTimer = new QTimer(this);
+  m_checkpointTimer->setInterval(15000);
+  connect(m_checkpointTimer, &QTimer::timeout, this, &Workbench::startCheckpoint);
 
   buildActions();
   m_stack->setCurrentWidget(m_placeholder);
@@ -364,6 +369,11 @@ bool Workbench::setProject(const QString& path) {
     return false;
   }
   m_thumbs->setProject(path);
+  try {
+    m_project->db().exec("PRAGMA wal_autocheckpoint=0");
+  } catch (const std::exception&) {
+  }
+  m_checkpointTimer->start();
   m_secondsBefore = m_project->db().queryInt("SELECT coalesce((SELECT CAST(value AS INTEGER) FROM meta WHERE key = 'curation_seconds'), 0)");
   m_session.start();
   m_sequences->setProject(m_project.get());
@@ -387,7 +397,23 @@ void Workbench::saveTimeSpent() {
   }
 }
 
+void Workbench::startCheckpoint() {
+  if (m_path.isEmpty() || !m_project) return;
+  if (m_checkpoint.valid() && m_checkpoint.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+  std::string path = m_path.toStdString();
+  m_checkpoint = std::async(std::launch::async, [path] {
+    try {
+      Database db(path, OpenMode::ReadWrite, 100);
+      db.exec("PRAGMA wal_checkpoint(PASSIVE)");
+    } catch (const std::exception&) {
+      // Busy or read-only: the next timer tick (or closing the project) checkpoints.
+    }
+  });
+}
+
 void Workbench::closeProject() {
+  if (m_checkpointTimer) m_checkpointTimer->stop();
+  if (m_checkpoint.valid()) m_checkpoint.wait();
   saveTimeSpent();
   m_undo->clear();
   m_clusters->load(nullptr, nullptr);
@@ -419,6 +445,7 @@ void Workbench::resync() {
   }
   m_undo->setClean();
   m_replaying = false;
+  ReadTransaction snapshot(m_project->db());
   m_clusters->load(m_project.get(), m_curation.get());
   try {
     m_assistant = std::make_unique<Assistant>(*m_project, *m_curation);
@@ -488,6 +515,7 @@ void Workbench::selectClusters(const QVector<qint64>& ids) {
 
 void Workbench::onClusterSelectionChanged() {
   if (!m_curation) return;
+  ReadTransaction snapshot(m_project->db());
   m_sequences->showClusters(selectedClusters());
 }
 
@@ -564,7 +592,8 @@ bool Workbench::showFrameOfSelection() {
 }
 
 void Workbench::applyResult(const EditResult& result) {
-  if (m_assistant) m_assistant->update(result);
+  ReadTransaction snapshot(m_project->db());  // every re-read below under one shared lock
+  if (m_assistant && result.membersChanged) m_assistant->update(result);  // classes are read at query time
   m_clusters->apply(result);
   m_sequences->apply(result);
   if (result.classesChanged) rebuildClassList();

@@ -11,6 +11,7 @@
 #include <QVector>
 #include <QWidget>
 
+#include <future>
 #include <memory>
 
 class QAction;
@@ -167,6 +168,11 @@ class Workbench : public QWidget {
   bool m_resyncQueued = false;
   QPair<qint64, qint64> m_candidate{0, 0};
   QElapsedTimer m_session;
+  // WAL checkpoints run on a worker with their own connection, never inside an edit's commit (a
+  // checkpoint of a large WAL with synchronous=FULL can take a second).
+  QTimer* m_checkpointTimer = nullptr;
+  std::future<void> m_checkpoint;
+  void startCheckpoint();
   QImage m_lastFrameShown;
   qint64 m_secondsBefore = 0;
 };

@@ -9,6 +9,7 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "core/cluster/cut.h"
 #include "core/cluster/ward.h"
 #include "core/project/curation.h"
 #include "core/project/project.h"
@@ -59,40 +60,6 @@ Embedded loadEmbeddings(Database& db, std::int64_t modelId, const std::vector<st
     }
   }
   return e;
-}
-
-// Flat clusters from a linkage: the partition after the first n - k merges (cutToK) or after every
-// merge below a height (cutAtHeight); labels 0..K-1 in order of first appearance.
-std::vector<int> labelsAfter(const WardLinkage& z, std::int64_t merges) {
-  const std::int64_t n = z.n;
-  std::vector<std::int64_t> parent(static_cast<size_t>(2 * n));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](std::int64_t x) {
-    while (parent[size_t(x)] != x) x = parent[size_t(x)] = parent[size_t(parent[size_t(x)])];
-    return x;
-  };
-  for (std::int64_t i = 0; i < merges; ++i) {
-    parent[size_t(find(static_cast<std::int64_t>(z.a(i))))] = n + i;
-    parent[size_t(find(static_cast<std::int64_t>(z.b(i))))] = n + i;
-  }
-  std::unordered_map<std::int64_t, int> label;
-  std::vector<int> out(static_cast<size_t>(n));
-  for (std::int64_t i = 0; i < n; ++i) {
-    auto r = find(i);
-    auto it = label.find(r);
-    if (it == label.end()) it = label.emplace(r, static_cast<int>(label.size())).first;
-    out[size_t(i)] = it->second;
-  }
-  return out;
-}
-std::vector<int> cutToK(const WardLinkage& z, int k) {
-  REEF_CHECK(k >= 1 && k <= z.n, "cannot cut ", z.n, " sequences into ", k, " clusters");
-  return labelsAfter(z, z.n - k);
-}
-std::vector<int> cutAtHeight(const WardLinkage& z, double h) {
-  std::int64_t m = 0;
-  while (m < z.rows() && z.height(m) <= h) ++m;
-  return labelsAfter(z, m);
 }
 
 std::int64_t bucketOf(std::int64_t size) {

@@ -217,6 +217,7 @@ std::int64_t Curation::nextClusterId() { return m_project.db().queryInt("SELECT 
 //   add_link / del_link   {a, b, kind}
 
 EditResult Curation::merge(const std::vector<std::int64_t>& clustersIn) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   auto ids = unique(clustersIn);
   REEF_CHECK(ids.size() >= 2, "merge needs at least two clusters");
   for (auto id : ids) requireCluster(id);
@@ -227,10 +228,11 @@ EditResult Curation::merge(const std::vector<std::int64_t>& clustersIn) {
     rec.set("op", "del_cluster");
     ops.push(rec);
   }
-  return commit("merge", "merge " + std::to_string(ids.size()) + " clusters into " + std::to_string(ids[0]), ops);
+  return commit(tx, "merge", "merge " + std::to_string(ids.size()) + " clusters into " + std::to_string(ids[0]), ops);
 }
 
 EditResult Curation::split(std::int64_t cluster, const std::vector<std::vector<std::int64_t>>& groups) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   requireCluster(cluster);
   REEF_CHECK(groups.size() >= 2, "split needs at least two groups");
   std::vector<std::int64_t> all = members(cluster);
@@ -258,10 +260,11 @@ EditResult Curation::split(std::int64_t cluster, const std::vector<std::vector<s
                  .set("label", -1));
     ops.push(Json::object().set("op", "move").set("seqs", idArray(groups[i])).set("from", cluster).set("to", id));
   }
-  return commit("split", "split cluster " + std::to_string(cluster) + " into " + std::to_string(groups.size()), ops);
+  return commit(tx, "split", "split cluster " + std::to_string(cluster) + " into " + std::to_string(groups.size()), ops);
 }
 
 EditResult Curation::moveSequences(const std::vector<std::int64_t>& sequencesIn, std::int64_t toCluster) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   auto seqs = unique(sequencesIn);
   REEF_CHECK(!seqs.empty(), "move: no sequences selected");
   Json ops = Json::array();
@@ -302,7 +305,7 @@ EditResult Curation::moveSequences(const std::vector<std::int64_t>& sequencesIn,
       ops.push(rec);
     }
   }
-  return commit("move", "move " + std::to_string(seqs.size()) + " sequences to cluster " + std::to_string(toCluster), ops);
+  return commit(tx, "move", "move " + std::to_string(seqs.size()) + " sequences to cluster " + std::to_string(toCluster), ops);
 }
 
 namespace {
@@ -313,6 +316,7 @@ Json setOp(const std::string& table, std::int64_t id, const std::string& field, 
 }  // namespace
 
 EditResult Curation::assignClass(const std::vector<std::int64_t>& clustersIn, std::int64_t classId) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   auto ids = unique(clustersIn);
   REEF_CHECK(!ids.empty(), "assign: no clusters selected");
   if (classId) requireClass(classId);
@@ -322,10 +326,11 @@ EditResult Curation::assignClass(const std::vector<std::int64_t>& clustersIn, st
     if (c.classId == classId) continue;
     ops.push(setOp("clusters", id, "class_id", c.classId ? Json(c.classId) : Json(), classId ? Json(classId) : Json()));
   }
-  return commit("assign", "assign " + std::to_string(ids.size()) + " clusters to class " + std::to_string(classId), ops);
+  return commit(tx, "assign", "assign " + std::to_string(ids.size()) + " clusters to class " + std::to_string(classId), ops);
 }
 
 EditResult Curation::setReviewed(const std::vector<std::int64_t>& clustersIn, bool reviewed) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   auto ids = unique(clustersIn);
   REEF_CHECK(!ids.empty(), "no clusters selected");
   Json ops = Json::array();
@@ -333,10 +338,11 @@ EditResult Curation::setReviewed(const std::vector<std::int64_t>& clustersIn, bo
     ClusterRow c = cluster(id);
     if (c.reviewed != reviewed) ops.push(setOp("clusters", id, "reviewed", Json(c.reviewed ? 1 : 0), Json(reviewed ? 1 : 0)));
   }
-  return commit("review", std::string(reviewed ? "mark " : "unmark ") + std::to_string(ids.size()) + " clusters reviewed", ops);
+  return commit(tx, "review", std::string(reviewed ? "mark " : "unmark ") + std::to_string(ids.size()) + " clusters reviewed", ops);
 }
 
 EditResult Curation::setJunk(const std::vector<std::int64_t>& clustersIn, bool junk) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   auto ids = unique(clustersIn);
   REEF_CHECK(!ids.empty(), "no clusters selected");
   Json ops = Json::array();
@@ -344,17 +350,19 @@ EditResult Curation::setJunk(const std::vector<std::int64_t>& clustersIn, bool j
     ClusterRow c = cluster(id);
     if (c.junk != junk) ops.push(setOp("clusters", id, "junk", Json(c.junk ? 1 : 0), Json(junk ? 1 : 0)));
   }
-  return commit("junk", std::string(junk ? "discard " : "restore ") + std::to_string(ids.size()) + " clusters", ops);
+  return commit(tx, "junk", std::string(junk ? "discard " : "restore ") + std::to_string(ids.size()) + " clusters", ops);
 }
 
 EditResult Curation::renameCluster(std::int64_t id, const std::string& name) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   ClusterRow c = cluster(id);
   Json ops = Json::array();
   if (c.name != name) ops.push(setOp("clusters", id, "name", Json(c.name), Json(name)));
-  return commit("rename_cluster", "rename cluster " + std::to_string(id), ops);
+  return commit(tx, "rename_cluster", "rename cluster " + std::to_string(id), ops);
 }
 
 EditResult Curation::createClass(const std::string& name, const std::string& color) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   REEF_CHECK(!name.empty(), "a class needs a name");
   REEF_CHECK(validColor(color), "class colour must be #rrggbb, not '", color, "'");
   auto& q = m_project.db().prepare("SELECT count(*) FROM classes WHERE name = ?");
@@ -365,10 +373,11 @@ EditResult Curation::createClass(const std::string& name, const std::string& col
   REEF_CHECK(!exists, "a class named '", name, "' already exists");
   std::int64_t id = m_project.db().queryInt("SELECT coalesce(max(id), 0) + 1 FROM classes");
   Json ops = Json::array().push(Json::object().set("op", "add_class").set("id", id).set("name", name).set("color", color));
-  return commit("create_class", "create class " + name, ops);
+  return commit(tx, "create_class", "create class " + name, ops);
 }
 
 EditResult Curation::renameClass(std::int64_t classId, const std::string& name) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   requireClass(classId);
   REEF_CHECK(!name.empty(), "a class needs a name");
   std::string old;
@@ -387,10 +396,11 @@ EditResult Curation::renameClass(std::int64_t classId, const std::string& name) 
   }
   Json ops = Json::array();
   if (old != name) ops.push(setOp("classes", classId, "name", Json(old), Json(name)));
-  return commit("rename_class", "rename class " + old + " to " + name, ops);
+  return commit(tx, "rename_class", "rename class " + old + " to " + name, ops);
 }
 
 EditResult Curation::recolorClass(std::int64_t classId, const std::string& color) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   requireClass(classId);
   REEF_CHECK(validColor(color), "class colour must be #rrggbb, not '", color, "'");
   auto& q = m_project.db().prepare("SELECT color FROM classes WHERE id = ?");
@@ -400,10 +410,11 @@ EditResult Curation::recolorClass(std::int64_t classId, const std::string& color
   q.reset();
   Json ops = Json::array();
   if (old != color) ops.push(setOp("classes", classId, "color", Json(old), Json(color)));
-  return commit("recolor_class", "recolour class " + std::to_string(classId), ops);
+  return commit(tx, "recolor_class", "recolour class " + std::to_string(classId), ops);
 }
 
 EditResult Curation::deleteClass(std::int64_t classId) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   requireClass(classId);
   Json ops = Json::array();
   // Clusters of any clustering lose the class; recorded so undo restores them.
@@ -419,10 +430,11 @@ EditResult Curation::deleteClass(std::int64_t classId) {
   ops.push(Json::object().set("op", "del_class").set("id", classId).set("name", c.text(0)).set("color", c.text(1)));
   std::string name = c.text(0);
   c.reset();
-  return commit("delete_class", "delete class " + name, ops);
+  return commit(tx, "delete_class", "delete class " + name, ops);
 }
 
 EditResult Curation::link(std::int64_t a, std::int64_t b, const std::string& kind) {
+  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   REEF_CHECK(kind == "not_same" || kind == "rejected", "link kind must be not_same or rejected");
   REEF_CHECK(a != b, "a cluster cannot be linked to itself");
   requireCluster(a);
@@ -434,7 +446,7 @@ EditResult Curation::link(std::int64_t a, std::int64_t b, const std::string& kin
   bool exists = q.int64(0) > 0;
   q.reset();
   if (!exists) ops.push(Json::object().set("op", "add_link").set("a", std::min(a, b)).set("b", std::max(a, b)).set("kind", kind));
-  return commit(kind == "not_same" ? "not_same" : "reject", kind + " " + std::to_string(a) + " " + std::to_string(b), ops);
+  return commit(tx, kind == "not_same" ? "not_same" : "reject", kind + " " + std::to_string(a) + " " + std::to_string(b), ops);
 }
 
 // --- applying operations ---------------------------------------------------------------------
@@ -454,10 +466,12 @@ void Curation::apply(const Json& op, bool forward, EditResult& result) {
     }
     addUnique(result.changedClusters, from);
     addUnique(result.changedClusters, to);
+    result.membersChanged = true;
     return;
   }
   if (kind == "add_cluster" || kind == "del_cluster") {
     bool add = (kind == "add_cluster") == forward;
+    result.membersChanged = true;
     std::int64_t id = op["id"].asInt();
     if (add) {
       auto& s = db.prepare("INSERT INTO clusters(id, clustering_id, name, class_id, reviewed, junk, label) VALUES (?, ?, ?, ?, ?, ?, ?)");
@@ -545,12 +559,11 @@ void tidy(EditResult& r) {
 }
 }  // namespace
 
-EditResult Curation::commit(const std::string& kind, const std::string& summary, Json ops) {
+EditResult Curation::commit(Transaction& tx, const std::string& kind, const std::string& summary, Json ops) {
   EditResult result;
   result.kind = kind;
-  if (ops.size() == 0) return result;  // nothing to change: no journal entry
+  if (ops.size() == 0) return result;  // nothing to change: no journal entry (tx rolls back)
   Database& db = m_project.db();
-  Transaction tx(db);
   for (const auto& op : ops.items()) apply(op, true, result);
   // The redo path after earlier undos is dropped (kept as an audit trail).
   auto& drop = db.prepare("UPDATE journal SET undone = 2 WHERE clustering_id = ? AND undone = 1");

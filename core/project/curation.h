@@ -18,6 +18,7 @@
 namespace reef {
 
 class Project;
+class Transaction;
 
 struct ClusterRow {
   std::int64_t id = 0;
@@ -51,6 +52,7 @@ struct EditResult {
   std::vector<std::int64_t> addedClusters;    // rows that appeared
   std::vector<std::int64_t> removedClusters;  // rows that disappeared
   bool classesChanged = false;
+  bool membersChanged = false;  // sequences moved between clusters (or clusters appeared/vanished)
 };
 
 class Curation {
@@ -104,7 +106,7 @@ class Curation {
   std::vector<JournalEntry> history();  // oldest first
 
  private:
-  EditResult commit(const std::string& kind, const std::string& summary, Json ops);
+  EditResult commit(Transaction& tx, const std::string& kind, const std::string& summary, Json ops);
   EditResult replay(std::int64_t journalId, bool forward);
   void apply(const Json& op, bool forward, EditResult& result);
   void requireCluster(std::int64_t id);

@@ -157,6 +157,11 @@ Database::Database(const std::string& path, OpenMode mode, int busyTimeoutMs) : 
     }
     // FULL: a merge that returned is on disk even after a power cut.
     exec("PRAGMA synchronous=FULL");
+    // Survey-sized projects (100k sequences, ~1 GB with patch images): a 32 MiB page cache and
+    // memory-mapped reads keep the workbench's small queries off the read() system call.
+    exec("PRAGMA cache_size=-32768");
+    if (!memory) exec("PRAGMA mmap_size=268435456");
+    exec("PRAGMA temp_store=MEMORY");
   } catch (...) {
     sqlite3_close(m_db);
     m_db = nullptr;
@@ -223,6 +228,17 @@ Transaction::~Transaction() {
 void Transaction::commit() {
   m_db.exec("COMMIT");
   m_done = true;
+}
+
+ReadTransaction::ReadTransaction(Database& db) : m_db(db) {
+  if (!db.inTransaction()) {
+    db.exec("BEGIN");
+    m_own = true;
+  }
+}
+
+ReadTransaction::~ReadTransaction() {
+  if (m_own) sqlite3_exec(m_db.handle(), "COMMIT", nullptr, nullptr, nullptr);
 }
 
 }  // namespace reef

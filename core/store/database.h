@@ -114,4 +114,19 @@ class Transaction {
   bool m_done = false;
 };
 
+// RAII read transaction: a deferred BEGIN so that many small reads take SQLite's shared lock once
+// and see one consistent snapshot; ends (COMMIT) on destruction. Does nothing when a transaction
+// is already open on the connection.
+class ReadTransaction {
+ public:
+  explicit ReadTransaction(Database& db);
+  ~ReadTransaction();
+  ReadTransaction(const ReadTransaction&) = delete;
+  ReadTransaction& operator=(const ReadTransaction&) = delete;
+
+ private:
+  Database& m_db;
+  bool m_own = false;
+};
+
 }  // namespace reef
