@@ -1,7 +1,7 @@
 # The two programs: wiring only.
 add_executable(reefsearch
   cli/main.cpp cli/args.cpp cli/progress.cpp
-  cli/cmd_project.cpp cli/cmd_synth.cpp cli/cmd_track.cpp cli/cmd_cluster.cpp)
+  cli/cmd_project.cpp cli/cmd_synth.cpp cli/cmd_track.cpp cli/cmd_cluster.cpp cli/cmd_curate.cpp)
 target_include_directories(reefsearch PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(reefsearch PRIVATE reef_project)
 reef_set_warnings(reefsearch)

@@ -11,5 +11,8 @@ int cmdDemo(int argc, char** argv);
 int cmdTrack(int argc, char** argv);
 int cmdLinkage(int argc, char** argv);
 int cmdCluster(int argc, char** argv);
+int cmdExport(int argc, char** argv);
+int cmdSimulate(int argc, char** argv);
+int cmdSynthProject(int argc, char** argv);
 
 }  // namespace reef::cli

@@ -25,6 +25,9 @@ const Command kCommands[] = {
     {"track", reef::cli::cmdTrack, "extract ORB-tracked patch sequences from videos or image folders"},
     {"linkage", reef::cli::cmdLinkage, "Ward linkage of an .npy matrix (scipy format out)"},
     {"cluster", reef::cli::cmdCluster, "Ward over-clustering of a project's sequence embeddings"},
+    {"export", reef::cli::cmdExport, "export the labels of the current clustering (csv, imagefolder, coco)"},
+    {"simulate", reef::cli::cmdSimulate, "count a simulated annotator's actions: paper flow vs workbench"},
+    {"synth-project", reef::cli::cmdSynthProject, "write a large synthetic project (benchmarks, simulate)"},
 
 };
 
@@ -33,7 +36,7 @@ void usage(FILE* out) {
                "usage: reefsearch COMMAND [ARGS...]\n\n"
                "ReefSearch turns unlabelled reef video into a visual similarity operator for a robot.\n\n"
                "commands:\n");
-  for (const auto& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
+  for (const auto& c : kCommands) std::fprintf(out, "  %-14s %s\n", c.name, c.summary);
   std::fprintf(out, "\nrun 'reefsearch COMMAND --help' for the options of a command.\n"
                     "exit codes: 0 success, 1 failure (reason on stderr), 2 usage error.\n");
 }

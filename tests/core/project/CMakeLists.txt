@@ -1,2 +1,3 @@
 reef_add_gtest(project_test SOURCES project_test.cpp DEPS reef_project)
 reef_add_gtest(curation_test SOURCES curation_test.cpp DEPS reef_project)
+reef_add_gtest(curate_tools_test SOURCES curate_tools_test.cpp DEPS reef_project)
