@@ -8,6 +8,7 @@
 #include <QFileInfo>
 #include <QHBoxLayout>
 #include <QHeaderView>
+#include <QInputDialog>
 #include <QLabel>
 #include <QMenu>
 #include <QMenuBar>
@@ -19,7 +20,9 @@
 #include <QTableView>
 #include <QVBoxLayout>
 
+#include "core/project/cluster_service.h"
 #include "core/project/demo.h"
+#include "core/project/embed_service.h"
 #include "core/project/import.h"
 #include "core/project/project.h"
 #include "core/util/job.h"
@@ -146,6 +149,24 @@ void MainWindow::buildActions() {
     QString dir = QFileDialog::getExistingDirectory(this, tr("Folder for the demo project"));
     if (!dir.isEmpty()) buildDemo(dir, false);
   });
+  m_embedAction = new QAction(tr("&Embed sequences (classic colour and texture)"), this);
+  connect(m_embedAction, &QAction::triggered, this, [this] { embedSequences(QStringLiteral("classic")); });
+  m_embedResnetAction = new QAction(tr("Embed sequences (ResNet18 conv5, weights file)..."), this);
+  connect(m_embedResnetAction, &QAction::triggered, this, [this] {
+    QString w = QFileDialog::getOpenFileName(this, tr("ResNet18 weights (cancel for random initialisation)"), QString(),
+                                             tr("Weights (*.pth *.safetensors)"));
+    embedSequences(QStringLiteral("resnet18"), w.isEmpty() ? QStringLiteral("random") : w);
+  });
+  m_clusterAction = new QAction(tr("&Cluster (Ward)..."), this);
+  m_clusterAction->setShortcut(QKeySequence(tr("Ctrl+K")));
+  connect(m_clusterAction, &QAction::triggered, this, [this] {
+    if (!m_project) return;
+    std::int64_t n = m_project->db().queryInt("SELECT count(DISTINCT sequence_id) FROM embeddings");
+    bool ok = false;
+    int k = QInputDialog::getInt(this, tr("Over-cluster"), tr("Number of clusters (%1 embedded sequences):").arg(n),
+                                 defaultClusterCount(std::max<std::int64_t>(n, 2)), 2, 100000, 1, &ok);
+    if (ok) clusterSequences(k);
+  });
   m_quitAction = new QAction(tr("&Quit"), this);
   m_quitAction->setShortcut(QKeySequence::Quit);
   connect(m_quitAction, &QAction::triggered, this, &QWidget::close);
@@ -161,6 +182,13 @@ void MainWindow::buildMenus() {
   file->addAction(m_importFolderAction);
   file->addSeparator();
   file->addAction(m_demoAction);
+  QMenu* pipeline = menuBar()->addMenu(tr("&Pipeline"));
+  pipeline->addAction(m_importVideoAction);
+  pipeline->addAction(m_importFolderAction);
+  pipeline->addSeparator();
+  pipeline->addAction(m_embedAction);
+  pipeline->addAction(m_embedResnetAction);
+  pipeline->addAction(m_clusterAction);
   file->addSeparator();
   file->addAction(m_quitAction);
   QMenu* edit = menuBar()->addMenu(tr("&Edit"));
@@ -302,6 +330,47 @@ void MainWindow::importSources(const QStringList& paths) {
   updateActions();
 }
 
+void MainWindow::embedSequences(const QString& backend, const QString& weights) {
+  if (!m_project) {
+    showError(tr("No project"), tr("Open or create a project first."));
+    return;
+  }
+  std::string project = m_projectPath.toStdString(), b = backend.toStdString(), w = weights.toStdString();
+  bool started = m_runner->start(tr("Embedding sequences (%1)").arg(backend), [project, b, w](JobContext& ctx) {
+    auto p = Project::open(project, OpenMode::ReadWrite);
+    EmbedOptions o;
+    o.backend.backend = b;
+    o.backend.weights = w;
+    runRecordedJob(*p, "embed", o.toJson(), [&] {
+      EmbedReport r = reef::embedSequences(*p, o, ctx);
+      ctx.note("embedded " + std::to_string(r.embedded) + " sequences with " + r.modelName +
+               (r.warning.empty() ? "" : " (" + r.warning + ")"));
+    });
+  });
+  if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
+  updateActions();
+}
+
+void MainWindow::clusterSequences(int k) {
+  if (!m_project) {
+    showError(tr("No project"), tr("Open or create a project first."));
+    return;
+  }
+  std::string project = m_projectPath.toStdString();
+  bool started = m_runner->start(tr("Clustering (Ward, %1 clusters)").arg(k), [project, k](JobContext& ctx) {
+    auto p = Project::open(project, OpenMode::ReadWrite);
+    ClusterOptions o;
+    o.clusters = k;
+    runRecordedJob(*p, "cluster", o.toJson(), [&] {
+      ClusterReport r = clusterProject(*p, o, ctx);
+      ctx.note("clustered " + std::to_string(r.sequences) + " sequences into " + std::to_string(r.clusters) +
+               " clusters in " + std::to_string(static_cast<int>(r.seconds)) + " s");
+    });
+  });
+  if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
+  updateActions();
+}
+
 void MainWindow::refresh() {
   m_summary->removeRows(0, m_summary->rowCount());
   m_sources->removeRows(0, m_sources->rowCount());
@@ -360,6 +429,9 @@ void MainWindow::updateActions() {
   m_importVideoAction->setEnabled(m_project && !busy);
   m_importFolderAction->setEnabled(m_project && !busy);
   m_demoAction->setEnabled(!busy);
+  m_embedAction->setEnabled(m_project && !busy);
+  m_embedResnetAction->setEnabled(m_project && !busy);
+  m_clusterAction->setEnabled(m_project && !busy);
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {

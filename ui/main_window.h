@@ -38,6 +38,10 @@ class MainWindow : public QMainWindow {
   void buildDemo(const QString& dir, bool rebuild);
   // Imports sources (videos or image folders) on a worker thread.
   void importSources(const QStringList& paths);
+  // Embeds the sequences that lack an embedding ("classic" or "resnet18"), on a worker thread.
+  void embedSequences(const QString& backend, const QString& weights = QString());
+  // Ward over-clustering into k clusters (0 = the default count), on a worker thread.
+  void clusterSequences(int k);
 
   QString projectPath() const { return m_projectPath; }
   // The last error shown to the user (for tests; empty when none).
@@ -88,6 +92,9 @@ class MainWindow : public QMainWindow {
   QAction* m_importVideoAction = nullptr;
   QAction* m_importFolderAction = nullptr;
   QAction* m_demoAction = nullptr;
+  QAction* m_embedAction = nullptr;
+  QAction* m_embedResnetAction = nullptr;
+  QAction* m_clusterAction = nullptr;
   QAction* m_quitAction = nullptr;
 };
 

@@ -3,20 +3,73 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <map>
+#include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/project/cluster_service.h"
+#include "core/project/embed_service.h"
 #include "core/project/import.h"
 #include "core/project/project.h"
 #include "core/util/error.h"
 #include "core/util/fileio.h"
 #include "core/util/job.h"
+#include "core/store/database.h"
 
 namespace reef {
 
 Json DemoResult::toJson() const {
-  return Json::object().set("project", projectPath).set("data", dataDir).set("reused", reused);
+  return Json::object().set("project", projectPath).set("data", dataDir).set("labels", labelsPath).set("reused", reused);
+}
+
+std::int64_t writeSynthLabels(Project& project, const std::string& dataDir, const std::string& csvPath) {
+  std::map<std::int64_t, cv::Mat> masks;  // frame -> mask (loaded once each)
+  auto maskOf = [&](std::int64_t frame) -> const cv::Mat& {
+    auto it = masks.find(frame);
+    if (it == masks.end()) {
+      char name[32];
+      std::snprintf(name, sizeof name, "/masks/%06lld.png", static_cast<long long>(frame));
+      cv::Mat m = cv::imread(dataDir + name, cv::IMREAD_GRAYSCALE);
+      REEF_CHECK(!m.empty(), dataDir, name, ": missing ground-truth mask");
+      it = masks.emplace(frame, m).first;
+    }
+    return it->second;
+  };
+  std::ostringstream out;
+  out << "sequence_id,class\n";
+  std::int64_t written = 0;
+  auto& q = project.db().prepare("SELECT sequence_id, frame_index, x, y, w, h FROM patches ORDER BY sequence_id, ord");
+  std::int64_t current = 0;
+  std::vector<int> votes(kSynthClassCount, 0);
+  auto flush = [&] {
+    if (!current) return;
+    int best = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+    out << current << "," << synthClassName(best) << "\n";
+    ++written;
+    std::fill(votes.begin(), votes.end(), 0);
+  };
+  while (q.step()) {
+    std::int64_t seq = q.int64(0);
+    if (seq != current) {
+      flush();
+      current = seq;
+    }
+    const cv::Mat& m = maskOf(q.int64(1));
+    int cx = static_cast<int>(q.int64(2) + q.int64(4) / 2), cy = static_cast<int>(q.int64(3) + q.int64(5) / 2);
+    if (cx >= 0 && cy >= 0 && cx < m.cols && cy < m.rows) {
+      int c = m.at<unsigned char>(cy, cx);
+      if (c < kSynthClassCount) ++votes[static_cast<size_t>(c)];
+    }
+  }
+  q.reset();
+  flush();
+  writeFileAtomic(csvPath, out.str());
+  return written;
 }
 
 namespace {
@@ -37,6 +90,7 @@ DemoResult buildDemo(const std::string& dir, const DemoOptions& options, JobCont
   if (!options.rebuild && pathExists(result.projectPath)) {
     Project::open(result.projectPath, OpenMode::ReadOnly);  // checks that it is a usable project
     result.reused = true;
+    result.labelsPath = dir + "/demo.labels.csv";
     ctx.note("using the existing demo project " + result.projectPath + " (rebuild with --rebuild)");
     return result;
   }
@@ -57,7 +111,26 @@ DemoResult buildDemo(const std::string& dir, const DemoOptions& options, JobCont
                  std::to_string(r.stats.randomSequences) + " random patches from " +
                  std::to_string(r.stats.framesSampled) + " frames");
       });
+      // Every further stage the engine has: embeddings with the classic backend (no download) and
+      // the Ward over-clustering the workbench curates.
+      EmbedOptions embed;
+      ctx.note("embedding sequences (" + embed.backend.backend + " backend)");
+      runRecordedJob(*project, "embed", embed.toJson(), [&] {
+        EmbedReport r = embedSequences(*project, embed, ctx);
+        ctx.note("embedded " + std::to_string(r.embedded) + " sequences (" + std::to_string(r.dim) + " values each)");
+      });
+      ClusterOptions cluster;
+      ctx.note("over-clustering with Ward");
+      runRecordedJob(*project, "cluster", cluster.toJson(), [&] {
+        ClusterReport r = clusterProject(*project, cluster, ctx);
+        ctx.note("clustered into " + std::to_string(r.clusters) + " clusters");
+      });
       project->db().exec("PRAGMA wal_checkpoint(TRUNCATE)");
+    }
+    {
+      auto project = Project::open(tmp, OpenMode::ReadWrite);
+      result.labelsPath = dir + "/demo.labels.csv";
+      writeSynthLabels(*project, result.dataDir, result.labelsPath);
     }
     removeProjectFiles(result.projectPath);
     if (::rename(tmp.c_str(), result.projectPath.c_str()) != 0)

@@ -10,6 +10,7 @@
 namespace reef {
 
 class JobContext;
+class Project;
 
 struct DemoOptions {
   SynthOptions synth;       // the synthetic reef (defaults: 150 frames of 640x480)
@@ -19,13 +20,19 @@ struct DemoOptions {
 struct DemoResult {
   std::string projectPath;  // DIR/demo.reef
   std::string dataDir;      // DIR/synth (video, masks, camera, classes)
+  std::string labelsPath;   // DIR/demo.labels.csv: true class per sequence (for simulate and purity)
   bool reused = false;      // an existing demo project was kept
   Json toJson() const;
 };
 
 // Builds (or reuses) the demo in `dir`: writes the synthetic reef to DIR/synth, then a new project
-// DIR/demo.reef into which the video is tracked. The project is built under a temporary name and
+// DIR/demo.reef into which the video is tracked, embedded (classic backend) and over-clustered. The project is built under a temporary name and
 // renamed at the end, so a cancel or failure never leaves a half demo behind.
 DemoResult buildDemo(const std::string& dir, const DemoOptions& options, JobContext& ctx);
+
+// Ground truth of a project tracked from a synthetic reef in `dataDir`: for every sequence, the
+// majority class (synthClassName) at its patch centres in the masks. Written as CSV
+// "sequence_id,class" (the format of `reefsearch simulate --labels`). Returns the sequences written.
+std::int64_t writeSynthLabels(Project& project, const std::string& dataDir, const std::string& csvPath);
 
 }  // namespace reef
