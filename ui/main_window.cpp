@@ -23,6 +23,7 @@
 #include "core/project/cluster_service.h"
 #include "core/project/demo.h"
 #include "core/project/embed_service.h"
+#include "core/project/export.h"
 #include "core/project/import.h"
 #include "core/project/project.h"
 #include "core/util/job.h"
@@ -167,6 +168,20 @@ void MainWindow::buildActions() {
                                  defaultClusterCount(std::max<std::int64_t>(n, 2)), 2, 100000, 1, &ok);
     if (ok) clusterSequences(k);
   });
+  m_exportAction = new QAction(tr("&Export Labels..."), this);
+  m_exportAction->setShortcut(QKeySequence(tr("Ctrl+E")));
+  connect(m_exportAction, &QAction::triggered, this, [this] {
+    if (!m_project) return;
+    bool ok = false;
+    QString fmt = QInputDialog::getItem(this, tr("Export labels"), tr("Format:"),
+                                        {QStringLiteral("csv"), QStringLiteral("coco"), QStringLiteral("imagefolder")}, 0, false, &ok);
+    if (!ok) return;
+    QString out = fmt == QLatin1String("imagefolder")
+                      ? QFileDialog::getExistingDirectory(this, tr("Empty folder for the ImageFolder tree"))
+                      : QFileDialog::getSaveFileName(this, tr("Export to"), QString(),
+                                                     fmt == QLatin1String("csv") ? tr("CSV (*.csv)") : tr("COCO JSON (*.json)"));
+    if (!out.isEmpty()) exportLabels(fmt, out);
+  });
   m_quitAction = new QAction(tr("&Quit"), this);
   m_quitAction->setShortcut(QKeySequence::Quit);
   connect(m_quitAction, &QAction::triggered, this, &QWidget::close);
@@ -180,6 +195,8 @@ void MainWindow::buildMenus() {
   file->addSeparator();
   file->addAction(m_importVideoAction);
   file->addAction(m_importFolderAction);
+  file->addSeparator();
+  file->addAction(m_exportAction);
   file->addSeparator();
   file->addAction(m_demoAction);
   QMenu* pipeline = menuBar()->addMenu(tr("&Pipeline"));
@@ -351,6 +368,18 @@ void MainWindow::embedSequences(const QString& backend, const QString& weights) 
   updateActions();
 }
 
+void MainWindow::exportLabels(const QString& format, const QString& out) {
+  if (!m_project) return;
+  std::string project = m_projectPath.toStdString(), f = format.toStdString(), o = out.toStdString();
+  bool started = m_runner->start(tr("Exporting labels (%1)").arg(format), [project, f, o](JobContext& ctx) {
+    auto p = Project::open(project, OpenMode::ReadOnly);
+    ExportReport r = reef::exportLabels(*p, parseExportFormat(f), o, ctx);
+    ctx.note("exported to " + o + ": " + r.toJson().dump());
+  });
+  if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
+  updateActions();
+}
+
 void MainWindow::clusterSequences(int k) {
   if (!m_project) {
     showError(tr("No project"), tr("Open or create a project first."));
@@ -432,6 +461,7 @@ void MainWindow::updateActions() {
   m_embedAction->setEnabled(m_project && !busy);
   m_embedResnetAction->setEnabled(m_project && !busy);
   m_clusterAction->setEnabled(m_project && !busy);
+  m_exportAction->setEnabled(m_project && !busy);
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {

@@ -42,6 +42,8 @@ class MainWindow : public QMainWindow {
   void embedSequences(const QString& backend, const QString& weights = QString());
   // Ward over-clustering into k clusters (0 = the default count), on a worker thread.
   void clusterSequences(int k);
+  // Exports the labels ("csv", "coco", "imagefolder") on a worker thread.
+  void exportLabels(const QString& format, const QString& out);
 
   QString projectPath() const { return m_projectPath; }
   // The last error shown to the user (for tests; empty when none).
@@ -95,6 +97,7 @@ class MainWindow : public QMainWindow {
   QAction* m_embedAction = nullptr;
   QAction* m_embedResnetAction = nullptr;
   QAction* m_clusterAction = nullptr;
+  QAction* m_exportAction = nullptr;
   QAction* m_quitAction = nullptr;
 };
 

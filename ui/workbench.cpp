@@ -14,10 +14,13 @@
 #include <QLineEdit>
 #include <QListView>
 #include <QListWidget>
+#include <QMenu>
 #include <QMessageBox>
+#include <QColorDialog>
 #include <QMouseEvent>
 #include <QPainter>
 #include <QPushButton>
+#include <QSignalBlocker>
 #include <QSortFilterProxyModel>
 #include <QSplitter>
 #include <QStackedWidget>
@@ -56,6 +59,13 @@ class ClusterProxyModel : public QSortFilterProxyModel {
   }
   void setFilter(Filter f) {
     m_filter = f;
+    m_classFilter = 0;
+    invalidateFilter();
+  }
+  // Shows only the clusters of one class.
+  void setClassFilter(qint64 classId) {
+    m_filter = All;
+    m_classFilter = classId;
     invalidateFilter();
   }
   Sort sortMode() const { return m_sort; }
@@ -83,6 +93,7 @@ class ClusterProxyModel : public QSortFilterProxyModel {
       case Discarded: if (!junk) return false; break;
       case Small: if (i.data(SizeRole).toLongLong() > 3) return false; break;
     }
+    if (m_classFilter && cls != m_classFilter) return false;
     if (!m_text.isEmpty()) {
       QString hay = i.data(Qt::DisplayRole).toString() + QLatin1Char(' ') + i.data(ClassNameRole).toString();
       if (!hay.contains(m_text, Qt::CaseInsensitive)) return false;
@@ -121,9 +132,12 @@ class ClusterProxyModel : public QSortFilterProxyModel {
   Filter m_filter = All;
   QString m_text;
   QHash<qint64, double> m_scores;
+  qint64 m_classFilter = 0;
 };
 
 namespace {
+
+constexpr int kFixedFilters = 6;  // the entries of the filter box before the per-class ones
 
 bool refuse(Workbench* w, QString& lastError, const QString& why) {
   lastError = why;
@@ -243,8 +257,11 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   outer->addWidget(m_stack);
 
   connect(m_search, &QLineEdit::textChanged, this, [this](const QString& t) { m_proxy->setText(t); });
-  connect(m_filter, qOverload<int>(&QComboBox::currentIndexChanged), this,
-          [this](int i) { m_proxy->setFilter(static_cast<ClusterProxyModel::Filter>(i)); });
+  connect(m_filter, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int i) {
+    if (i < 0) return;
+    if (i < kFixedFilters) m_proxy->setFilter(static_cast<ClusterProxyModel::Filter>(i));
+    else m_proxy->setClassFilter(m_filter->itemData(i).toLongLong());
+  });
   connect(m_sort, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int i) { setSortMode(i); });
   connect(m_clusterView->selectionModel(), &QItemSelectionModel::selectionChanged, this,
           &Workbench::onClusterSelectionChanged);
@@ -257,6 +274,28 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   });
   connect(m_classList, &QListWidget::itemActivated, this, [this](QListWidgetItem* item) {
     assignSelected(m_classList->row(item));
+  });
+  m_classList->setContextMenuPolicy(Qt::CustomContextMenu);
+  connect(m_classList, &QWidget::customContextMenuRequested, this, [this](const QPoint& pos) {
+    QListWidgetItem* item = m_classList->itemAt(pos);
+    if (!item) return;
+    qint64 id = item->data(Qt::UserRole).toLongLong();
+    QString name = item->text().mid(3);
+    QMenu menu(this);
+    menu.addAction(tr("Assign the selected clusters"), this, [this, item] { assignSelected(m_classList->row(item)); });
+    menu.addAction(tr("Show only this class"), this, [this, item] { m_filter->setCurrentIndex(kFixedFilters + m_classList->row(item)); });
+    menu.addSeparator();
+    menu.addAction(tr("Rename..."), this, [this, id, name] {
+      bool ok = false;
+      QString n = QInputDialog::getText(this, tr("Rename class"), tr("Name:"), QLineEdit::Normal, name, &ok);
+      if (ok && !n.trimmed().isEmpty()) renameClass(id, n.trimmed());
+    });
+    menu.addAction(tr("Recolour..."), this, [this, id] {
+      QColor c = QColorDialog::getColor(Qt::red, this, tr("Class colour"));
+      if (c.isValid()) recolorClass(id, c.name());
+    });
+    menu.addAction(tr("Delete (its clusters lose the class)"), this, [this, id] { deleteClass(id); });
+    menu.exec(m_classList->viewport()->mapToGlobal(pos));
   });
   // Hover plays a sequence through its patches.
   m_playTimer = new QTimer(this);
@@ -312,6 +351,16 @@ void Workbench::buildActions() {
   });
   add(QStringLiteral("move_new"), tr("Move selected sequences to a &new cluster"), QKeySequence(tr("N")),
       [this] { moveSelectedSequencesToNewCluster(); });
+  add(QStringLiteral("move_to"), tr("Move selected sequences &to the cluster..."), QKeySequence(tr("T")), [this] {
+    QVector<qint64> seqs = selectedSequences();
+    if (seqs.isEmpty()) {
+      refuse(this, m_lastError, tr("Select sequences in the right-hand view first."));
+      return;
+    }
+    bool ok = false;
+    int id = QInputDialog::getInt(this, tr("Move sequences"), tr("Target cluster number (#):"), 1, 1, 1 << 30, 1, &ok);
+    if (ok) moveSequences(seqs, id);
+  });
   add(QStringLiteral("review"), tr("Mark &reviewed / not reviewed"), QKeySequence(tr("R")), [this] { toggleReviewedSelected(); });
   add(QStringLiteral("junk"), tr("Discard as &junk / restore"), QKeySequence(tr("J")), [this] { toggleJunkSelected(); });
   add(QStringLiteral("not_same"), tr("Mark two clusters as not the same"), QKeySequence(tr("X")), [this] { markSelectedNotSame(); });
@@ -464,6 +513,16 @@ void Workbench::resync() {
 
 void Workbench::rebuildClassList() {
   m_classList->clear();
+  {
+    // The filter box: the fixed filters, then one entry per class.
+    QSignalBlocker block(m_filter);
+    int current = m_filter->currentIndex();
+    while (m_filter->count() > kFixedFilters) m_filter->removeItem(kFixedFilters);
+    if (m_curation)
+      for (const auto& c : m_curation->classes())
+        m_filter->addItem(tr("Class: %1").arg(QString::fromStdString(c.name)), QVariant::fromValue<qint64>(c.id));
+    m_filter->setCurrentIndex(current < m_filter->count() ? current : 0);
+  }
   if (!m_curation) return;
   int i = 1;
   for (const auto& c : m_curation->classes()) {

@@ -200,6 +200,30 @@ class WorkbenchTest : public QObject {
     QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE junk = 1"), 2);
   }
 
+  void classRenameRecolourDeleteAreUndoable() {
+    Workbench w;
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    QVERIFY(w.createClass("coral"));
+    qint64 id = count(path, "SELECT id FROM classes WHERE name = 'coral'");
+    select(w, {0, 1});
+    QVERIFY(w.assignSelected(0));
+    QVERIFY(w.renameClass(id, "brain coral"));
+    QVERIFY(w.recolorClass(id, "#123456"));
+    QCOMPARE(count(path, "SELECT count(*) FROM classes WHERE name = 'brain coral' AND color = '#123456'"), 1);
+    QCOMPARE(w.clusterProxy()->index(0, 0).data(ClassNameRole).toString(), QString("brain coral"));
+    QVERIFY(!w.renameClass(id, ""));  // refused with a message, nothing on the stack
+    int steps = w.undoStack()->count();
+    QVERIFY(w.deleteClass(id));
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE class_id IS NOT NULL"), 0);
+    QCOMPARE(w.undoStack()->count(), steps + 1);
+    w.undoStack()->undo();
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE class_id = " + std::to_string(id)), 2);
+    w.undoStack()->undo();
+    w.undoStack()->undo();
+    QCOMPARE(count(path, "SELECT count(*) FROM classes WHERE name = 'coral'"), 1);
+  }
+
   void historySurvivesReopening() {
     QString path = freshProject();
     {
