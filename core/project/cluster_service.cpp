@@ -10,6 +10,8 @@
 #include <unordered_map>
 
 #include "core/cluster/cut.h"
+#include "core/cluster/pca.h"
+#include "core/cluster/suggest.h"
 #include "core/cluster/ward.h"
 #include "core/project/curation.h"
 #include "core/project/project.h"
@@ -70,25 +72,6 @@ std::int64_t bucketOf(std::int64_t size) {
     lo = hi + 1;
   }
   return lo;
-}
-
-// Rows projected onto their first `k` principal components (Eigen, covariance eigen-decomposition).
-std::vector<float> pcaProject(const std::vector<float>& rows, std::int64_t n, std::int64_t d, int k) {
-  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(rows.data(), n, d);
-  Mat centred = X.cast<double>();
-  Eigen::RowVectorXd mean = centred.colwise().mean();
-  centred.rowwise() -= mean;
-  Eigen::MatrixXd cov = (centred.transpose() * centred) / std::max<double>(1.0, static_cast<double>(n - 1));
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov);
-  REEF_CHECK(eig.info() == Eigen::Success, "PCA failed to converge");
-  // Largest eigenvalues are last.
-  Eigen::MatrixXd basis = eig.eigenvectors().rightCols(k).rowwise().reverse();
-  Mat projected = centred * basis;
-  std::vector<float> out(static_cast<size_t>(n * k));
-  for (std::int64_t i = 0; i < n; ++i)
-    for (int j = 0; j < k; ++j) out[static_cast<size_t>(i * k + j)] = static_cast<float>(projected(i, j));
-  return out;
 }
 
 }  // namespace
@@ -160,7 +143,10 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
   std::int64_t d = e.d;
   if (options.pca > 0 && options.pca < d) {
     ctx.report(0, 0, "PCA");
-    e.rows = pcaProject(e.rows, n, d, options.pca);
+    PcaOptions po;
+    po.dims = options.pca;
+    po.numThreads = options.threads;
+    e.rows = pcaReduce(e.rows.data(), n, d, po, ctx);
     d = options.pca;
   }
   report.sequences = n;
@@ -174,7 +160,7 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
   WardLinkage z = wardLinkage(e.rows.data(), n, d, wo, ctx);
   report.secondsLinkage = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ctx.checkCancelled();
-  std::vector<int> labels = options.height > 0 ? cutAtHeight(z, options.height) : cutToK(z, k);
+  std::vector<std::int32_t> labels = options.height > 0 ? cutAtHeight(z, options.height) : cutToK(z, k);
 
   Json params = options.toJson().set("cut_clusters", options.height > 0 ? 0 : k).set("dimensions", d)
                     .set("sequences", n).set("model_id", report.modelId);
@@ -213,8 +199,7 @@ std::vector<std::vector<std::int64_t>> proposeSplit(Project& project, Curation& 
   REEF_CHECK(e.sequences.size() == members.size(), "only ", e.sequences.size(), " of the ", members.size(),
              " sequences of cluster ", cluster, " have embeddings; embed them first");
   SilentJobContext silent;
-  WardLinkage z = wardLinkage(e.rows.data(), static_cast<std::int64_t>(e.sequences.size()), e.d, WardOptions{}, silent);
-  std::vector<int> labels = cutToK(z, k);
+  std::vector<std::int32_t> labels = splitCluster(e.rows.data(), static_cast<std::int64_t>(e.sequences.size()), e.d, k, silent);
   std::vector<std::vector<std::int64_t>> groups(static_cast<size_t>(k));
   for (size_t i = 0; i < labels.size(); ++i) groups[static_cast<size_t>(labels[i])].push_back(e.sequences[i]);
   groups.erase(std::remove_if(groups.begin(), groups.end(), [](const auto& g) { return g.empty(); }), groups.end());

@@ -1,3 +1,4 @@
+add_subdirectory(cluster)
 add_subdirectory(track)
 if(REEF_BUILD_GUI)
   add_subdirectory(workbench)
