@@ -81,10 +81,6 @@ cv::Size parseSize(const std::string& s) {
   return {w, h};
 }
 
-void printWarning(const DescriptorBackend& backend) {
-  if (!backend.warning().empty()) std::fprintf(stderr, "%s\n", backend.warning().c_str());
-}
-
 }  // namespace
 
 int cmdDescribe(int argc, char** argv) {
@@ -124,7 +120,8 @@ int cmdDescribe(int argc, char** argv) {
       REEF_FAIL(path, ": ", img.cols, "x", img.rows, " differs from ", args.positional()[0], " (", images[0].cols, "x",
                 images[0].rows, "); pass --size to describe images of different sizes");
     REEF_CHECK(img.cols % kCellSize == 0 && img.rows % kCellSize == 0, path, ": ", img.cols, "x", img.rows,
-               " is not a multiple of 32; pass --size N (e.g. --size ", std::max(32, img.cols / 32 * 32), ")");
+               " is not a multiple of 32; pass --size N or WxH (e.g. --size ", std::max(32, img.cols / 32 * 32), "x",
+               std::max(32, img.rows / 32 * 32), ")");
     images.push_back(img);
   }
 
@@ -133,8 +130,7 @@ int cmdDescribe(int argc, char** argv) {
   double seconds = 0;
   {
     TerminalProgress progress;
-    backend = createBackend(bo, nullptr);
-    printWarning(*backend);
+    backend = createBackend(bo, &progress);  // notes (weights used, random-weights warning) go to stderr
     const auto t0 = std::chrono::steady_clock::now();
     const std::size_t step = static_cast<std::size_t>(bo.batchSize);
     for (std::size_t b = 0; b < images.size(); b += step) {
@@ -203,8 +199,7 @@ int cmdEmbed(int argc, char** argv) {
   EmbedReport r;
   {
     TerminalProgress progress;
-    auto backend = createBackend(o.backend, nullptr);
-    printWarning(*backend);
+    auto backend = createBackend(o.backend, &progress);  // notes (weights used, random-weights warning) go to stderr
     runRecordedJob(*project, "embed", o.toJson(), [&] { r = embedSequences(*project, *backend, o, progress); });
   }
   if (args.has("json")) {

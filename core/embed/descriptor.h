@@ -1,0 +1,98 @@
+#pragma once
+// Descriptor backends: one interface for everything that turns images into dense grids of
+// per-cell descriptors. A backend takes a batch of images of one size (each side a positive multiple
+// of kCellSize) and returns N x C x H x W floats with H = height / 32, W = width / 32: cell (y, x)
+// describes pixels [32y, 32y + 32) x [32x, 32x + 32). A 128x128 patch gives a 4x4 grid, a 512x512
+// frame 16x16, so patch descriptors slide over frame descriptors (heatmaps), and clustering, search
+// and evaluation work the same on every backend.
+//
+// Backends (createBackend):
+//  - "resnet18": ImageNet ResNet18 cut after layer4 (the paper's conv5), C = 512; LibTorch, see
+//    core/embed/resnet18.h.
+//  - "classic":  colour and texture statistics from OpenCV, C = kClassicChannels, no download; see
+//    core/embed/classic.h.
+// Images are BGR CV_8UC3 (OpenCV's convention); backends convert to what their model expects.
+// Results are deterministic: the same images and options give bit-identical output.
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/util/json.h"
+
+namespace reef {
+
+class JobContext;
+
+constexpr int kCellSize = 32;  // pixels per descriptor cell (the stride of ResNet18's layer4)
+
+// N descriptor grids of C x H x W floats, C order (the layout of a torch NCHW tensor).
+struct DescriptorBatch {
+  int n = 0, channels = 0, rows = 0, cols = 0;
+  std::vector<float> data;
+
+  std::size_t imageSize() const { return static_cast<std::size_t>(channels) * rows * cols; }
+  const float* image(int i) const { return data.data() + static_cast<std::size_t>(i) * imageSize(); }
+  float* image(int i) { return data.data() + static_cast<std::size_t>(i) * imageSize(); }
+};
+
+class DescriptorBackend {
+ public:
+  virtual ~DescriptorBackend() = default;
+  // "resnet18" or "classic".
+  virtual std::string backendName() const = 0;
+  // The model this backend is, as stored in a project's models table: "resnet18-imagenet",
+  // "resnet18-random-seed0", "resnet18-<hash>", "classic-v1".
+  virtual std::string modelName() const = 0;
+  // Everything that determines the numbers (backend, weights file and sha256, normalisation...),
+  // for the model's params record.
+  virtual Json params() const = 0;
+  // Descriptor channels C.
+  virtual int channels() const = 0;
+  // Non-empty when results will be poor for a reason the user must know (random weights).
+  virtual std::string warning() const { return {}; }
+
+  // Describes `images` (BGR CV_8UC3, all the same size, sides positive multiples of kCellSize).
+  // Processes them in batches internally. Throws reef::Error for bad input (naming the index).
+  // Not thread-safe: use one backend from one thread at a time.
+  virtual DescriptorBatch describe(const std::vector<cv::Mat>& images) = 0;
+};
+
+struct BackendOptions {
+  std::string backend = "classic";  // "classic" or "resnet18"
+  // resnet18 only: a .pth / .safetensors file; "" = the file `reefsearch weights fetch` writes
+  // (defaultWeightsPath()) when it exists, else random initialisation; "random" = random
+  // initialisation (deterministic from randomSeed, torchvision's init scheme).
+  std::string weights;
+  std::uint64_t randomSeed = 0;
+  int threads = 0;     // compute threads; 0 = all cores (std::thread::hardware_concurrency)
+  int batchSize = 16;  // images per forward pass, >= 1
+  // resnet18 only: "script" (TorchScript, frozen and optimised for inference; fastest),
+  // "channels_last" (eager, NHWC) or "eager" (eager, NCHW; the plain reference).
+  std::string mode = "script";
+
+  // Throws reef::Error naming the bad field.
+  void check() const;
+  Json toJson() const;
+};
+
+// Creates a backend. Loads and checks weights (reef::Error naming the file for a truncated,
+// foreign, wrong-architecture or NaN file). A backend's warning() is also sent to ctx->note().
+std::unique_ptr<DescriptorBackend> createBackend(const BackendOptions& options, JobContext* ctx = nullptr);
+
+// Where `reefsearch weights fetch` puts the official file by default:
+// $REEF_WEIGHTS_DIR, else $XDG_DATA_HOME/reefsearch/weights, else ~/.local/share/reefsearch/weights,
+// followed by /resnet18-f37072fd.pth.
+std::string defaultWeightsPath();
+
+// Resolved number of threads for an option value (0 = hardware concurrency, at least 1).
+int resolveThreads(int threads);
+
+// Checks a batch: non-empty, all BGR CV_8UC3 of one size with sides positive multiples of 32.
+// Throws reef::Error naming the offending image index.
+void checkDescriptorInput(const std::vector<cv::Mat>& images);
+
+}  // namespace reef
