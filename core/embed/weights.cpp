@@ -9,7 +9,7 @@
 #include <cstring>
 #include <limits>
 
-#include "core/embed/json_reader.h"
+#include "core/util/json.h"
 #include "core/embed/sha256.h"
 #include "core/embed/weights_internal.h"
 #include "core/util/error.h"
@@ -153,7 +153,7 @@ StateDict parseSafetensors(const std::string& bytes, const std::string& what) {
   REEF_CHECK(n >= 2 && n <= 100u * 1024 * 1024, what, ": not a .safetensors file (header length ", n, ")");
   REEF_CHECK(n <= bytes.size() - 8, what, ": truncated .safetensors file (header of ", n, " bytes, file of ",
              bytes.size(), ")");
-  JsonValue header = parseJson(bytes.substr(8, n), what + " header");
+  Json header = Json::parse(bytes.substr(8, n), what + " header");
   const size_t dataStart = 8 + static_cast<size_t>(n);
   const std::uint64_t dataSize = bytes.size() - dataStart;
   StateDict sd;
@@ -161,9 +161,9 @@ StateDict parseSafetensors(const std::string& bytes, const std::string& what) {
     if (name == "__metadata__") continue;
     const std::string ctx = what + ": tensor '" + name + "'";
     REEF_CHECK(entry.isObject(), ctx, ": header entry is not an object");
-    const JsonValue* dt = entry.find("dtype");
-    const JsonValue* sh = entry.find("shape");
-    const JsonValue* off = entry.find("data_offsets");
+    const Json* dt = entry.find("dtype");
+    const Json* sh = entry.find("shape");
+    const Json* off = entry.find("data_offsets");
     REEF_CHECK(dt && sh && off, ctx, ": header entry lacks dtype, shape or data_offsets");
     WeightTensor t;
     t.dtype = dt->asString(ctx + " dtype");

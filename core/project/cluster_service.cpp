@@ -14,6 +14,7 @@
 #include "core/cluster/suggest.h"
 #include "core/cluster/ward.h"
 #include "core/project/curation.h"
+#include "core/project/embed_service.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
@@ -22,47 +23,6 @@
 namespace reef {
 
 namespace {
-
-struct Embedded {
-  std::vector<std::int64_t> sequences;
-  std::vector<float> rows;  // n x d row-major
-  std::int64_t d = 0;
-};
-
-// Reads the embeddings of `modelId` for the given sequences (all of the model when empty).
-Embedded loadEmbeddings(Database& db, std::int64_t modelId, const std::vector<std::int64_t>& only) {
-  Embedded e;
-  auto take = [&](Statement& q) {
-    std::int64_t rows = q.int64(1), cols = q.int64(2);
-    auto blob = q.blob(3);
-    std::int64_t d = rows * cols;
-    REEF_CHECK(d > 0 && static_cast<std::int64_t>(blob.size()) == d * 4, db.path(), ": embedding of sequence ",
-               q.int64(0), " is damaged (", blob.size(), " bytes for ", rows, "x", cols, ")");
-    if (e.d == 0) e.d = d;
-    REEF_CHECK(d == e.d, db.path(), ": embeddings of one model disagree in size (", d, " and ", e.d, ")");
-    size_t at = e.rows.size();
-    e.rows.resize(at + static_cast<size_t>(d));
-    std::memcpy(e.rows.data() + at, blob.data(), blob.size());
-    for (std::int64_t j = 0; j < d; ++j)
-      REEF_CHECK(std::isfinite(e.rows[at + static_cast<size_t>(j)]), db.path(), ": the embedding of sequence ",
-                 q.int64(0), " holds a NaN or infinite value");
-    e.sequences.push_back(q.int64(0));
-  };
-  if (only.empty()) {
-    auto& q = db.prepare("SELECT sequence_id, rows, cols, data FROM embeddings WHERE model_id = ? ORDER BY sequence_id");
-    q.bind(1, modelId);
-    while (q.step()) take(q);
-    q.reset();
-  } else {
-    auto& q = db.prepare("SELECT sequence_id, rows, cols, data FROM embeddings WHERE model_id = ? AND sequence_id = ?");
-    for (auto s : only) {
-      q.bind(1, modelId).bind(2, s);
-      if (q.step()) take(q);
-      q.reset();
-    }
-  }
-  return e;
-}
 
 std::int64_t bucketOf(std::int64_t size) {
   if (size <= 2) return size;
@@ -136,17 +96,17 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
     q.reset();
   }
   ctx.report(0, 0, "loading embeddings");
-  Embedded e = loadEmbeddings(db, report.modelId, {});
-  const std::int64_t n = static_cast<std::int64_t>(e.sequences.size());
+  EmbeddingMatrix e = loadEmbeddings(db, report.modelId);
+  const std::int64_t n = static_cast<std::int64_t>(e.sequenceIds.size());
   REEF_CHECK(n >= 2, project.path(), ": clustering needs at least two embedded sequences (model '", report.model,
              "' has ", n, ")");
-  std::int64_t d = e.d;
+  std::int64_t d = e.cols;
   if (options.pca > 0 && options.pca < d) {
     ctx.report(0, 0, "PCA");
     PcaOptions po;
     po.dims = options.pca;
     po.numThreads = options.threads;
-    e.rows = pcaReduce(e.rows.data(), n, d, po, ctx);
+    e.data = pcaReduce(e.data.data(), n, d, po, ctx);
     d = options.pca;
   }
   report.sequences = n;
@@ -157,14 +117,14 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
   WardOptions wo;
   wo.numThreads = options.threads;
   auto t0 = std::chrono::steady_clock::now();
-  WardLinkage z = wardLinkage(e.rows.data(), n, d, wo, ctx);
+  WardLinkage z = wardLinkage(e.data.data(), n, d, wo, ctx);
   report.secondsLinkage = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ctx.checkCancelled();
   std::vector<std::int32_t> labels = options.height > 0 ? cutAtHeight(z, options.height) : cutToK(z, k);
 
   Json params = options.toJson().set("cut_clusters", options.height > 0 ? 0 : k).set("dimensions", d)
                     .set("sequences", n).set("model_id", report.modelId);
-  report.clusteringId = saveClustering(project, report.modelId, params, e.sequences, labels, z.z);
+  report.clusteringId = saveClustering(project, report.modelId, params, e.sequenceIds, labels, z.z);
 
   std::vector<std::int64_t> sizes;
   {
@@ -195,13 +155,13 @@ std::vector<std::vector<std::int64_t>> proposeSplit(Project& project, Curation& 
   std::int64_t model = q.step() ? q.int64(0) : 0;
   q.reset();
   REEF_CHECK(model != 0, "this clustering has no model, so its members cannot be re-clustered");
-  Embedded e = loadEmbeddings(db, model, members);
-  REEF_CHECK(e.sequences.size() == members.size(), "only ", e.sequences.size(), " of the ", members.size(),
+  EmbeddingMatrix e = loadEmbeddings(db, model, &members);
+  REEF_CHECK(e.sequenceIds.size() == members.size(), "only ", e.sequenceIds.size(), " of the ", members.size(),
              " sequences of cluster ", cluster, " have embeddings; embed them first");
   SilentJobContext silent;
-  std::vector<std::int32_t> labels = splitCluster(e.rows.data(), static_cast<std::int64_t>(e.sequences.size()), e.d, k, silent);
+  std::vector<std::int32_t> labels = splitCluster(e.data.data(), static_cast<std::int64_t>(e.sequenceIds.size()), e.cols, k, silent);
   std::vector<std::vector<std::int64_t>> groups(static_cast<size_t>(k));
-  for (size_t i = 0; i < labels.size(); ++i) groups[static_cast<size_t>(labels[i])].push_back(e.sequences[i]);
+  for (size_t i = 0; i < labels.size(); ++i) groups[static_cast<size_t>(labels[i])].push_back(e.sequenceIds[i]);
   groups.erase(std::remove_if(groups.begin(), groups.end(), [](const auto& g) { return g.empty(); }), groups.end());
   std::stable_sort(groups.begin(), groups.end(), [](const auto& a, const auto& b) { return a.size() > b.size(); });
   return groups;
@@ -231,11 +191,11 @@ std::vector<std::int64_t> orderByAtypicality(Project& project, Curation& curatio
                                              const std::vector<std::int64_t>& sequences) {
   std::int64_t model = modelOf(project, curation);
   if (!model || sequences.empty()) return sequences;
-  Embedded e = loadEmbeddings(project.db(), model, sequences);
-  if (e.sequences.empty()) return sequences;
-  normaliseRows(e.rows, e.d);
-  const std::int64_t n = static_cast<std::int64_t>(e.sequences.size());
-  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(e.rows.data(), n, e.d);
+  EmbeddingMatrix e = loadEmbeddings(project.db(), model, &sequences);
+  if (e.sequenceIds.empty()) return sequences;
+  normaliseRows(e.data, e.cols);
+  const std::int64_t n = static_cast<std::int64_t>(e.sequenceIds.size());
+  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(e.data.data(), n, e.cols);
   Eigen::RowVectorXf mean = X.colwise().mean();
   float norm = mean.norm();
   if (norm > 0) mean /= norm;
@@ -246,8 +206,8 @@ std::vector<std::int64_t> orderByAtypicality(Project& project, Curation& curatio
   std::vector<std::int64_t> out;
   out.reserve(sequences.size());
   std::vector<bool> seen;
-  for (size_t i : order) out.push_back(e.sequences[i]);
-  std::vector<std::int64_t> sortedEmbedded = e.sequences;
+  for (size_t i : order) out.push_back(e.sequenceIds[i]);
+  std::vector<std::int64_t> sortedEmbedded = e.sequenceIds;
   std::sort(sortedEmbedded.begin(), sortedEmbedded.end());
   for (auto s : sequences)
     if (!std::binary_search(sortedEmbedded.begin(), sortedEmbedded.end(), s)) out.push_back(s);
@@ -258,11 +218,11 @@ std::map<std::int64_t, double> clusterCohesion(Project& project, Curation& curat
   std::map<std::int64_t, double> out;
   std::int64_t model = modelOf(project, curation);
   if (!model) return out;
-  Embedded e = loadEmbeddings(project.db(), model, {});
-  if (e.sequences.empty()) return out;
-  normaliseRows(e.rows, e.d);
+  EmbeddingMatrix e = loadEmbeddings(project.db(), model);
+  if (e.sequenceIds.empty()) return out;
+  normaliseRows(e.data, e.cols);
   std::unordered_map<std::int64_t, size_t> rowOf;
-  for (size_t i = 0; i < e.sequences.size(); ++i) rowOf[e.sequences[i]] = i;
+  for (size_t i = 0; i < e.sequenceIds.size(); ++i) rowOf[e.sequenceIds[i]] = i;
   std::unordered_map<std::int64_t, std::pair<Eigen::VectorXd, std::int64_t>> sums;
   auto& q = project.db().prepare("SELECT sequence_id, cluster_id FROM cluster_members WHERE clustering_id = ?");
   q.bind(1, curation.clusteringId());
@@ -270,8 +230,8 @@ std::map<std::int64_t, double> clusterCohesion(Project& project, Curation& curat
     auto it = rowOf.find(q.int64(0));
     if (it == rowOf.end()) continue;
     auto& acc = sums[q.int64(1)];
-    if (acc.first.size() == 0) acc.first = Eigen::VectorXd::Zero(e.d);
-    acc.first += Eigen::Map<const Eigen::VectorXf>(e.rows.data() + it->second * size_t(e.d), e.d).cast<double>();
+    if (acc.first.size() == 0) acc.first = Eigen::VectorXd::Zero(e.cols);
+    acc.first += Eigen::Map<const Eigen::VectorXf>(e.data.data() + it->second * size_t(e.cols), e.cols).cast<double>();
     ++acc.second;
   }
   q.reset();

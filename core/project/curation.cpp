@@ -600,40 +600,28 @@ EditResult Curation::replay(std::int64_t journalId, bool forward) {
   return result;
 }
 
-bool Curation::canUndo() {
-  auto& q = m_project.db().prepare("SELECT count(*) FROM journal WHERE clustering_id = ? AND undone = 0");
-  q.bind(1, m_clustering);
-  q.step();
-  bool r = q.int64(0) > 0;
-  q.reset();
-  return r;
-}
-
-bool Curation::canRedo() {
-  auto& q = m_project.db().prepare("SELECT count(*) FROM journal WHERE clustering_id = ? AND undone = 1");
-  q.bind(1, m_clustering);
-  q.step();
-  bool r = q.int64(0) > 0;
-  q.reset();
-  return r;
-}
-
-EditResult Curation::undo() {
-  auto& q = m_project.db().prepare("SELECT max(id) FROM journal WHERE clustering_id = ? AND undone = 0");
+// The newest done entry (the next undo) or the oldest undone one (the next redo); 0 when none.
+std::int64_t Curation::journalEdge(bool undo) {
+  auto& q = m_project.db().prepare(undo ? "SELECT max(id) FROM journal WHERE clustering_id = ? AND undone = 0"
+                                        : "SELECT min(id) FROM journal WHERE clustering_id = ? AND undone = 1");
   q.bind(1, m_clustering);
   q.step();
   std::int64_t id = q.isNull(0) ? 0 : q.int64(0);
   q.reset();
+  return id;
+}
+
+bool Curation::canUndo() { return journalEdge(true) != 0; }
+bool Curation::canRedo() { return journalEdge(false) != 0; }
+
+EditResult Curation::undo() {
+  std::int64_t id = journalEdge(true);
   REEF_CHECK(id != 0, "nothing to undo");
   return replay(id, false);
 }
 
 EditResult Curation::redo() {
-  auto& q = m_project.db().prepare("SELECT min(id) FROM journal WHERE clustering_id = ? AND undone = 1");
-  q.bind(1, m_clustering);
-  q.step();
-  std::int64_t id = q.isNull(0) ? 0 : q.int64(0);
-  q.reset();
+  std::int64_t id = journalEdge(false);
   REEF_CHECK(id != 0, "nothing to redo");
   return replay(id, true);
 }

@@ -108,6 +108,7 @@ class Curation {
  private:
   EditResult commit(Transaction& tx, const std::string& kind, const std::string& summary, Json ops);
   EditResult replay(std::int64_t journalId, bool forward);
+  std::int64_t journalEdge(bool undo);
   void apply(const Json& op, bool forward, EditResult& result);
   void requireCluster(std::int64_t id);
   void requireClass(std::int64_t id);

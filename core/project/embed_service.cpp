@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/embed/json_reader.h"
+#include "core/util/json.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
@@ -54,9 +54,9 @@ namespace {
 std::string modelKey(const DescriptorBackend& backend) {
   Json p = backend.params();
   std::string text = p.dump();
-  JsonValue v = parseJson(text, "backend params");
-  if (const JsonValue* sha = v.find("weights_sha256")) return backend.backendName() + ":" + sha->asString("weights_sha256");
-  if (const JsonValue* ver = v.find("version")) return backend.backendName() + ":" + ver->asString("version");
+  Json v = Json::parse(text, "backend params");
+  if (const Json* sha = v.find("weights_sha256")) return backend.backendName() + ":" + sha->asString("weights_sha256");
+  if (const Json* ver = v.find("version")) return backend.backendName() + ":" + ver->asString("version");
   return backend.backendName() + ":" + backend.modelName();
 }
 
@@ -111,8 +111,8 @@ std::int64_t ensureEmbeddingModel(Database& db, const DescriptorBackend& backend
     while (s.step()) {
       std::string text = s.text(2);
       try {
-        JsonValue p = parseJson(text, "models.params");
-        const JsonValue* k = p.find("key");
+        Json p = Json::parse(text, "models.params");
+        const Json* k = p.find("key");
         if (k && k->isString() && k->asString("key") == key) {
           found = s.int64(0);
           name = s.text(1);
@@ -125,9 +125,9 @@ std::int64_t ensureEmbeddingModel(Database& db, const DescriptorBackend& backend
     }
     s.reset();
     if (found) {
-      JsonValue p = parseJson(params, "models.params");
-      const JsonValue* r = p.find("sequence_rule");
-      const JsonValue* in = p.find("input_size");
+      Json p = Json::parse(params, "models.params");
+      const Json* r = p.find("sequence_rule");
+      const Json* in = p.find("input_size");
       if (r && r->isString())
         REEF_CHECK(r->asString("rule") == rule, "model '", name, "' embeds sequences with rule '", r->asString("rule"),
                    "', not '", rule, "'; use --rule ", r->asString("rule"), " (one rule per model)");
@@ -286,12 +286,10 @@ EmbedReport embedSequences(Project& project, const EmbedOptions& options, JobCon
   return embedSequences(project, *backend, options, ctx);
 }
 
-EmbeddingMatrix loadEmbeddings(Database& db, std::int64_t modelId) {
+EmbeddingMatrix loadEmbeddings(Database& db, std::int64_t modelId, const std::vector<std::int64_t>* only) {
   EmbeddingMatrix m;
   m.modelId = modelId;
-  auto& s = db.prepare("SELECT sequence_id, rows, cols, data FROM embeddings WHERE model_id = ? ORDER BY sequence_id");
-  s.bind(1, modelId);
-  while (s.step()) {
+  auto take = [&](Statement& s) {
     const std::int64_t rows = s.int64(1), cols = s.int64(2);
     std::vector<unsigned char> blob = s.blob(3);
     REEF_CHECK(rows == 1 && cols > 0 && blob.size() == static_cast<std::size_t>(cols) * sizeof(float),
@@ -303,8 +301,23 @@ EmbeddingMatrix loadEmbeddings(Database& db, std::int64_t modelId) {
     const std::size_t off = m.data.size();
     m.data.resize(off + static_cast<std::size_t>(cols));
     std::memcpy(m.data.data() + off, blob.data(), blob.size());
+    for (std::size_t j = off; j < m.data.size(); ++j)
+      REEF_CHECK(std::isfinite(m.data[j]), "the embedding of sequence ", s.int64(0), " (model ", modelId,
+                 ") holds a NaN or infinite value");
+  };
+  if (!only) {
+    auto& s = db.prepare("SELECT sequence_id, rows, cols, data FROM embeddings WHERE model_id = ? ORDER BY sequence_id");
+    s.bind(1, modelId);
+    while (s.step()) take(s);
+    s.reset();
+  } else {
+    auto& s = db.prepare("SELECT sequence_id, rows, cols, data FROM embeddings WHERE model_id = ? AND sequence_id = ?");
+    for (auto id : *only) {
+      s.bind(1, modelId).bind(2, id);
+      if (s.step()) take(s);
+      s.reset();
+    }
   }
-  s.reset();
   return m;
 }
 

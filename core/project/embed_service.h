@@ -68,14 +68,16 @@ EmbedReport embedSequences(Project& project, const EmbedOptions& options, JobCon
 std::int64_t ensureEmbeddingModel(Database& db, const DescriptorBackend& backend, const EmbedOptions& options,
                                   bool* created = nullptr);
 
-// All embeddings of a model, ordered by sequence id (for clustering).
+// Embeddings of a model, ordered by sequence id (for clustering), or of the given sequences only
+// (in their order; sequences without one are left out). Throws reef::Error for a damaged blob,
+// lengths that disagree, or a NaN/infinite value, naming the sequence.
 struct EmbeddingMatrix {
   std::int64_t modelId = 0;
   std::int64_t cols = 0;
   std::vector<std::int64_t> sequenceIds;
   std::vector<float> data;  // sequenceIds.size() x cols, row-major
 };
-EmbeddingMatrix loadEmbeddings(Database& db, std::int64_t modelId);
+EmbeddingMatrix loadEmbeddings(Database& db, std::int64_t modelId, const std::vector<std::int64_t>* only = nullptr);
 // A model's id by name; 0 when there is none.
 std::int64_t findModel(Database& db, const std::string& name);
 

@@ -1,6 +1,7 @@
 #include "core/util/json.h"
 
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -69,7 +70,9 @@ void Json::write(std::string& out, int indent, int depth) const {
     case Type::Number: {
       if (!std::isfinite(m_number)) {
         out += "null";
-      } else if (m_integral || (std::fabs(m_number) < 9e15 && m_number == std::floor(m_number))) {
+      } else if (m_integral) {
+        out += std::to_string(static_cast<long long>(m_int));
+      } else if (std::fabs(m_number) < 9e15 && m_number == std::floor(m_number)) {
         out += std::to_string(static_cast<long long>(m_number));
       } else {
         char buf[32];
@@ -106,41 +109,42 @@ void Json::write(std::string& out, int indent, int depth) const {
   }
 }
 
-bool Json::asBool() const {
-  REEF_CHECK(m_type == Type::Bool, "JSON: expected a boolean");
+bool Json::asBool(const std::string& what) const {
+  REEF_CHECK(m_type == Type::Bool, what, ": expected a boolean");
   return m_bool;
 }
-double Json::asDouble() const {
-  REEF_CHECK(m_type == Type::Number, "JSON: expected a number");
+double Json::asDouble(const std::string& what) const {
+  REEF_CHECK(m_type == Type::Number, what, ": expected a number");
   return m_number;
 }
-std::int64_t Json::asInt() const {
-  REEF_CHECK(m_type == Type::Number && m_number == std::floor(m_number) && std::fabs(m_number) < 9.2e18,
-             "JSON: expected an integer");
-  return static_cast<std::int64_t>(m_number);
+std::int64_t Json::asInt(const std::string& what) const {
+  REEF_CHECK(m_type == Type::Number && m_integral, what, ": expected an integer");
+  return m_int;
 }
-const std::string& Json::asString() const {
-  REEF_CHECK(m_type == Type::String, "JSON: expected a string");
+const std::string& Json::asString(const std::string& what) const {
+  REEF_CHECK(m_type == Type::String, what, ": expected a string");
   return m_string;
 }
-const std::vector<Json>& Json::items() const {
-  REEF_CHECK(m_type == Type::Array, "JSON: expected an array");
+const std::vector<Json>& Json::items(const std::string& what) const {
+  REEF_CHECK(m_type == Type::Array, what, ": expected an array");
   return m_items;
 }
-const std::vector<std::pair<std::string, Json>>& Json::fields() const {
-  REEF_CHECK(m_type == Type::Object, "JSON: expected an object");
+const std::vector<std::pair<std::string, Json>>& Json::members(const std::string& what) const {
+  REEF_CHECK(m_type == Type::Object, what, ": expected an object");
   return m_fields;
 }
-bool Json::has(const std::string& key) const {
-  if (m_type != Type::Object) return false;
+bool Json::has(const std::string& key) const { return find(key) != nullptr; }
+const Json* Json::find(const std::string& key) const {
+  if (m_type != Type::Object) return nullptr;
   for (auto& f : m_fields)
-    if (f.first == key) return true;
-  return false;
+    if (f.first == key) return &f.second;
+  return nullptr;
 }
 const Json& Json::operator[](const std::string& key) const {
-  for (auto& f : fields())
-    if (f.first == key) return f.second;
-  REEF_FAIL("JSON: missing key '", key, "'");
+  REEF_CHECK(m_type == Type::Object, "JSON: expected an object with key '", key, "'");
+  const Json* v = find(key);
+  REEF_CHECK(v, "JSON: missing key '", key, "'");
+  return *v;
 }
 const Json& Json::operator[](size_t index) const {
   const auto& v = items();
@@ -179,7 +183,7 @@ class Parser {
     return false;
   }
   Json value(int depth) {
-    if (depth > 128) fail("nested too deeply");
+    if (depth >= Json::kMaxDepth) fail("nested too deep");
     space();
     if (m_pos >= m_s.size()) fail("unexpected end");
     char c = m_s[m_pos];
@@ -195,6 +199,7 @@ class Parser {
         space();
         if (m_pos >= m_s.size() || m_s[m_pos] != '"') fail("expected a key");
         std::string key = string();
+        if (obj.has(key)) fail("duplicate key");
         space();
         if (m_pos >= m_s.size() || m_s[m_pos] != ':') fail("expected ':'");
         ++m_pos;
@@ -234,10 +239,31 @@ class Parser {
         ++m_pos;
       }
       std::string num = m_s.substr(start, m_pos - start);
+      // RFC 8259 grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?
+      auto digit = [&](size_t k) { return k < num.size() && std::isdigit(static_cast<unsigned char>(num[k])); };
+      size_t i = num[0] == '-' ? 1 : 0;
+      if (!digit(i)) fail("bad number");
+      if (num[i] == '0' && digit(i + 1)) fail("leading zero");
+      while (digit(i)) ++i;
+      if (i < num.size() && num[i] == '.') {
+        if (!digit(++i)) fail("bad number");
+        while (digit(i)) ++i;
+      }
+      if (i < num.size() && (num[i] == 'e' || num[i] == 'E')) {
+        ++i;
+        if (i < num.size() && (num[i] == '+' || num[i] == '-')) ++i;
+        if (!digit(i)) fail("bad number");
+        while (digit(i)) ++i;
+      }
+      if (i != num.size()) fail("bad number");
       char* end = nullptr;
       double d = std::strtod(num.c_str(), &end);
-      if (end != num.c_str() + num.size()) fail("bad number");
-      if (integral && std::fabs(d) < 9e15) return Json(static_cast<std::int64_t>(d));
+      if (end != num.c_str() + num.size() || !std::isfinite(d)) fail("bad number");
+      if (integral) {
+        errno = 0;
+        long long v = std::strtoll(num.c_str(), &end, 10);
+        if (errno == 0 && end == num.c_str() + num.size()) return Json(static_cast<std::int64_t>(v));
+      }
       return Json(d);
     }
     fail("unexpected character");
@@ -286,7 +312,9 @@ class Parser {
         case 't': out += '\t'; break;
         case 'u': {
           unsigned cp = hex4();
-          if (cp >= 0xD800 && cp < 0xDC00 && m_pos + 6 <= m_s.size() && m_s[m_pos] == '\\' && m_s[m_pos + 1] == 'u') {
+          if (cp >= 0xDC00 && cp < 0xE000) fail("lone low surrogate");
+          if (cp >= 0xD800 && cp < 0xDC00) {
+            if (!(m_pos + 6 <= m_s.size() && m_s[m_pos] == '\\' && m_s[m_pos + 1] == 'u')) fail("lone high surrogate");
             m_pos += 2;
             unsigned lo = hex4();
             if (lo < 0xDC00 || lo >= 0xE000) fail("bad surrogate pair");

@@ -17,8 +17,8 @@ class Json {
 
   Json() = default;  // null
   Json(bool b) : m_type(Type::Bool), m_bool(b) {}
-  Json(int v) : m_type(Type::Number), m_number(v), m_integral(true) {}
-  Json(std::int64_t v) : m_type(Type::Number), m_number(static_cast<double>(v)), m_integral(true) {}
+  Json(int v) : m_type(Type::Number), m_number(v), m_integral(true), m_int(v) {}
+  Json(std::int64_t v) : m_type(Type::Number), m_number(static_cast<double>(v)), m_integral(true), m_int(v) {}
   Json(double v) : m_type(Type::Number), m_number(v) {}
   Json(const char* s) : m_type(Type::String), m_string(s) {}
   Json(std::string s) : m_type(Type::String), m_string(std::move(s)) {}
@@ -33,20 +33,33 @@ class Json {
 
   Type type() const { return m_type; }
   bool isNull() const { return m_type == Type::Null; }
+  bool isObject() const { return m_type == Type::Object; }
+  bool isArray() const { return m_type == Type::Array; }
+  bool isString() const { return m_type == Type::String; }
+  bool isNumber() const { return m_type == Type::Number; }
 
-  // Reading (throw reef::Error on a type mismatch or a missing key).
-  bool asBool() const;
-  double asDouble() const;
-  std::int64_t asInt() const;
-  const std::string& asString() const;
-  const std::vector<Json>& items() const;                              // array elements
-  const std::vector<std::pair<std::string, Json>>& fields() const;     // object fields in order
+  // Reading. Each throws reef::Error("<what>: expected ...") on a type mismatch; `what` names the
+  // value in messages ("model.safetensors header dtype").
+  bool asBool(const std::string& what = "JSON") const;
+  double asDouble(const std::string& what = "JSON") const;
+  double asNumber(const std::string& what = "JSON") const { return asDouble(what); }
+  // An integer: written as one, or parsed from a literal without fraction or exponent; exact over
+  // the whole int64 range.
+  std::int64_t asInt(const std::string& what = "JSON") const;
+  const std::string& asString(const std::string& what = "JSON") const;
+  const std::vector<Json>& items(const std::string& what = "JSON") const;                            // array
+  const std::vector<std::pair<std::string, Json>>& members(const std::string& what = "JSON") const;  // object, in order
+  const std::vector<std::pair<std::string, Json>>& fields() const { return members(); }
   bool has(const std::string& key) const;
-  const Json& operator[](const std::string& key) const;                // object member
+  // Object lookup; nullptr when absent or when this is not an object.
+  const Json* find(const std::string& key) const;
+  const Json& operator[](const std::string& key) const;                // object member (throws if absent)
   const Json& operator[](size_t index) const;                          // array element
   size_t size() const;                                                 // array or object size
 
-  // Parses JSON text (RFC 8259; depth-limited). Throws reef::Error naming `what` and the offset.
+  static constexpr int kMaxDepth = 64;
+  // Parses one JSON document (RFC 8259; duplicate keys refused; nesting at most kMaxDepth). Any
+  // input either parses or throws reef::Error naming `what` and the byte offset (fuzz-safe).
   static Json parse(const std::string& text, const std::string& what = "JSON");
   // Compact (indent < 0) or pretty-printed text.
   std::string dump(int indent = -1) const;
@@ -57,6 +70,7 @@ class Json {
   bool m_bool = false;
   double m_number = 0;
   bool m_integral = false;
+  std::int64_t m_int = 0;
   std::string m_string;
   std::vector<Json> m_items;
   std::vector<std::pair<std::string, Json>> m_fields;

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <random>
 
-#include "core/embed/json_reader.h"
+#include "core/util/json.h"
 #include "core/embed/resnet18.h"
 #include "core/embed/sha256.h"
 #include "core/embed/weights.h"
@@ -44,45 +44,6 @@ TEST(Sha256, KnownVectors) {
   Sha256 h;
   for (size_t i = 0; i < million.size(); i += 997) h.update(million.data() + i, std::min<size_t>(997, million.size() - i));
   EXPECT_EQ(h.hex(), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
-}
-
-TEST(JsonReader, ParsesDocuments) {
-  JsonValue v = parseJson(R"( {"a": [1, -2.5e1, true, false, null], "s": "x\"\u00e9\ud83d\ude00", "n": {}} )", "t");
-  ASSERT_TRUE(v.isObject());
-  const auto& a = v.find("a")->items("a");
-  ASSERT_EQ(a.size(), 5u);
-  EXPECT_EQ(a[0].asInt("a0"), 1);
-  EXPECT_DOUBLE_EQ(a[1].asNumber("a1"), -25.0);
-  EXPECT_THROW(a[1].asInt("a1"), Error);
-  EXPECT_TRUE(a[2].asBool("a2"));
-  EXPECT_TRUE(a[4].isNull());
-  EXPECT_EQ(v.find("s")->asString("s"), "x\"\xc3\xa9\xf0\x9f\x98\x80");
-  EXPECT_EQ(v.find("missing"), nullptr);
-  EXPECT_EQ(parseJson("9007199254740993", "t").asInt("n"), 9007199254740993LL);
-}
-
-TEST(JsonReader, RefusesBadInput) {
-  for (const char* bad : {"", "{", "[1,]", "{\"a\":1,}", "{\"a\" 1}", "01", "1.", "-", "\"\\x\"", "\"a", "tru",
-                          "{\"a\":1,\"a\":2}", "[1] 2", "\"\\ud800\"", "1e999", "{1:2}", "\"\x01\""}) {
-    EXPECT_THROW(parseJson(bad, "t"), Error) << bad;
-  }
-  std::string deep(100, '[');
-  deep += std::string(100, ']');
-  EXPECT_NE(errorOf([&] { parseJson(deep, "t"); }).find("too deep"), std::string::npos);
-}
-
-TEST(JsonReader, RandomInputNeverCrashes) {
-  std::mt19937 rng(7);
-  const std::string alphabet = "{}[]\":,0123456789-+.eEtrufalsn \\u\"abc";
-  for (int i = 0; i < 5000; ++i) {
-    std::string s;
-    int n = static_cast<int>(rng() % 40);
-    for (int k = 0; k < n; ++k) s += alphabet[rng() % alphabet.size()];
-    try {
-      parseJson(s, "fuzz");
-    } catch (const Error&) {
-    }
-  }
 }
 
 TEST(Safetensors, RoundTripAndValidation) {

@@ -2,6 +2,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <random>
 
 #include "core/util/error.h"
 #include "core/util/fileio.h"
@@ -113,3 +114,48 @@ TEST(Json, ParsesWhatItDumpsAndRejectsGarbage) {
   EXPECT_THROW(back["missing"], Error);
   EXPECT_THROW(back["name"].asInt(), Error);
 }
+
+TEST(JsonStrict, ParsesDocuments) {
+  Json v = Json::parse(R"( {"a": [1, -2.5e1, true, false, null], "s": "x\"\u00e9\ud83d\ude00", "n": {}} )", "t");
+  ASSERT_TRUE(v.isObject());
+  const auto& a = v.find("a")->items("a");
+  ASSERT_EQ(a.size(), 5u);
+  EXPECT_EQ(a[0].asInt("a0"), 1);
+  EXPECT_DOUBLE_EQ(a[1].asNumber("a1"), -25.0);
+  EXPECT_THROW(a[1].asInt("a1"), Error);
+  EXPECT_TRUE(a[2].asBool("a2"));
+  EXPECT_TRUE(a[4].isNull());
+  EXPECT_EQ(v.find("s")->asString("s"), "x\"\xc3\xa9\xf0\x9f\x98\x80");
+  EXPECT_EQ(v.find("missing"), nullptr);
+  EXPECT_EQ(Json::parse("9007199254740993", "t").asInt("n"), 9007199254740993LL);
+}
+
+TEST(JsonStrict, RefusesBadInput) {
+  for (const char* bad : {"", "{", "[1,]", "{\"a\":1,}", "{\"a\" 1}", "01", "1.", "-", "\"\\x\"", "\"a", "tru",
+                          "{\"a\":1,\"a\":2}", "[1] 2", "\"\\ud800\"", "1e999", "{1:2}", "\"\x01\""}) {
+    EXPECT_THROW(Json::parse(bad, "t"), Error) << bad;
+  }
+  std::string deep(100, '[');
+  deep += std::string(100, ']');
+  try {
+    Json::parse(deep, "t");
+    ADD_FAILURE() << "parsed 100 levels";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("too deep"), std::string::npos) << e.what();
+  }
+}
+
+TEST(JsonStrict, RandomInputNeverCrashes) {
+  std::mt19937 rng(7);
+  const std::string alphabet = "{}[]\":,0123456789-+.eEtrufalsn \\u\"abc";
+  for (int i = 0; i < 5000; ++i) {
+    std::string s;
+    int n = static_cast<int>(rng() % 40);
+    for (int k = 0; k < n; ++k) s += alphabet[rng() % alphabet.size()];
+    try {
+      Json::parse(s, "fuzz");
+    } catch (const Error&) {
+    }
+  }
+}
+
