@@ -60,7 +60,7 @@ int cmdCluster(int argc, char** argv) {
   args.positionals("PROJECT.reef", 1, 1, "the project");
   args.option("clusters", "K", "cut into K clusters (default: about one per 20 sequences, at most 1000)");
   args.option("height", "H", "cut at this Ward height instead");
-  args.option("pca", "N", "reduce to N principal components first (0 = off)", "0");
+  args.option("pca", "N", "reduce to N principal components first: 0 = off, auto = 256 when the embeddings have more than 1024 dimensions", "auto");
   args.option("model", "NAME", "whose embeddings (default: the newest model with embeddings)");
   args.option("threads", "T", "threads (0 = all cores)", "0");
   args.option("json", "", "print the result as JSON");
@@ -68,7 +68,7 @@ int cmdCluster(int argc, char** argv) {
   ClusterOptions o;
   if (args.has("clusters")) o.clusters = static_cast<int>(args.getInt("clusters"));
   if (args.has("height")) o.height = args.getDouble("height");
-  o.pca = static_cast<int>(args.getInt("pca"));
+  o.pca = args.get("pca") == "auto" ? -1 : static_cast<int>(args.getInt("pca"));
   o.model = args.get("model");
   o.threads = static_cast<int>(args.getInt("threads"));
   o.check();

@@ -40,7 +40,7 @@ void ClusterOptions::check() const {
   REEF_CHECK(clusters >= 0, "--clusters must be positive");
   REEF_CHECK(height >= 0 && std::isfinite(height), "--height must be a positive number");
   REEF_CHECK(!(clusters > 0 && height > 0), "give either --clusters or --height, not both");
-  REEF_CHECK(pca >= 0 && pca <= 4096, "--pca must be between 0 (off) and 4096");
+  REEF_CHECK(pca >= -1 && pca <= 4096, "--pca must be between 0 (off) and 4096, or auto");
   REEF_CHECK(threads >= 0 && threads <= 256, "threads must be between 0 and 256");
 }
 
@@ -65,6 +65,7 @@ Json ClusterReport::toJson() const {
       .set("model_id", modelId)
       .set("sequences", sequences)
       .set("dimensions", dimensions)
+      .set("pca", pca)
       .set("clusters", clusters)
       .set("largest", largest)
       .set("smallest", smallest)
@@ -101,13 +102,15 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
   REEF_CHECK(n >= 2, project.path(), ": clustering needs at least two embedded sequences (model '", report.model,
              "' has ", n, ")");
   std::int64_t d = e.cols;
-  if (options.pca > 0 && options.pca < d) {
+  const int pcaDims = options.pca >= 0 ? options.pca : (d > kAutoPcaAbove ? kAutoPcaDims : 0);
+  report.pca = pcaDims > 0 && pcaDims < d ? pcaDims : 0;
+  if (report.pca > 0) {
     ctx.report(0, 0, "PCA");
     PcaOptions po;
-    po.dims = options.pca;
+    po.dims = report.pca;
     po.numThreads = options.threads;
     e.data = pcaReduce(e.data.data(), n, d, po, ctx);
-    d = options.pca;
+    d = report.pca;
   }
   report.sequences = n;
   report.dimensions = d;

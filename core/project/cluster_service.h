@@ -17,6 +17,9 @@ class Project;
 class Curation;
 class JobContext;
 
+constexpr int kAutoPcaAbove = 1024;
+constexpr int kAutoPcaDims = 256;
+
 struct ClusterOptions {
   // Model whose embeddings are clustered: its name, or empty for the newest model with embeddings.
   std::string model;
@@ -24,8 +27,10 @@ struct ClusterOptions {
   int clusters = 0;
   // Or cut at this Ward height (> 0).
   double height = 0;
-  // PCA to this many dimensions before clustering (0 = off).
-  int pca = 0;
+  // PCA to this many dimensions before clustering: 0 = off, -1 = automatic (kAutoPcaDims when
+  // the embeddings have more than kAutoPcaAbove dimensions, e.g. flattened ResNet18 grids; off
+  // otherwise). Measured in docs/status.md.
+  int pca = -1;
   int threads = 0;  // 0 = all cores
   void check() const;
   Json toJson() const;
@@ -41,7 +46,8 @@ struct ClusterReport {
   std::string model;
   std::int64_t sequences = 0;
   std::int64_t clusters = 0;
-  std::int64_t dimensions = 0;
+  std::int64_t dimensions = 0;  // clustered (after PCA)
+  int pca = 0;                  // PCA dimensions used (0 = none)
   std::map<std::int64_t, std::int64_t> sizeHistogram;  // size bucket (1, 2, 3-5, 6-10, ...) lower bound -> count
   std::int64_t largest = 0, smallest = 0;
   double medianSize = 0;

@@ -1,0 +1,146 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/project/cluster_service.h"
+#include "core/project/curation.h"
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/util/error.h"
+#include "core/util/job.h"
+
+using namespace reef;
+
+namespace {
+
+std::string tempPath() {
+  char tmpl[] = "/tmp/reef_clsvc_XXXXXX";
+  char* d = mkdtemp(tmpl);
+  if (!d) throw std::runtime_error("mkdtemp");
+  return std::string(d) + "/p.reef";
+}
+
+// n sequences in `groups` well separated Gaussian groups of dimension d, embedded under model "m".
+std::unique_ptr<Project> makeProject(int n, int groups, int d, std::vector<int>* truth = nullptr) {
+  auto p = Project::create(tempPath());
+  Database& db = p->db();
+  Transaction tx(db);
+  db.exec("INSERT INTO sources(id, path, kind, width, height, fps, frame_count) VALUES (1, 'v', 'video', 64, 64, 10, 1)");
+  db.exec("INSERT INTO models(id, name, backend) VALUES (1, 'm', 'test')");
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.f, 0.05f);
+  std::vector<std::vector<float>> centres(static_cast<size_t>(groups), std::vector<float>(static_cast<size_t>(d)));
+  for (auto& c : centres)
+    for (auto& v : c) v = std::normal_distribution<float>(0.f, 1.f)(rng);
+  auto& seq = db.prepare("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (1, 'tracked', 0, 1, 2)");
+  auto& emb = db.prepare("INSERT INTO embeddings(sequence_id, model_id, rows, cols, data) VALUES (?, 1, 1, ?, ?)");
+  for (int i = 0; i < n; ++i) {
+    seq.run();
+    std::int64_t id = db.lastInsertId();
+    std::vector<float> x = centres[static_cast<size_t>(i % groups)];
+    for (auto& v : x) v += noise(rng);
+    emb.bind(1, id).bind(2, d).bindBlob(3, x.data(), x.size() * 4).run();
+    if (truth) truth->push_back(i % groups);
+  }
+  tx.commit();
+  return p;
+}
+
+}  // namespace
+
+TEST(ClusterService, RecoversSeparatedGroupsAndStoresEverything) {
+  std::vector<int> truth;
+  auto p = makeProject(120, 4, 32, &truth);
+  SilentJobContext ctx;
+  ClusterOptions o;
+  o.clusters = 4;
+  ClusterReport r = clusterProject(*p, o, ctx);
+  EXPECT_EQ(r.clusters, 4);
+  EXPECT_EQ(r.sequences, 120);
+  EXPECT_EQ(r.pca, 0);
+  EXPECT_EQ(r.smallest, 30);
+  EXPECT_EQ(r.largest, 30);
+  // Each cluster holds exactly one true group.
+  EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM (SELECT cluster_id FROM cluster_members GROUP BY cluster_id "
+                             "HAVING count(DISTINCT (sequence_id - 1) % 4) = 1)"), 4);
+  EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM clusterings WHERE is_current = 1"), 1);
+  EXPECT_EQ(p->db().queryInt("SELECT length(dendrogram) FROM clusterings"), 119 * 4 * 8);
+  // A second clustering becomes current; the first stays with its clusters.
+  o.clusters = 8;
+  ClusterReport r2 = clusterProject(*p, o, ctx);
+  EXPECT_EQ(p->db().queryInt("SELECT id FROM clusterings WHERE is_current = 1"), r2.clusteringId);
+  EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM clusters WHERE clustering_id = " + std::to_string(r.clusteringId)), 4);
+}
+
+TEST(ClusterService, DefaultCountAndAutomaticPca) {
+  EXPECT_EQ(defaultClusterCount(2), 2);
+  EXPECT_EQ(defaultClusterCount(2421), 122);
+  EXPECT_EQ(defaultClusterCount(100000), 1000);
+  auto p = makeProject(60, 3, kAutoPcaAbove + 100);
+  SilentJobContext ctx;
+  ClusterReport r = clusterProject(*p, ClusterOptions{}, ctx);
+  EXPECT_EQ(r.pca, 0 < kAutoPcaDims && kAutoPcaDims < kAutoPcaAbove + 100 ? kAutoPcaDims : 0);
+  EXPECT_EQ(r.dimensions, kAutoPcaDims);
+  EXPECT_EQ(r.clusters, defaultClusterCount(60));
+  ClusterOptions off;
+  off.pca = 0;
+  off.clusters = 3;
+  ClusterReport r2 = clusterProject(*p, off, ctx);
+  EXPECT_EQ(r2.dimensions, kAutoPcaAbove + 100);
+}
+
+TEST(ClusterService, BadInputIsRefusedAndStoresNothing) {
+  SilentJobContext ctx;
+  {
+    auto p = Project::create(tempPath());
+    EXPECT_THROW(clusterProject(*p, ClusterOptions{}, ctx), Error);  // no embeddings
+  }
+  auto p = makeProject(10, 2, 8);
+  ClusterOptions tooMany;
+  tooMany.clusters = 11;
+  EXPECT_THROW(clusterProject(*p, tooMany, ctx), Error);
+  ClusterOptions both;
+  both.clusters = 2;
+  both.height = 1.0;
+  EXPECT_THROW(both.check(), Error);
+  ClusterOptions missing;
+  missing.model = "nope";
+  EXPECT_THROW(clusterProject(*p, missing, ctx), Error);
+  // A NaN embedding names its sequence.
+  float nan = std::nanf("");
+  auto& s = p->db().prepare("UPDATE embeddings SET data = ? WHERE sequence_id = 3");
+  std::vector<float> bad(8, nan);
+  s.bindBlob(1, bad.data(), 32).run();
+  try {
+    clusterProject(*p, ClusterOptions{}, ctx);
+    FAIL() << "clustered NaN";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("sequence 3"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM clusterings"), 0);
+}
+
+TEST(ClusterService, SplitProposalSeparatesMixedMembers) {
+  auto p = makeProject(40, 2, 16);
+  SilentJobContext ctx;
+  ClusterOptions one;
+  one.clusters = 1;
+  clusterProject(*p, one, ctx);
+  Curation c(*p);
+  auto clusters = c.clusters();
+  ASSERT_EQ(clusters.size(), 1u);
+  auto groups = proposeSplit(*p, c, clusters[0].id, 2);
+  ASSERT_EQ(groups.size(), 2u);
+  for (const auto& g : groups) {
+    ASSERT_EQ(g.size(), 20u);
+    for (auto s : g) EXPECT_EQ((s - 1) % 2, (g[0] - 1) % 2);  // one true group each
+  }
+  c.split(clusters[0].id, groups);
+  EXPECT_EQ(c.clusters().size(), 2u);
+  // Atypical first: the ordering puts a far-off member first.
+  auto order = orderByAtypicality(*p, c, c.members(c.clusters()[0].id));
+  EXPECT_EQ(order.size(), 20u);
+  EXPECT_THROW(proposeSplit(*p, c, c.clusters()[0].id, 50), Error);
+}
