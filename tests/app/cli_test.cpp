@@ -1,0 +1,115 @@
+// The reefsearch CLI as a user runs it: exit codes (0 ok, 1 failure with a one-line reason, 2
+// usage), --help on every command, --json output, and a small pipeline end to end.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "core/util/json.h"
+#include "core/util/npy.h"
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string tempDir() {
+  char tmpl[] = "/tmp/reef_cli_XXXXXX";
+  char* d = mkdtemp(tmpl);
+  if (!d) throw std::runtime_error("mkdtemp");
+  return d;
+}
+
+CliRun run(const std::string& args) {
+  static const std::string dir = tempDir();
+  std::string errFile = dir + "/stderr.txt";
+  std::string cmd = std::string(REEF_CLI) + " " + args + " 2>" + errFile;
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(errFile);
+  r.err.assign((std::istreambuf_iterator<char>(e)), {});
+  return r;
+}
+
+}  // namespace
+
+TEST(Cli, ExitCodesAndHelp) {
+  EXPECT_EQ(run("").code, 2);
+  EXPECT_EQ(run("no-such-command").code, 2);
+  CliRun help = run("--help");
+  EXPECT_EQ(help.code, 0);
+  for (const char* c : {"new", "info", "synth", "demo", "track", "describe", "embed", "weights", "linkage", "cluster",
+                        "export", "simulate", "synth-project"}) {
+    EXPECT_NE(help.out.find(c), std::string::npos) << c;
+    CliRun h = run(std::string(c) + " --help");
+    EXPECT_EQ(h.code, 0) << c;
+    EXPECT_NE(h.out.find("usage: reefsearch"), std::string::npos) << c;
+  }
+  CliRun usage = run("info");
+  EXPECT_EQ(usage.code, 2);
+  EXPECT_NE(usage.err.find("missing PROJECT.reef"), std::string::npos) << usage.err;
+  EXPECT_EQ(run("info --bogus x.reef").code, 2);
+}
+
+TEST(Cli, FailuresSayWhyOnOneLine) {
+  std::string dir = tempDir();
+  { std::ofstream(dir + "/junk.reef") << std::string(100, 'x'); }
+  CliRun r = run("info " + dir + "/junk.reef");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("not a ReefSearch project"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(run("new " + dir + "/a.reef").code, 0);
+  CliRun again = run("new " + dir + "/a.reef");
+  EXPECT_EQ(again.code, 1);
+  EXPECT_NE(again.err.find("already exists"), std::string::npos);
+  CliRun missing = run("track " + dir + "/a.reef " + dir + "/missing.mp4");
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_NE(missing.err.find("missing.mp4"), std::string::npos) << missing.err;
+}
+
+TEST(Cli, PipelineEndToEndWithJson) {
+  std::string dir = tempDir();
+  ASSERT_EQ(run("synth " + dir + "/s --frames 20 --size 320x240 --seed 5").code, 0);
+  ASSERT_EQ(run("new " + dir + "/p.reef").code, 0);
+  CliRun t = run("track " + dir + "/p.reef " + dir + "/s/reef.avi --json");
+  ASSERT_EQ(t.code, 0) << t.err;
+  reef::Json tj = reef::Json::parse(t.out, "track --json");
+  EXPECT_GT(tj["sources"][0]["sequences"].asInt(), 0);
+  CliRun dup = run("track " + dir + "/p.reef " + dir + "/s/reef.avi --json");
+  EXPECT_EQ(dup.code, 0);
+  EXPECT_TRUE(reef::Json::parse(dup.out)["sources"][0]["skipped"].asBool());
+  ASSERT_EQ(run("embed " + dir + "/p.reef").code, 0);
+  CliRun c = run("cluster " + dir + "/p.reef --clusters 5 --json");
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_EQ(reef::Json::parse(c.out)["clusters"].asInt(), 5);
+  CliRun info = run("info " + dir + "/p.reef --json");
+  ASSERT_EQ(info.code, 0);
+  reef::Json ij = reef::Json::parse(info.out);
+  EXPECT_EQ(ij["sources"].asInt(), 1);
+  EXPECT_EQ(ij["clusterings"].asInt(), 1);
+  EXPECT_EQ(ij["clusters"].asInt(), 5);
+  EXPECT_EQ(ij["embeddings"].asInt(), ij["sequences"].asInt());
+  EXPECT_EQ(ij["jobs"].asInt(), 4);  // track twice, embed, cluster
+  // linkage on an .npy file: scipy format out.
+  std::vector<float> x = {0, 0, 0, 1, 5, 5, 5, 6};
+  reef::writeNpyF32(dir + "/x.npy", {4, 2}, x.data());
+  ASSERT_EQ(run("linkage " + dir + "/x.npy --out " + dir + "/z.npy").code, 0);
+  reef::NpyArray z = reef::readNpy(dir + "/z.npy");
+  ASSERT_EQ(z.shape, (std::vector<std::int64_t>{3, 4}));
+  EXPECT_DOUBLE_EQ(z.data[2], 1.0);  // the first merge: two points 1 apart
+  EXPECT_EQ(run("linkage " + dir + "/x.npy").code, 2);  // --out missing
+}
