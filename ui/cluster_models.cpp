@@ -57,16 +57,23 @@ void ClusterListModel::load(Project* project, Curation* curation) {
 }
 
 QVariantList ClusterListModel::representatives(std::int64_t clusterId) {
+  // Four members spread over the cluster (by sequence id), each fetched with LIMIT/OFFSET on the
+  // members index: the cost does not grow with the cluster's size the way reading it all would.
   QVariantList reps;
+  auto& n = m_project->db().prepare("SELECT count(*) FROM cluster_members WHERE cluster_id = ?");
+  n.bind(1, clusterId);
+  n.step();
+  std::int64_t size = n.int64(0);
+  n.reset();
   auto& q = m_project->db().prepare(
-      "SELECT p.id FROM cluster_members m JOIN patches p ON p.sequence_id = m.sequence_id AND p.ord = 0 "
-      "WHERE m.cluster_id = ? ORDER BY m.sequence_id");
-  q.bind(1, clusterId);
-  std::vector<qint64> v;
-  while (q.step()) v.push_back(q.int64(0));
-  q.reset();
-  size_t n = std::min<size_t>(4, v.size());
-  for (size_t i = 0; i < n; ++i) reps << QVariant::fromValue<qint64>(v[i * v.size() / n]);
+      "SELECT p.id FROM (SELECT sequence_id FROM cluster_members WHERE cluster_id = ? ORDER BY sequence_id LIMIT 1 OFFSET ?) m "
+      "JOIN patches p ON p.sequence_id = m.sequence_id AND p.ord = 0");
+  std::int64_t k = std::min<std::int64_t>(4, size);
+  for (std::int64_t i = 0; i < k; ++i) {
+    q.bind(1, clusterId).bind(2, i * size / k);
+    if (q.step()) reps << QVariant::fromValue<qint64>(q.int64(0));
+    q.reset();
+  }
   return reps;
 }
 
@@ -259,20 +266,28 @@ void SequenceListModel::apply(const EditResult& r) {
   m_items = std::move(before);
   std::unordered_set<std::int64_t> now;
   for (auto& it : after) now.insert(it.id);
-  for (int row = static_cast<int>(m_items.size()) - 1; row >= 0; --row) {
-    if (!now.count(m_items[static_cast<size_t>(row)].id)) {
-      beginRemoveRows(QModelIndex(), row, row);
-      m_items.erase(m_items.begin() + row);
-      endRemoveRows();
+  // Removed rows in contiguous runs, bottom up (one signal per run, not per row).
+  for (int row = static_cast<int>(m_items.size()) - 1; row >= 0;) {
+    if (now.count(m_items[static_cast<size_t>(row)].id)) {
+      --row;
+      continue;
     }
+    int last = row;
+    while (row >= 0 && !now.count(m_items[static_cast<size_t>(row)].id)) --row;
+    beginRemoveRows(QModelIndex(), row + 1, last);
+    m_items.erase(m_items.begin() + row + 1, m_items.begin() + last + 1);
+    endRemoveRows();
   }
   std::unordered_set<std::int64_t> had;
   for (auto& it : m_items) had.insert(it.id);
-  for (auto& it : after) {
-    if (had.count(it.id)) continue;
+  // New rows appended in one run.
+  std::vector<Item> added;
+  for (auto& it : after)
+    if (!had.count(it.id)) added.push_back(it);
+  if (!added.empty()) {
     int row = static_cast<int>(m_items.size());
-    beginInsertRows(QModelIndex(), row, row);
-    m_items.push_back(it);
+    beginInsertRows(QModelIndex(), row, row + static_cast<int>(added.size()) - 1);
+    for (auto& it : added) m_items.push_back(std::move(it));
     endInsertRows();
   }
   // Cluster ids of kept rows may have changed (moved between two shown clusters).
@@ -296,7 +311,9 @@ QVariant SequenceListModel::data(const QModelIndex& index, int role) const {
   if (!index.isValid() || index.row() >= static_cast<int>(m_items.size())) return QVariant();
   const Item& it = m_items[static_cast<size_t>(index.row())];
   switch (role) {
-    case Qt::DisplayRole: return QStringLiteral("seq %1 · %2 patches").arg(it.id).arg(it.patches.size());
+    case Qt::DisplayRole:
+      return it.patches.size() == 1 ? QStringLiteral("seq %1 · 1 patch").arg(it.id)
+                                    : QStringLiteral("seq %1 · %2 patches").arg(it.id).arg(it.patches.size());
     case Qt::ToolTipRole:
       return QStringLiteral("sequence %1 in cluster %2\n%3, frame %4").arg(it.id).arg(it.cluster).arg(it.source).arg(it.firstFrame);
     case IdRole: return QVariant::fromValue<qint64>(it.id);

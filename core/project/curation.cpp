@@ -223,7 +223,9 @@ EditResult Curation::merge(const std::vector<std::int64_t>& clustersIn) {
   for (auto id : ids) requireCluster(id);
   Json ops = Json::array();
   for (size_t i = 1; i < ids.size(); ++i) {
-    ops.push(Json::object().set("op", "move").set("seqs", idArray(members(ids[i]))).set("from", ids[i]).set("to", ids[0]));
+    // "all": every member of `from` moves, so one UPDATE does it (checked by its row count).
+    ops.push(Json::object().set("op", "move").set("seqs", idArray(members(ids[i]))).set("from", ids[i]).set("to", ids[0])
+                 .set("all", true));
     Json rec = clusterRecord(ids[i]);
     rec.set("op", "del_cluster");
     ops.push(rec);
@@ -457,8 +459,22 @@ void Curation::apply(const Json& op, bool forward, EditResult& result) {
   if (kind == "move") {
     std::int64_t from = op["from"].asInt(), to = op["to"].asInt();
     if (!forward) std::swap(from, to);
+    const std::vector<std::int64_t> seqs = idsOf(op["seqs"]);
+    const Json* all = op.find("all");
+    if (all && all->asBool() && forward) {
+      auto& bulk = db.prepare("UPDATE cluster_members SET cluster_id = ? WHERE cluster_id = ?");
+      bulk.bind(1, to).bind(2, from);
+      bulk.step();
+      bulk.reset();
+      REEF_CHECK(db.changes() == static_cast<int>(seqs.size()), "journal and project disagree: cluster ", from, " has ",
+                 db.changes(), " members, the journal ", seqs.size());
+      addUnique(result.changedClusters, from);
+      addUnique(result.changedClusters, to);
+      result.membersChanged = true;
+      return;
+    }
     auto& s = db.prepare("UPDATE cluster_members SET cluster_id = ? WHERE clustering_id = ? AND sequence_id = ? AND cluster_id = ?");
-    for (auto seq : idsOf(op["seqs"])) {
+    for (auto seq : seqs) {
       s.bind(1, to).bind(2, m_clustering).bind(3, seq).bind(4, from);
       s.step();
       s.reset();
