@@ -147,6 +147,13 @@ Database::Database(const std::string& path, OpenMode mode, int busyTimeoutMs) : 
     REEF_FAIL(path, ": cannot open (", msg, ")");
   }
   sqlite3_extended_result_codes(m_db, 1);
+  if (!memory) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0) {
+      m_device = static_cast<unsigned long long>(st.st_dev);
+      m_inode = static_cast<unsigned long long>(st.st_ino);
+    }
+  }
   sqlite3_busy_timeout(m_db, busyTimeoutMs);
   try {
     // Reading the schema here turns "file is not a database" into a clear message early.
@@ -163,7 +170,10 @@ Database::Database(const std::string& path, OpenMode mode, int busyTimeoutMs) : 
     if (!memory) exec("PRAGMA mmap_size=268435456");
     exec("PRAGMA temp_store=MEMORY");
   } catch (...) {
-    sqlite3_close(m_db);
+    // Finalize the statements cached so far first: sqlite3_close() refuses (SQLITE_BUSY) a
+    // connection with live statements, which leaked the connection of every file that failed here.
+    m_statements.clear();
+    sqlite3_close_v2(m_db);
     m_db = nullptr;
     throw;
   }
@@ -171,7 +181,8 @@ Database::Database(const std::string& path, OpenMode mode, int busyTimeoutMs) : 
 
 Database::~Database() {
   m_statements.clear();
-  if (m_db) sqlite3_close(m_db);
+  // _v2: never leaks the connection, even if a statement outside the cache is still alive.
+  if (m_db) sqlite3_close_v2(m_db);
 }
 
 void Database::check(int rc, const std::string& what) const {
@@ -185,6 +196,15 @@ void Database::check(int rc, const std::string& what) const {
   if (primary == SQLITE_FULL) REEF_FAIL(m_path, ": the disk is full; nothing of this change was written (", msg, ")");
   if (primary == SQLITE_IOERR) REEF_FAIL(m_path, ": disk I/O error (", msg, "); nothing of this change was written");
   REEF_FAIL(m_path, ": ", msg, " [", what, "]");
+}
+
+void Database::checkStillThere() const {
+  if (m_inode == 0) return;
+  struct stat st {};
+  bool same = ::stat(m_path.c_str(), &st) == 0 && static_cast<unsigned long long>(st.st_dev) == m_device &&
+              static_cast<unsigned long long>(st.st_ino) == m_inode;
+  REEF_CHECK(same, m_path, ": the project file was moved or deleted while open; nothing of this change was "
+             "written (reopen the project where it is now)");
 }
 
 void Database::exec(const std::string& sql) {
@@ -216,7 +236,10 @@ int Database::changes() const { return sqlite3_changes(m_db); }
 bool Database::inTransaction() const { return sqlite3_get_autocommit(m_db) == 0; }
 
 // ---------------------------------------------------------------------------------------------
-Transaction::Transaction(Database& db) : m_db(db) { m_db.exec("BEGIN IMMEDIATE"); }
+Transaction::Transaction(Database& db) : m_db(db) {
+  m_db.checkStillThere();
+  m_db.exec("BEGIN IMMEDIATE");
+}
 
 Transaction::~Transaction() {
   if (!m_done) {

@@ -90,17 +90,22 @@ class Database {
 
   // Throws reef::Error with context when rc is not OK/ROW/DONE.
   void check(int rc, const std::string& what) const;
+  // Throws reef::Error when the file at path() is no longer the file this connection opened
+  // (deleted, or replaced/moved while open): writing then would go to a file nobody will see again.
+  void checkStillThere() const;
 
  private:
   sqlite3* m_db = nullptr;
   std::string m_path;
   OpenMode m_mode;
+  unsigned long long m_device = 0, m_inode = 0;  // identity of the opened file (0: in memory)
   std::unordered_map<std::string, std::unique_ptr<Statement>> m_statements;
 };
 
 // RAII transaction: BEGIN IMMEDIATE on construction (takes the write lock at once, so a locked file
 // fails before any work), ROLLBACK on destruction unless commit() was called. Never commits while
-// an exception unwinds.
+// an exception unwinds. Refuses to start when the project file was deleted or replaced while open
+// (Database::checkStillThere), so no edit is reported done that would be lost at close.
 class Transaction {
  public:
   explicit Transaction(Database& db);

@@ -207,7 +207,7 @@ TEST(Curation, RandomEditsKeepInvariantsAndUndoAllRestores) {
   const std::string initial = snapshot(*p);
   std::mt19937 rng(7);
   auto pick = [&](size_t size) { return static_cast<size_t>(std::uniform_int_distribution<size_t>(0, size - 1)(rng)); };
-  int steps = 1500;
+  int steps = 10000;
   for (int step = 0; step < steps; ++step) {
     auto cl = c.clusters();
     int action = static_cast<int>(pick(8));
