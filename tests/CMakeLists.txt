@@ -16,3 +16,9 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
+
+# libFuzzer targets: tests/fuzz/CMakeLists.txt declares REEF_FUZZ (OFF by default, clang only).
+add_subdirectory(fuzz)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/CMakeLists.txt)
+  add_subdirectory(reliability)
+endif()

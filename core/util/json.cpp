@@ -75,8 +75,11 @@ void Json::write(std::string& out, int indent, int depth) const {
       } else if (std::fabs(m_number) < 9e15 && m_number == std::floor(m_number)) {
         out += std::to_string(static_cast<long long>(m_number));
       } else {
+        // Nine significant digits when they are exact (short, stable output), otherwise 17: a
+        // double written here must read back as the same double.
         char buf[32];
         std::snprintf(buf, sizeof buf, "%.9g", m_number);
+        if (std::strtod(buf, nullptr) != m_number) std::snprintf(buf, sizeof buf, "%.17g", m_number);
         out += buf;
       }
       break;

@@ -1,5 +1,6 @@
 #include "core/util/npy.h"
 
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -104,8 +105,11 @@ NpyArray parseNpy(const std::string& bytes, const std::string& what) {
   REEF_CHECK(fortran.find("False") != std::string::npos, what,
              ": Fortran-order arrays are not supported (save with numpy.ascontiguousarray)");
   std::string shape = headerValue(header, "shape", what);
+  REEF_CHECK(shape.size() >= 2 && shape.front() == '(' && shape.back() == ')', what,
+             ": not a valid .npy file (bad shape ", shape, ")");
   {
     std::string inner = shape.substr(1, shape.size() - 2);
+    std::int64_t nonZero = 1;  // product of the non-zero extents: must fit, in bytes, in an int64
     std::stringstream ss(inner);
     std::string tok;
     while (std::getline(ss, tok, ',')) {
@@ -115,6 +119,10 @@ NpyArray parseNpy(const std::string& bytes, const std::string& what) {
       char* end = nullptr;
       long long v = std::strtoll(tok.c_str(), &end, 10);
       REEF_CHECK(end != tok.c_str() && v >= 0 && v < (1LL << 40), what, ": bad shape ", shape);
+      if (v > 0) {
+        REEF_CHECK(nonZero <= (INT64_MAX / 8) / v, what, ": bad shape ", shape, " (too many elements)");
+        nonZero *= v;
+      }
       a.shape.push_back(v);
     }
   }

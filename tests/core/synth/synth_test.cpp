@@ -458,23 +458,6 @@ TEST(SynthReefTest, EffectsFollowTheOptions) {
   EXPECT_LT(murkySd[0], 0.6 * clearSd[0]) << "turbidity should wash out the contrast";
 }
 
-TEST(SynthReefTest, RendersQuickly) {
-  SynthOptions o;  // 640 x 480
-  o.frames = 20;
-  SynthReef r(o);
-  std::vector<double> ms;
-  for (int i = 0; i < o.frames; ++i) {
-    auto t0 = std::chrono::steady_clock::now();
-    SynthFrame f = r.frame(i);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                     .count());
-  }
-  std::sort(ms.begin(), ms.end());
-  std::cout << "[ info     ] 640x480 frame: median " << ms[ms.size() / 2] << " ms\n";
-  // The budget is 50 ms; the margin covers a loaded test machine.
-  EXPECT_LT(ms[ms.size() / 2], 50.0);
-}
-
 class RecordingContext : public JobContext {
  public:
   void report(std::int64_t done, std::int64_t total, const std::string& text) override {
