@@ -150,41 +150,24 @@ std::vector<ClassRow> Curation::classes() {
 }
 
 bool Curation::notSame(std::int64_t a, std::int64_t b) {
-  auto& q = m_project.db().prepare(
-      "SELECT count(*) FROM cluster_links WHERE clustering_id = ? AND a = ? AND b = ? AND kind = 'not_same'");
-  q.bind(1, m_clustering).bind(2, std::min(a, b)).bind(3, std::max(a, b));
-  q.step();
-  bool r = q.int64(0) > 0;
-  q.reset();
-  return r;
+  return m_project.db().queryInt(
+             "SELECT count(*) FROM cluster_links WHERE clustering_id = ? AND a = ? AND b = ? AND kind = 'not_same'",
+             m_clustering, std::min(a, b), std::max(a, b)) > 0;
 }
 
 bool Curation::rejected(std::int64_t a, std::int64_t b) {
-  auto& q = m_project.db().prepare(
-      "SELECT count(*) FROM cluster_links WHERE clustering_id = ? AND a = ? AND b = ?");
-  q.bind(1, m_clustering).bind(2, std::min(a, b)).bind(3, std::max(a, b));
-  q.step();
-  bool r = q.int64(0) > 0;
-  q.reset();
-  return r;
+  return m_project.db().queryInt("SELECT count(*) FROM cluster_links WHERE clustering_id = ? AND a = ? AND b = ?",
+                                 m_clustering, std::min(a, b), std::max(a, b)) > 0;
 }
 
 void Curation::requireCluster(std::int64_t id) {
-  auto& q = m_project.db().prepare("SELECT count(*) FROM clusters WHERE id = ? AND clustering_id = ?");
-  q.bind(1, id).bind(2, m_clustering);
-  q.step();
-  bool ok = q.int64(0) == 1;
-  q.reset();
-  REEF_CHECK(ok, "no cluster ", id, " in the current clustering");
+  REEF_CHECK(m_project.db().queryInt("SELECT count(*) FROM clusters WHERE id = ? AND clustering_id = ?", id,
+                                     m_clustering) == 1,
+             "no cluster ", id, " in the current clustering");
 }
 
 void Curation::requireClass(std::int64_t id) {
-  auto& q = m_project.db().prepare("SELECT count(*) FROM classes WHERE id = ?");
-  q.bind(1, id);
-  q.step();
-  bool ok = q.int64(0) == 1;
-  q.reset();
-  REEF_CHECK(ok, "no class ", id);
+  REEF_CHECK(m_project.db().queryInt("SELECT count(*) FROM classes WHERE id = ?", id) == 1, "no class ", id);
 }
 
 Json Curation::clusterRecord(std::int64_t id) {
@@ -618,13 +601,9 @@ EditResult Curation::replay(std::int64_t journalId, bool forward) {
 
 // The newest done entry (the next undo) or the oldest undone one (the next redo); 0 when none.
 std::int64_t Curation::journalEdge(bool undo) {
-  auto& q = m_project.db().prepare(undo ? "SELECT max(id) FROM journal WHERE clustering_id = ? AND undone = 0"
-                                        : "SELECT min(id) FROM journal WHERE clustering_id = ? AND undone = 1");
-  q.bind(1, m_clustering);
-  q.step();
-  std::int64_t id = q.isNull(0) ? 0 : q.int64(0);
-  q.reset();
-  return id;
+  return m_project.db().queryInt(undo ? "SELECT max(id) FROM journal WHERE clustering_id = ? AND undone = 0"
+                                      : "SELECT min(id) FROM journal WHERE clustering_id = ? AND undone = 1",
+                                 m_clustering);
 }
 
 bool Curation::canUndo() { return journalEdge(true) != 0; }

@@ -77,8 +77,18 @@ class Database {
   void exec(const std::string& sql);
   // A cached prepared statement, reset and ready for binding.
   Statement& prepare(const std::string& sql);
-  // Convenience: first column of the first row as an integer (0 when there is no row).
+  // Convenience: first column of the first row as an integer (0 when there is no row or it is
+  // NULL), with the arguments bound to ?1, ?2, ... in order.
   std::int64_t queryInt(const std::string& sql);
+  template <typename... Args>
+  std::int64_t queryInt(const std::string& sql, const Args&... args) {
+    Statement& s = prepare(sql);
+    int index = 0;
+    (s.bind(++index, args), ...);
+    std::int64_t v = s.step() && !s.isNull(0) ? s.int64(0) : 0;
+    s.reset();
+    return v;
+  }
 
   std::int64_t lastInsertId() const;
   int changes() const;

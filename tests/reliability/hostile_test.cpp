@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/common/curation_fixture.h"
 #include "core/project/curation.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
@@ -57,42 +58,16 @@ class TmpfsMount {
   bool m_mounted = false;
 };
 
-// A project with `n` sequences clustered round-robin into `k` clusters.
 std::unique_ptr<Project> makeProject(const std::string& path, int n, int k) {
-  auto p = Project::create(path);
-  Database& db = p->db();
-  Transaction tx(db);
-  db.exec("INSERT INTO sources(id, path, kind, width, height, fps, frame_count) VALUES (1, 'v.mp4', 'video', 640, 480, 10, 100)");
-  std::vector<std::int64_t> seqs;
-  std::vector<int> labels;
-  auto& s = db.prepare("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (1, 'tracked', 0, 1, 2)");
-  for (int i = 0; i < n; ++i) {
-    s.run();
-    seqs.push_back(db.lastInsertId());
-    labels.push_back(i % k);
-  }
-  tx.commit();
-  saveClustering(*p, 0, Json::object().set("k", k), seqs, labels, {});
-  return p;
+  return reef::testing::makeRoundRobinProject(path, n, k);
 }
 
 std::string snapshot(Project& p) {
-  std::ostringstream out;
-  Database& db = p.db();
-  for (const char* sql : {"SELECT id, name, coalesce(class_id, 0), reviewed, junk, label FROM clusters ORDER BY id",
-                          "SELECT sequence_id, cluster_id, 0, 0, 0, 0 FROM cluster_members ORDER BY sequence_id",
-                          "SELECT id, name, color, 0, 0, 0 FROM classes ORDER BY id",
-                          "SELECT id, kind, undone, 0, 0, 0 FROM journal ORDER BY id",
-                          "SELECT id, sequence_id, ord, length(image), 0, 0 FROM patches ORDER BY id"}) {
-    auto& q = db.prepare(sql);
-    while (q.step()) {
-      for (int c = 0; c < 6; ++c) out << q.text(c) << ",";
-      out << "\n";
-    }
-    q.reset();
-    out << "--\n";
-  }
-  return out.str();
+  return reef::testing::tableSnapshot(p, {"SELECT id, name, coalesce(class_id, 0), reviewed, junk, label FROM clusters ORDER BY id",
+                                          "SELECT sequence_id, cluster_id, 0, 0, 0, 0 FROM cluster_members ORDER BY sequence_id",
+                                          "SELECT id, name, color, 0, 0, 0 FROM classes ORDER BY id",
+                                          "SELECT id, kind, undone, 0, 0, 0 FROM journal ORDER BY id",
+                                          "SELECT id, sequence_id, ord, length(image), 0, 0 FROM patches ORDER BY id"});
 }
 
 std::string integrity(Project& p) {

@@ -9,6 +9,7 @@
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
+#include "tests/common/curation_fixture.h"
 
 using namespace reef;
 
@@ -21,42 +22,16 @@ std::string tempPath() {
   return std::string(d) + "/p.reef";
 }
 
-// A project with `n` sequences clustered round-robin into `k` clusters.
 std::unique_ptr<Project> makeProject(const std::string& path, int n, int k) {
-  auto p = Project::create(path);
-  Database& db = p->db();
-  Transaction tx(db);
-  db.exec("INSERT INTO sources(id, path, kind, width, height, fps, frame_count) VALUES (1, 'v.mp4', 'video', 640, 480, 10, 100)");
-  std::vector<std::int64_t> seqs;
-  std::vector<int> labels;
-  auto& s = db.prepare("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (1, 'tracked', 0, 1, 2)");
-  for (int i = 0; i < n; ++i) {
-    s.run();
-    seqs.push_back(db.lastInsertId());
-    labels.push_back(i % k);
-  }
-  tx.commit();
-  saveClustering(*p, 0, Json::object().set("k", k), seqs, labels, {});
-  return p;
+  return reef::testing::makeRoundRobinProject(path, n, k);
 }
 
 // Everything an edit can change, as text, for before/after comparisons.
 std::string snapshot(Project& p) {
-  std::ostringstream out;
-  Database& db = p.db();
-  for (const char* sql : {"SELECT id, name, coalesce(class_id, 0), reviewed, junk, label FROM clusters ORDER BY id",
-                          "SELECT sequence_id, cluster_id FROM cluster_members ORDER BY sequence_id",
-                          "SELECT id, name, color FROM classes ORDER BY id",
-                          "SELECT a, b, kind FROM cluster_links ORDER BY a, b, kind"}) {
-    auto& q = db.prepare(sql);
-    while (q.step()) {
-      for (int c = 0; c < 6; ++c) out << q.text(c) << ",";
-      out << "\n";
-    }
-    q.reset();
-    out << "--\n";
-  }
-  return out.str();
+  return reef::testing::tableSnapshot(p, {"SELECT id, name, coalesce(class_id, 0), reviewed, junk, label FROM clusters ORDER BY id",
+                                          "SELECT sequence_id, cluster_id FROM cluster_members ORDER BY sequence_id",
+                                          "SELECT id, name, color FROM classes ORDER BY id",
+                                          "SELECT a, b, kind FROM cluster_links ORDER BY a, b, kind"});
 }
 
 void checkInvariants(Project& p, std::int64_t clustering, int sequences) {
