@@ -314,28 +314,26 @@ EditResult Curation::assignClass(const std::vector<std::int64_t>& clustersIn, st
   return commit(tx, "assign", "assign " + std::to_string(ids.size()) + " clusters to class " + std::to_string(classId), ops);
 }
 
-EditResult Curation::setReviewed(const std::vector<std::int64_t>& clustersIn, bool reviewed) {
+EditResult Curation::setFlag(const std::vector<std::int64_t>& clustersIn, const char* field, bool value,
+                             const std::string& kind, const std::string& verb, const std::string& suffix) {
   Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   auto ids = unique(clustersIn);
   REEF_CHECK(!ids.empty(), "no clusters selected");
   Json ops = Json::array();
   for (auto id : ids) {
     ClusterRow c = cluster(id);
-    if (c.reviewed != reviewed) ops.push(setOp("clusters", id, "reviewed", Json(c.reviewed ? 1 : 0), Json(reviewed ? 1 : 0)));
+    bool current = std::string(field) == "reviewed" ? c.reviewed : c.junk;
+    if (current != value) ops.push(setOp("clusters", id, field, Json(current ? 1 : 0), Json(value ? 1 : 0)));
   }
-  return commit(tx, "review", std::string(reviewed ? "mark " : "unmark ") + std::to_string(ids.size()) + " clusters reviewed", ops);
+  return commit(tx, kind, verb + " " + std::to_string(ids.size()) + " clusters" + suffix, ops);
 }
 
-EditResult Curation::setJunk(const std::vector<std::int64_t>& clustersIn, bool junk) {
-  Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
-  auto ids = unique(clustersIn);
-  REEF_CHECK(!ids.empty(), "no clusters selected");
-  Json ops = Json::array();
-  for (auto id : ids) {
-    ClusterRow c = cluster(id);
-    if (c.junk != junk) ops.push(setOp("clusters", id, "junk", Json(c.junk ? 1 : 0), Json(junk ? 1 : 0)));
-  }
-  return commit(tx, "junk", std::string(junk ? "discard " : "restore ") + std::to_string(ids.size()) + " clusters", ops);
+EditResult Curation::setReviewed(const std::vector<std::int64_t>& clusters, bool reviewed) {
+  return setFlag(clusters, "reviewed", reviewed, "review", reviewed ? "mark" : "unmark", " reviewed");
+}
+
+EditResult Curation::setJunk(const std::vector<std::int64_t>& clusters, bool junk) {
+  return setFlag(clusters, "junk", junk, "junk", junk ? "discard" : "restore", "");
 }
 
 EditResult Curation::renameCluster(std::int64_t id, const std::string& name) {

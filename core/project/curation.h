@@ -109,6 +109,9 @@ class Curation {
   EditResult commit(Transaction& tx, const std::string& kind, const std::string& summary, Json ops);
   EditResult replay(std::int64_t journalId, bool forward);
   std::int64_t journalEdge(bool undo);
+  // setReviewed / setJunk: one boolean column of the selected clusters.
+  EditResult setFlag(const std::vector<std::int64_t>& clusters, const char* field, bool value, const std::string& kind,
+                     const std::string& verb, const std::string& suffix);
   void apply(const Json& op, bool forward, EditResult& result);
   void requireCluster(std::int64_t id);
   void requireClass(std::int64_t id);

@@ -35,6 +35,7 @@
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
+#include "tests/common/curation_fixture.h"
 
 using namespace reef;
 
@@ -119,50 +120,10 @@ int main(int argc, char** argv) {
     auto p = Project::open(path, OpenMode::ReadWrite);
     Curation c(*p);
     std::mt19937 rng(static_cast<std::mt19937::result_type>(seed));
-    auto pick = [&](size_t size) {
-      return static_cast<size_t>(std::uniform_int_distribution<size_t>(0, size - 1)(rng));
-    };
     appendLine(fd, stateLine(*p, c.clusteringId(), 0));
     for (long step = 1; step <= steps; ++step) {
-      auto cl = c.clusters();
-      REEF_CHECK(!cl.empty(), "the clustering has no clusters");
-      int action = static_cast<int>(pick(8));
-      try {
-        if (action == 0 && cl.size() >= 2) {
-          size_t a = pick(cl.size()), b = pick(cl.size());
-          if (a != b) c.merge({cl[a].id, cl[b].id});
-        } else if (action == 1) {
-          auto& target = cl[pick(cl.size())];
-          auto m = c.members(target.id);
-          if (m.size() >= 2) {
-            std::vector<std::vector<std::int64_t>> g(2);
-            for (size_t i = 0; i < m.size(); ++i) g[i < m.size() / 2 ? 0 : 1].push_back(m[i]);
-            c.split(target.id, g);
-          }
-        } else if (action == 2) {
-          auto m = c.members(cl[pick(cl.size())].id);
-          std::int64_t to = pick(3) == 0 ? 0 : cl[pick(cl.size())].id;
-          c.moveSequences({m[pick(m.size())]}, to);
-        } else if (action == 3) {
-          if (c.classes().size() < 4) {
-            c.createClass("class" + std::to_string(step), "#112233");
-            appendLine(fd, stateLine(*p, c.clusteringId(), step));  // one line per call that returned
-          }
-          auto classes = c.classes();
-          c.assignClass({cl[pick(cl.size())].id}, classes[pick(classes.size())].id);
-        } else if (action == 4) {
-          c.setReviewed({cl[pick(cl.size())].id}, pick(2) == 0);
-        } else if (action == 5 && c.canUndo()) {
-          c.undo();
-        } else if (action == 6 && c.canRedo()) {
-          c.redo();
-        } else if (action == 7 && !c.classes().empty() && pick(4) == 0) {
-          c.deleteClass(c.classes()[0].id);
-        }
-      } catch (const Error& e) {
-        // Only the "already there" refusal of a move is an expected outcome.
-        if (std::string(e.what()).find("already in cluster") == std::string::npos) throw;
-      }
+      // One line per call that returned (a step may make two calls).
+      reef::testing::randomEditStep(c, rng, step, [&] { appendLine(fd, stateLine(*p, c.clusteringId(), step)); });
       appendLine(fd, stateLine(*p, c.clusteringId(), step));
     }
     ::close(fd);

@@ -181,44 +181,9 @@ TEST(Curation, RandomEditsKeepInvariantsAndUndoAllRestores) {
   Curation c(*p);
   const std::string initial = snapshot(*p);
   std::mt19937 rng(7);
-  auto pick = [&](size_t size) { return static_cast<size_t>(std::uniform_int_distribution<size_t>(0, size - 1)(rng)); };
-  int steps = 10000;
+  const int steps = 10000;
   for (int step = 0; step < steps; ++step) {
-    auto cl = c.clusters();
-    int action = static_cast<int>(pick(8));
-    try {
-      if (action == 0 && cl.size() >= 2) {
-        size_t a = pick(cl.size()), b = pick(cl.size());
-        if (a != b) c.merge({cl[a].id, cl[b].id});
-      } else if (action == 1) {
-        auto& target = cl[pick(cl.size())];
-        auto m = c.members(target.id);
-        if (m.size() >= 2) {
-          std::vector<std::vector<std::int64_t>> g(2);
-          for (size_t i = 0; i < m.size(); ++i) g[i < m.size() / 2 ? 0 : 1].push_back(m[i]);
-          c.split(target.id, g);
-        }
-      } else if (action == 2) {
-        auto m = c.members(cl[pick(cl.size())].id);
-        std::int64_t to = pick(3) == 0 ? 0 : cl[pick(cl.size())].id;
-        c.moveSequences({m[pick(m.size())]}, to);
-      } else if (action == 3) {
-        if (c.classes().size() < 4) c.createClass("class" + std::to_string(step), "#112233");
-        auto classes = c.classes();
-        c.assignClass({cl[pick(cl.size())].id}, classes[pick(classes.size())].id);
-      } else if (action == 4) {
-        c.setReviewed({cl[pick(cl.size())].id}, pick(2) == 0);
-      } else if (action == 5 && c.canUndo()) {
-        c.undo();
-      } else if (action == 6 && c.canRedo()) {
-        c.redo();
-      } else if (action == 7 && !c.classes().empty() && pick(4) == 0) {
-        c.deleteClass(c.classes()[0].id);
-      }
-    } catch (const Error& e) {
-      // Only the "already there" refusal of a move is an expected outcome here.
-      ASSERT_NE(std::string(e.what()).find("already in cluster"), std::string::npos) << e.what();
-    }
+    ASSERT_NO_THROW(reef::testing::randomEditStep(c, rng, step));
     checkInvariants(*p, c.clusteringId(), n);
   }
   while (c.canUndo()) c.undo();
