@@ -2,7 +2,7 @@
 set(REEF_PYTHON_EXE "/usr/bin/python3" CACHE FILEPATH "Python with Debian's numpy/scipy/torch")
 set(REEF_PYTHON_EXE "${REEF_PYTHON_EXE}" PARENT_SCOPE)
 
-foreach(module util store synth video track cluster embed project)
+foreach(module util store synth video track cluster embed search train eval project)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/core/${module}/CMakeLists.txt)
     add_subdirectory(core/${module})
   endif()

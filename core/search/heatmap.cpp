@@ -1,0 +1,230 @@
+#include "core/search/heatmap.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include "core/util/error.h"
+
+namespace reef {
+
+namespace {
+
+constexpr int kCell = 32;  // pixels per descriptor cell (kCellSize of core/embed)
+
+void checkGrid(const GridView& g, const char* what) {
+  REEF_CHECK(g.data != nullptr && g.channels > 0 && g.rows > 0 && g.cols > 0, "heatmap: empty ", what,
+             " descriptor grid");
+}
+
+void checkPair(const GridView& frame, const GridView& exemplar) {
+  checkGrid(frame, "frame");
+  checkGrid(exemplar, "exemplar");
+  REEF_CHECK(frame.channels == exemplar.channels, "heatmap: the exemplar has ", exemplar.channels,
+             " channels and the frame ", frame.channels, " (descriptors of different backends?)");
+  REEF_CHECK(exemplar.rows <= frame.rows && exemplar.cols <= frame.cols, "heatmap: the exemplar grid (",
+             exemplar.rows, "x", exemplar.cols, " cells) is larger than the frame grid (", frame.rows, "x",
+             frame.cols, ")");
+}
+
+// Interpolation matrix (n x windows) taking window values to n output positions whose continuous
+// square coordinates are pos(k): bilinear between window centres first + step * t, clamped.
+cv::Mat interpolationMatrix(int n, int windows, double first, double step,
+                            const std::function<double(int)>& pos) {
+  cv::Mat m = cv::Mat::zeros(n, windows, CV_32F);
+  for (int k = 0; k < n; ++k) {
+    double t = (pos(k) - first) / step;
+    t = std::min(std::max(t, 0.0), static_cast<double>(windows - 1));
+    const int i0 = std::min(static_cast<int>(std::floor(t)), windows - 1);
+    const int i1 = std::min(i0 + 1, windows - 1);
+    const double f = t - i0;
+    m.at<float>(k, i0) += static_cast<float>(1.0 - f);
+    m.at<float>(k, i1) += static_cast<float>(f);
+  }
+  return m;
+}
+
+cv::Mat separableUpsample(const cv::Mat& windows, int exemplarRows, int exemplarCols, int outRows, int outCols,
+                          const std::function<double(int)>& rowPos, const std::function<double(int)>& colPos) {
+  REEF_CHECK(!windows.empty() && windows.type() == CV_32F, "heatmap: window map must be CV_32F and non-empty");
+  const double firstY = kCell * (exemplarRows / 2.0), firstX = kCell * (exemplarCols / 2.0);
+  cv::Mat ry = interpolationMatrix(outRows, windows.rows, firstY, kCell, rowPos);
+  cv::Mat rx = interpolationMatrix(outCols, windows.cols, firstX, kCell, colPos);
+  cv::Mat tmp, out;
+  cv::gemm(ry, windows, 1.0, cv::noArray(), 0.0, tmp);          // outRows x nw
+  cv::gemm(tmp, rx, 1.0, cv::noArray(), 0.0, out, cv::GEMM_2_T);  // outRows x outCols
+  return out;
+}
+
+}  // namespace
+
+const char* fitModeName(FitMode mode) {
+  switch (mode) {
+    case FitMode::Letterbox: return "letterbox";
+    case FitMode::Crop: return "crop";
+    case FitMode::Squash: return "squash";
+  }
+  return "?";
+}
+
+FitMode parseFitMode(const std::string& s) {
+  if (s == "letterbox") return FitMode::Letterbox;
+  if (s == "crop") return FitMode::Crop;
+  if (s == "squash") return FitMode::Squash;
+  REEF_FAIL("unknown frame fit '", s, "' (letterbox, crop or squash)");
+}
+
+FrameFit FrameFit::make(int width, int height, int size, FitMode mode) {
+  REEF_CHECK(width > 0 && height > 0, "heatmap: empty frame");
+  REEF_CHECK(size >= kCell && size % kCell == 0, "heatmap: the square size must be a positive multiple of ", kCell,
+             " (got ", size, ")");
+  FrameFit f;
+  f.mode = mode;
+  f.size = size;
+  f.width = width;
+  f.height = height;
+  if (mode == FitMode::Squash) {
+    f.sx = static_cast<double>(size) / width;
+    f.sy = static_cast<double>(size) / height;
+    return f;
+  }
+  const double s = (mode == FitMode::Letterbox) ? static_cast<double>(size) / std::max(width, height)
+                                                 : static_cast<double>(size) / std::min(width, height);
+  const int rw = std::max(1, static_cast<int>(std::lround(width * s)));
+  const int rh = std::max(1, static_cast<int>(std::lround(height * s)));
+  f.sx = static_cast<double>(rw) / width;  // what cv::resize to rw x rh does exactly
+  f.sy = static_cast<double>(rh) / height;
+  f.ox = std::floor((size - rw) / 2.0);     // >= 0 for letterbox (padding), <= 0 for crop
+  f.oy = std::floor((size - rh) / 2.0);
+  return f;
+}
+
+cv::Mat FrameFit::apply(const cv::Mat& frame) const {
+  REEF_CHECK(!frame.empty() && frame.type() == CV_8UC3, "heatmap: the frame must be a non-empty BGR image");
+  REEF_CHECK(frame.cols == width && frame.rows == height, "heatmap: frame is ", frame.cols, "x", frame.rows,
+             ", the fit was made for ", width, "x", height);
+  const int rw = static_cast<int>(std::lround(width * sx)), rh = static_cast<int>(std::lround(height * sy));
+  cv::Mat scaled;
+  const bool shrink = rw < width || rh < height;
+  if (rw == width && rh == height) {
+    scaled = frame;
+  } else {
+    cv::resize(frame, scaled, cv::Size(rw, rh), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+  }
+  if (mode == FitMode::Squash) return scaled.clone();
+  cv::Mat out(size, size, CV_8UC3, cv::Scalar::all(0));
+  // Intersection of the scaled frame placed at (ox, oy) with the square.
+  const int x0 = static_cast<int>(ox), y0 = static_cast<int>(oy);
+  const cv::Rect dst = cv::Rect(x0, y0, rw, rh) & cv::Rect(0, 0, size, size);
+  scaled(cv::Rect(dst.x - x0, dst.y - y0, dst.width, dst.height)).copyTo(out(dst));
+  return out;
+}
+
+cv::Point2d FrameFit::toSquare(cv::Point2d p) const { return {p.x * sx + ox, p.y * sy + oy}; }
+cv::Point2d FrameFit::toFrame(cv::Point2d p) const { return {(p.x - ox) / sx, (p.y - oy) / sy}; }
+
+cv::Mat slidingCosine(const GridView& frame, const GridView& exemplar) {
+  checkPair(frame, exemplar);
+  const int C = frame.channels, H = frame.rows, W = frame.cols, h = exemplar.rows, w = exemplar.cols;
+  const int outH = H - h + 1, outW = W - w + 1;
+  // D(p, q) = <frame cell p, exemplar cell q> over channels: one GEMM (HW x C) * (C x hw).
+  cv::Mat f(C, H * W, CV_32F, const_cast<float*>(frame.data));
+  cv::Mat e(C, h * w, CV_32F, const_cast<float*>(exemplar.data));
+  cv::Mat d;
+  cv::gemm(f, e, 1.0, cv::noArray(), 0.0, d, cv::GEMM_1_T);  // HW x hw
+  // Squared norm of every frame cell and of the whole exemplar (double accumulation).
+  std::vector<double> cellSq(static_cast<std::size_t>(H) * W, 0.0);
+  for (int c = 0; c < C; ++c) {
+    const float* row = frame.data + static_cast<std::size_t>(c) * H * W;
+    for (int p = 0; p < H * W; ++p) cellSq[p] += static_cast<double>(row[p]) * row[p];
+  }
+  double exSq = 0;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(C) * h * w; ++k)
+    exSq += static_cast<double>(exemplar.data[k]) * exemplar.data[k];
+  const double exNorm = std::sqrt(exSq);
+  cv::Mat out(outH, outW, CV_32F);
+  for (int i = 0; i < outH; ++i) {
+    for (int j = 0; j < outW; ++j) {
+      double dot = 0, sq = 0;
+      for (int dy = 0; dy < h; ++dy) {
+        for (int dx = 0; dx < w; ++dx) {
+          const int p = (i + dy) * W + (j + dx);
+          dot += d.at<float>(p, dy * w + dx);
+          sq += cellSq[p];
+        }
+      }
+      const double denom = std::sqrt(sq) * exNorm;
+      out.at<float>(i, j) = denom > 0 ? static_cast<float>(std::clamp(dot / denom, -1.0, 1.0)) : 0.0f;
+    }
+  }
+  return out;
+}
+
+cv::Mat slidingCosineReference(const GridView& frame, const GridView& exemplar) {
+  checkPair(frame, exemplar);
+  const int C = frame.channels, H = frame.rows, W = frame.cols, h = exemplar.rows, w = exemplar.cols;
+  auto F = [&](int c, int y, int x) { return static_cast<double>(frame.data[(static_cast<std::size_t>(c) * H + y) * W + x]); };
+  auto E = [&](int c, int y, int x) { return static_cast<double>(exemplar.data[(static_cast<std::size_t>(c) * h + y) * w + x]); };
+  cv::Mat out(H - h + 1, W - w + 1, CV_32F);
+  for (int i = 0; i + h <= H; ++i) {
+    for (int j = 0; j + w <= W; ++j) {
+      double dot = 0, nf = 0, ne = 0;
+      for (int c = 0; c < C; ++c)
+        for (int y = 0; y < h; ++y)
+          for (int x = 0; x < w; ++x) {
+            const double a = F(c, i + y, j + x), b = E(c, y, x);
+            dot += a * b;
+            nf += a * a;
+            ne += b * b;
+          }
+      out.at<float>(i, j) = (nf > 0 && ne > 0) ? static_cast<float>(dot / std::sqrt(nf * ne)) : 0.0f;
+    }
+  }
+  return out;
+}
+
+cv::Point2d windowCentre(int i, int j, int exemplarRows, int exemplarCols) {
+  return {kCell * (j + exemplarCols / 2.0), kCell * (i + exemplarRows / 2.0)};
+}
+
+cv::Mat upsampleToSquare(const cv::Mat& windows, int exemplarRows, int exemplarCols, int size) {
+  auto centre = [](int k) { return k + 0.5; };  // pixel k covers [k, k + 1)
+  return separableUpsample(windows, exemplarRows, exemplarCols, size, size, centre, centre);
+}
+
+cv::Mat upsampleToFrame(const cv::Mat& windows, int exemplarRows, int exemplarCols, const FrameFit& fit) {
+  auto row = [&](int y) { return (y + 0.5) * fit.sy + fit.oy; };
+  auto col = [&](int x) { return (x + 0.5) * fit.sx + fit.ox; };
+  return separableUpsample(windows, exemplarRows, exemplarCols, fit.height, fit.width, row, col);
+}
+
+double rankWeight(const std::string& rule, int rank, int count) {
+  REEF_CHECK(rank >= 1 && count >= rank, "heatmap: rank ", rank, " of ", count);
+  if (rule == "inverse") return 1.0 / rank;
+  if (rule == "linear") return static_cast<double>(count - rank + 1) / count;
+  if (rule == "equal") return 1.0;
+  REEF_FAIL("unknown rank weighting '", rule, "' (inverse, linear or equal)");
+}
+
+cv::Mat fuseHeatmaps(const std::vector<WeightedMap>& maps, double negativeGain) {
+  REEF_CHECK(std::isfinite(negativeGain) && negativeGain >= 0, "heatmap: the negative gain must be >= 0");
+  cv::Mat pos, neg;
+  double wp = 0, wn = 0;
+  for (const auto& m : maps) {
+    REEF_CHECK(!m.map.empty() && m.map.type() == CV_32F, "heatmap: fusion needs CV_32F maps");
+    REEF_CHECK(std::isfinite(m.weight) && m.weight > 0, "heatmap: exemplar weights must be > 0 (got ", m.weight, ")");
+    REEF_CHECK(m.map.size() == maps.front().map.size(), "heatmap: fusion needs maps of one size");
+    cv::Mat& acc = m.negative ? neg : pos;
+    if (acc.empty()) acc = cv::Mat::zeros(m.map.size(), CV_32F);
+    cv::scaleAdd(m.map, m.weight, acc, acc);
+    (m.negative ? wn : wp) += m.weight;
+  }
+  REEF_CHECK(wp > 0, "heatmap: at least one positive exemplar is needed");
+  cv::Mat out = pos * (1.0 / wp);
+  if (wn > 0 && negativeGain > 0) cv::scaleAdd(neg, -negativeGain / wn, out, out);
+  return out;
+}
+
+}  // namespace reef
