@@ -4,6 +4,12 @@
 
 namespace reef::ui {
 
+namespace {
+const QString kChangedElsewhere = QStringLiteral(
+    "the project was changed by another window or program; nothing was changed, the view is reloaded to show the "
+    "project as it is now");
+}  // namespace
+
 EditCommand::EditCommand(Workbench* workbench, const QString& text, Edit edit)
     : m_workbench(workbench), m_edit(std::move(edit)), m_first(true) {
   setText(text);
@@ -27,6 +33,10 @@ void EditCommand::redo() {
       }
       m_workbench->applyResult(r);
     } else {
+      if (m_workbench->changedElsewhere()) {
+        m_workbench->reportError(QStringLiteral("Redo %1").arg(text()), kChangedElsewhere);
+        return;
+      }
       m_workbench->applyResult(c->redo());
     }
   } catch (const std::exception& e) {
@@ -38,6 +48,11 @@ void EditCommand::redo() {
 
 void EditCommand::undo() {
   if (m_workbench->replaying()) return;
+  if (m_workbench->changedElsewhere()) {
+    // Undoing now could undo someone else's edit: reload (deferred) and let the person look first.
+    m_workbench->reportError(QStringLiteral("Undo %1").arg(text()), kChangedElsewhere);
+    return;
+  }
   try {
     m_workbench->applyResult(m_workbench->curation()->undo());
   } catch (const std::exception& e) {

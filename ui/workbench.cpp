@@ -311,6 +311,9 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   m_checkpointTimer = new QTimer(this);
   m_checkpointTimer->setInterval(15000);
   connect(m_checkpointTimer, &QTimer::timeout, this, &Workbench::startCheckpoint);
+  m_externalTimer = new QTimer(this);
+  m_externalTimer->setInterval(1000);
+  connect(m_externalTimer, &QTimer::timeout, this, &Workbench::checkExternalChanges);
 
   buildActions();
   m_stack->setCurrentWidget(m_placeholder);
@@ -423,6 +426,7 @@ bool Workbench::setProject(const QString& path) {
   } catch (const std::exception&) {
   }
   m_checkpointTimer->start();
+  m_externalTimer->start();
   m_secondsBefore = m_project->db().queryInt("SELECT coalesce((SELECT CAST(value AS INTEGER) FROM meta WHERE key = 'curation_seconds'), 0)");
   m_session.start();
   m_sequences->setProject(m_project.get());
@@ -462,6 +466,8 @@ void Workbench::startCheckpoint() {
 
 void Workbench::closeProject() {
   if (m_checkpointTimer) m_checkpointTimer->stop();
+  if (m_externalTimer) m_externalTimer->stop();
+  m_seenVersion = -1;
   if (m_checkpoint.valid()) m_checkpoint.wait();
   saveTimeSpent();
   m_undo->clear();
@@ -494,6 +500,7 @@ void Workbench::resync() {
   }
   m_undo->setClean();
   m_replaying = false;
+  m_seenVersion = dataVersion();
   ReadTransaction snapshot(m_project->db());
   m_clusters->load(m_project.get(), m_curation.get());
   try {
@@ -672,13 +679,61 @@ void Workbench::reportError(const QString& what, const QString& message) {
   // The stack may have moved without the project: rebuild both from the journal.
   if (!m_resyncQueued) {
     m_resyncQueued = true;
-    QTimer::singleShot(0, this, &Workbench::resync);
+    QTimer::singleShot(0, this, &Workbench::reloadFromProject);
   }
 }
 
-void Workbench::push(const QString& text, std::function<EditResult(Curation&)> edit) {
+bool Workbench::push(const QString& text, std::function<EditResult(Curation&)> edit) {
+  if (refuseIfChangedElsewhere(text)) return false;
+  m_lastError.clear();
   auto* cmd = new EditCommand(this, text, std::move(edit));
   m_undo->push(cmd);  // runs redo(); an obsolete (failed or empty) command is dropped by the stack
+  return m_lastError.isEmpty();
+}
+
+std::int64_t Workbench::dataVersion() {
+  if (!m_project) return -1;
+  try {
+    return m_project->db().queryInt("PRAGMA data_version");
+  } catch (const std::exception&) {
+    return m_seenVersion;  // unreadable now (deleted, locked): edits will say why
+  }
+}
+
+bool Workbench::refuseIfChangedElsewhere(const QString& what) {
+  if (!changedElsewhere()) return false;
+  reloadFromProject();
+  m_lastError = tr("%1 was not applied: the project was changed by another window or program, and this view "
+                   "was reloaded to show it. Check the clusters and repeat the edit if it still applies.")
+                    .arg(what);
+  Q_EMIT errorOccurred(m_lastError);
+  return true;
+}
+
+bool Workbench::changedElsewhere() { return m_curation && !m_replaying && dataVersion() != m_seenVersion; }
+
+void Workbench::reloadFromProject() {
+  if (!m_curation) return;
+  std::int64_t current = 0;
+  try {
+    current = m_project->db().queryInt("SELECT coalesce((SELECT id FROM clusterings WHERE is_current = 1), 0)");
+  } catch (const std::exception&) {
+    resync();
+    return;
+  }
+  if (current != m_curation->clusteringId()) {
+    // Re-clustered elsewhere: reopen on the new current clustering (the old one keeps its edits).
+    setProject(m_path);
+    Q_EMIT statusMessage(tr("Another window or program made a new clustering current; it is shown now."));
+    return;
+  }
+  resync();
+}
+
+void Workbench::checkExternalChanges() {
+  if (!changedElsewhere()) return;
+  reloadFromProject();
+  Q_EMIT statusMessage(tr("The project was changed by another window or program; the view was reloaded."));
 }
 
 SessionProgress Workbench::progress() const {
@@ -720,8 +775,7 @@ bool Workbench::mergeSelected() {
   if (!m_curation) return false;
   auto ids = selectedClusters();
   if (ids.size() < 2) return refuse(this, m_lastError, tr("Select two or more clusters to merge (Ctrl+click, Shift+click)."));
-  push(tr("Merge %1 clusters").arg(ids.size()), [ids](Curation& c) { return c.merge(ids); });
-  return m_lastError.isEmpty() || true;
+  return push(tr("Merge %1 clusters").arg(ids.size()), [ids](Curation& c) { return c.merge(ids); });
 }
 
 bool Workbench::splitSelected(int k, bool preview) {
@@ -772,8 +826,7 @@ bool Workbench::splitSelected(int k, bool preview) {
     if (dlg.exec() != QDialog::Accepted) return false;
   }
   std::int64_t cluster = ids[0];
-  push(tr("Split cluster into %1").arg(groups.size()), [cluster, groups](Curation& c) { return c.split(cluster, groups); });
-  return true;
+  return push(tr("Split cluster into %1").arg(groups.size()), [cluster, groups](Curation& c) { return c.split(cluster, groups); });
 }
 
 bool Workbench::moveSelectedSequencesToNewCluster() {
@@ -785,9 +838,8 @@ bool Workbench::moveSelectedSequencesToNewCluster() {
 bool Workbench::moveSequences(const QVector<qint64>& seqs, qint64 cluster) {
   if (!m_curation || seqs.isEmpty()) return false;
   std::vector<std::int64_t> ids(seqs.begin(), seqs.end());
-  push(cluster ? tr("Move %1 sequences").arg(seqs.size()) : tr("Move %1 sequences to a new cluster").arg(seqs.size()),
+  return push(cluster ? tr("Move %1 sequences").arg(seqs.size()) : tr("Move %1 sequences to a new cluster").arg(seqs.size()),
        [ids, cluster](Curation& c) { return c.moveSequences(ids, cluster); });
-  return true;
 }
 
 bool Workbench::assignSelected(int classIndex) {
@@ -801,8 +853,7 @@ bool Workbench::assignSelected(int classIndex) {
     classId = m_classList->item(classIndex)->data(Qt::UserRole).toLongLong();
   }
   QString name = classIndex >= 0 ? m_classList->item(classIndex)->text().mid(3) : tr("no class");
-  push(tr("Assign %1 clusters to %2").arg(ids.size()).arg(name), [ids, classId](Curation& c) { return c.assignClass(ids, classId); });
-  return true;
+  return push(tr("Assign %1 clusters to %2").arg(ids.size()).arg(name), [ids, classId](Curation& c) { return c.assignClass(ids, classId); });
 }
 
 bool Workbench::toggleReviewedSelected() {
@@ -811,8 +862,7 @@ bool Workbench::toggleReviewedSelected() {
   if (ids.empty()) return refuse(this, m_lastError, tr("Select clusters first."));
   bool all = true;
   for (auto id : ids) all &= m_clusters->clusterAt(m_clusters->rowOf(id)).reviewed;
-  push(all ? tr("Mark not reviewed") : tr("Mark reviewed"), [ids, all](Curation& c) { return c.setReviewed(ids, !all); });
-  return true;
+  return push(all ? tr("Mark not reviewed") : tr("Mark reviewed"), [ids, all](Curation& c) { return c.setReviewed(ids, !all); });
 }
 
 bool Workbench::toggleJunkSelected() {
@@ -821,9 +871,8 @@ bool Workbench::toggleJunkSelected() {
   if (ids.empty()) return refuse(this, m_lastError, tr("Select clusters first."));
   bool all = true;
   for (auto id : ids) all &= m_clusters->clusterAt(m_clusters->rowOf(id)).junk;
-  push(all ? tr("Restore %1 clusters").arg(ids.size()) : tr("Discard %1 clusters").arg(ids.size()),
+  return push(all ? tr("Restore %1 clusters").arg(ids.size()) : tr("Discard %1 clusters").arg(ids.size()),
        [ids, all](Curation& c) { return c.setJunk(ids, !all); });
-  return true;
 }
 
 bool Workbench::renameSelected(const QString& name) {
@@ -831,15 +880,13 @@ bool Workbench::renameSelected(const QString& name) {
   if (!m_curation || ids.size() != 1) return refuse(this, m_lastError, tr("Select one cluster to rename."));
   std::int64_t id = ids[0];
   std::string n = name.toStdString();
-  push(tr("Rename cluster"), [id, n](Curation& c) { return c.renameCluster(id, n); });
-  return true;
+  return push(tr("Rename cluster"), [id, n](Curation& c) { return c.renameCluster(id, n); });
 }
 
 bool Workbench::markSelectedNotSame() {
   auto ids = selectedClusters();
   if (!m_curation || ids.size() != 2) return refuse(this, m_lastError, tr("Select exactly two clusters."));
-  push(tr("Mark not the same"), [ids](Curation& c) { return c.link(ids[0], ids[1], "not_same"); });
-  return true;
+  return push(tr("Mark not the same"), [ids](Curation& c) { return c.link(ids[0], ids[1], "not_same"); });
 }
 
 bool Workbench::createClass(const QString& name, const QString& color) {
@@ -848,31 +895,27 @@ bool Workbench::createClass(const QString& name, const QString& color) {
   if (col.isEmpty()) col = QString::fromLatin1(kPalette[static_cast<size_t>(m_classList->count()) % (sizeof kPalette / sizeof *kPalette)]);
   std::string n = name.toStdString(), c = col.toStdString();
   m_lastError.clear();
-  push(tr("Create class %1").arg(name), [n, c](Curation& cur) { return cur.createClass(n, c); });
-  return m_lastError.isEmpty();
+  return push(tr("Create class %1").arg(name), [n, c](Curation& cur) { return cur.createClass(n, c); });
 }
 
 bool Workbench::renameClass(qint64 classId, const QString& name) {
   if (!m_curation) return false;
   std::string n = name.toStdString();
   m_lastError.clear();
-  push(tr("Rename class"), [classId, n](Curation& c) { return c.renameClass(classId, n); });
-  return m_lastError.isEmpty();
+  return push(tr("Rename class"), [classId, n](Curation& c) { return c.renameClass(classId, n); });
 }
 
 bool Workbench::recolorClass(qint64 classId, const QString& color) {
   if (!m_curation) return false;
   std::string c = color.toStdString();
   m_lastError.clear();
-  push(tr("Recolour class"), [classId, c](Curation& cur) { return cur.recolorClass(classId, c); });
-  return m_lastError.isEmpty();
+  return push(tr("Recolour class"), [classId, c](Curation& cur) { return cur.recolorClass(classId, c); });
 }
 
 bool Workbench::deleteClass(qint64 classId) {
   if (!m_curation) return false;
   m_lastError.clear();
-  push(tr("Delete class"), [classId](Curation& c) { return c.deleteClass(classId); });
-  return m_lastError.isEmpty();
+  return push(tr("Delete class"), [classId](Curation& c) { return c.deleteClass(classId); });
 }
 
 bool Workbench::selectNextUnreviewed() {
@@ -917,16 +960,18 @@ bool Workbench::acceptCandidate() {
   if (!m_candidate.first) return refuse(this, m_lastError, tr("Press Q for a candidate pair first."));
   std::vector<std::int64_t> ids{m_candidate.first, m_candidate.second};
   m_candidate = {0, 0};
-  push(tr("Merge suggested pair"), [ids](Curation& c) { return c.merge(ids); });
-  return nextCandidate() || true;
+  const bool ok = push(tr("Merge suggested pair"), [ids](Curation& c) { return c.merge(ids); });
+  nextCandidate();
+  return ok;
 }
 
 bool Workbench::rejectCandidate() {
   if (!m_candidate.first) return refuse(this, m_lastError, tr("Press Q for a candidate pair first."));
   auto pair = m_candidate;
   m_candidate = {0, 0};
-  push(tr("Reject suggested pair"), [pair](Curation& c) { return c.link(pair.first, pair.second, "rejected"); });
-  return nextCandidate() || true;
+  const bool ok = push(tr("Reject suggested pair"), [pair](Curation& c) { return c.link(pair.first, pair.second, "rejected"); });
+  nextCandidate();
+  return ok;
 }
 
 QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize) {
@@ -949,6 +994,7 @@ QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize) {
 
 bool Workbench::confirmSuggestions(const QVector<QPair<qint64, qint64>>& page) {
   if (!m_curation || page.isEmpty()) return false;
+  if (refuseIfChangedElsewhere(tr("Confirm %1 suggested classes").arg(page.size()))) return false;
   QHash<qint64, std::vector<std::int64_t>> byClass;
   for (const auto& p : page) byClass[p.second].push_back(p.first);
   m_undo->beginMacro(tr("Confirm %1 suggested classes").arg(page.size()));

@@ -124,6 +124,16 @@ class Workbench : public QWidget {
   void reportError(const QString& what, const QString& message);
   // Rebuilds the undo stack and the models from the project's journal (after a failure, or at open).
   void resync();
+  // Two windows (or a window and the CLI) on one project: true when another connection committed
+  // since this window last loaded (PRAGMA data_version). Then the view is reloaded from the project
+  // (or reopened on the new current clustering), `what` is refused with a message saying so, and
+  // the caller must not apply the edit: it was chosen on a view that no longer shows the project.
+  bool refuseIfChangedElsewhere(const QString& what);
+  // The same test without side effects (for undo/redo, which must not reload inside the stack).
+  bool changedElsewhere();
+  // Reloads the view from the project: the journal and models, or the whole clustering when another
+  // one became current.
+  void reloadFromProject();
 
  Q_SIGNALS:
   void progressChanged(const QString& summary);
@@ -135,7 +145,11 @@ class Workbench : public QWidget {
   void rebuildClassList();
   void onClusterSelectionChanged();
   void updateProgress();
-  void push(const QString& text, std::function<EditResult(Curation&)> edit);
+  // Runs an edit through the undo stack; false (with lastError) when it failed or was refused.
+  bool push(const QString& text, std::function<EditResult(Curation&)> edit);
+  // Polls for other connections' commits (one second) and reloads when there were some.
+  void checkExternalChanges();
+  std::int64_t dataVersion();
   void saveTimeSpent();
 
   std::unique_ptr<Project> m_project;
@@ -171,6 +185,8 @@ class Workbench : public QWidget {
   // WAL checkpoints run on a worker with their own connection, never inside an edit's commit (a
   // checkpoint of a large WAL with synchronous=FULL can take a second).
   QTimer* m_checkpointTimer = nullptr;
+  QTimer* m_externalTimer = nullptr;
+  std::int64_t m_seenVersion = -1;  // PRAGMA data_version when the view was last loaded
   std::future<void> m_checkpoint;
   void startCheckpoint();
   QImage m_lastFrameShown;

@@ -114,6 +114,62 @@ class WorkbenchTest : public QObject {
     QCOMPARE(w.clusterModel()->rowCount(), 8);
   }
 
+  // Two windows (two GUIs: each Workbench has its own connection) on one project: an edit chosen on
+  // a stale view is refused with a message and the view reloads; undo never undoes the other
+  // window's edit behind the person's back; idle windows pick up the other's edits within a second;
+  // a clustering made current elsewhere is shown; every edit that was applied is in the project.
+  void twoWindowsOnOneProject() {
+    QString path = freshProject();
+    Workbench a, b;
+    QVERIFY(a.setProject(path));
+    QVERIFY(b.setProject(path));
+    QCOMPARE(b.clusterModel()->rowCount(), 8);
+    select(a, {0, 1});
+    QVERIFY(a.mergeSelected());
+    QCOMPARE(a.clusterModel()->rowCount(), 7);
+    // B still shows 8 clusters; its merge of two of them is refused and B reloads.
+    select(b, {2, 3});
+    QVERIFY(!b.mergeSelected());
+    QVERIFY2(b.lastError().contains("changed by another window"), qPrintable(b.lastError()));
+    QCOMPARE(b.clusterModel()->rowCount(), 7);
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters"), 7);
+    // Now B's view is current: its edit applies.
+    select(b, {0, 1});
+    QVERIFY2(b.mergeSelected(), qPrintable(b.lastError()));
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters"), 6);
+    QCOMPARE(count(path, "SELECT count(*) FROM journal WHERE undone = 0"), 2);
+    // A is stale again: Undo in A must not undo B's merge silently.
+    QSignalSpy errors(&a, &Workbench::errorOccurred);
+    a.undoStack()->undo();
+    QVERIFY(errors.count() >= 1);
+    QCOMPARE(count(path, "SELECT count(*) FROM journal WHERE undone = 0"), 2);
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters"), 6);
+    QTRY_COMPARE(a.clusterModel()->rowCount(), 6);  // the deferred reload
+    QCOMPARE(a.undoStack()->index(), 2);            // the shared history, both merges
+    // An idle window follows the other's edits by itself (1 s poll).
+    select(a, {0, 1});
+    QVERIFY(a.mergeSelected());
+    QTRY_COMPARE_WITH_TIMEOUT(b.clusterModel()->rowCount(), 5, 5000);
+    // A clustering made current by another program (the CLI re-clustering) is shown.
+    {
+      auto p = Project::open(path.toStdString());
+      std::vector<std::int64_t> seqs;
+      std::vector<int> labels;
+      auto& q = p->db().prepare("SELECT id FROM sequences ORDER BY id");
+      while (q.step()) {
+        seqs.push_back(q.int64(0));
+        labels.push_back(static_cast<int>(seqs.size() % 3));
+      }
+      q.reset();
+      saveClustering(*p, 0, Json::object(), seqs, labels, {});
+    }
+    QTRY_COMPARE_WITH_TIMEOUT(a.clusterModel()->rowCount(), 3, 5000);
+    QTRY_COMPARE_WITH_TIMEOUT(b.clusterModel()->rowCount(), 3, 5000);
+    // The old clustering keeps all three merges.
+    QCOMPARE(count(path, "SELECT count(*) FROM journal j JOIN clusterings c ON c.id = j.clustering_id "
+                         "WHERE c.is_current = 0 AND j.undone = 0 AND j.kind = 'merge'"), 3);
+  }
+
   void keyboardMergeUndoRedoMatchTheDatabase() {
     Workbench w;
     show(w);
