@@ -5,6 +5,14 @@ add_executable(reef_edit_stream edit_stream.cpp)
 target_link_libraries(reef_edit_stream PRIVATE reef_project)
 reef_set_warnings(reef_edit_stream)
 
+# The same for the GUI: the workbench driven by QTest key clicks (offscreen).
+if(TARGET reef_ui)
+  add_executable(reef_gui_edit_stream gui_edit_stream.cpp)
+  target_link_libraries(reef_gui_edit_stream PRIVATE reef_ui Qt5::Test)
+  set_target_properties(reef_gui_edit_stream PROPERTIES AUTOMOC ON)
+  reef_set_warnings(reef_gui_edit_stream)
+endif()
+
 # Disk full, project file deleted while open, read-only file and mount, two writers.
 reef_add_gtest(hostile_test SOURCES hostile_test.cpp DEPS reef_project LABELS reliability TIMEOUT 300)
 
@@ -15,6 +23,7 @@ if(TARGET reefsearch)
     COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/kill_harness.py
             --reefsearch $<TARGET_FILE:reefsearch>
             --edit-stream $<TARGET_FILE:reef_edit_stream>
-            --trials 20 --seed 1 --max-delay 1.5)
+            $<$<TARGET_EXISTS:reef_gui_edit_stream>:--gui-stream=$<TARGET_FILE:reef_gui_edit_stream>>
+            --trials 25 --seed 1 --max-delay 1.5)
   set_tests_properties(kill_harness_smoke PROPERTIES TIMEOUT 180 LABELS "reliability")
 endif()

@@ -2,13 +2,14 @@
 """SIGKILL crash-safety harness: "hours of a person's merging must never be lost".
 
 Builds nothing. Makes one project with the CLI (synth + new + track + embed + cluster), then runs
-N trials on copies of it. Each trial starts one writer -- reef_edit_stream (random curation edits)
+N trials on copies of it. Each trial starts one writer -- reef_edit_stream (random curation edits),
+reef_gui_edit_stream (the merge workbench driven by QTest key clicks, offscreen; kind "gui")
 or a CLI job (track of a second copy of the video, embed, cluster --clusters K) -- SIGKILLs it
 after a random delay and checks that
 
   * the project opens (reefsearch info --json exits 0), PRAGMA integrity_check is "ok" and
     PRAGMA foreign_key_check is empty; every sequence is in exactly one cluster of each clustering;
-  * edit stream: the last fully written log line's state is in the project (journal max id >= the
+  * edit and GUI streams: the last fully written log line's state is in the project (journal max id >= the
     logged one; with the same max id and done-count, the snapshot hash matches); otherwise the
     project is exactly the state of the one next step, which a fresh unkilled replay of the same
     seed gives (never half an edit);
@@ -16,8 +17,8 @@ after a random delay and checks that
   * embed: the new embeddings are whole chunks (a multiple of 256) or all;
   * cluster: each clustering has members for every embedded sequence of its model, or is absent.
 
-Usage: kill_harness.py (--build-dir BUILD | --reefsearch EXE --edit-stream EXE) [--trials N]
-       [--seed S] [--max-delay SECONDS] [--keep]
+Usage: kill_harness.py (--build-dir BUILD | --reefsearch EXE --edit-stream EXE [--gui-stream EXE])
+       [--trials N] [--seed S] [--max-delay SECONDS] [--kinds edit,gui,track,embed,cluster] [--keep]
 Exit status 0 when every trial passed; the failures print the seed that reproduces them.
 """
 
@@ -107,7 +108,7 @@ class Harness:
         self.a = args
         self.work = work
         self.exe = args.reefsearch
-        self.stream = args.edit_stream
+        self.streams = {"edit": args.edit_stream, "gui": args.gui_stream}
 
     def setup(self):
         w = self.work
@@ -145,8 +146,8 @@ class Harness:
         proj = d + "/p.reef"
         copy_project(self.embed_base if kind == "embed" else self.base, proj)
         log = d + "/edits.log"
-        if kind == "edit":
-            cmd = [self.stream, proj, log, str(seed), "1000000"]
+        if kind in ("edit", "gui"):
+            cmd = [self.streams[kind], proj, log, str(seed), "1000000"]
         elif kind == "track":
             cmd = [self.exe, "track", proj, self.work + "/second/reef.avi"]
         elif kind == "embed":
@@ -227,11 +228,11 @@ class Harness:
                     problems.append("embed: %d embeddings with a blob of the wrong size" % bad)
         finally:
             con.close()
-        if kind == "edit" and not problems:
-            problems += self.check_edits(proj, log, seed, d)
+        if kind in ("edit", "gui") and not problems:
+            problems += self.check_edits(self.streams[kind], proj, log, seed, d)
         return problems
 
-    def check_edits(self, proj, log, seed, d):
+    def check_edits(self, stream, proj, log, seed, d):
         lines = read_log(log)
         if not lines:
             return []  # killed before the first line: nothing was promised
@@ -246,7 +247,7 @@ class Harness:
         ref = d + "/replay.reef"
         copy_project(self.base, ref)
         replay_log = d + "/replay.log"
-        r = subprocess.run([self.stream, ref, replay_log, str(seed), str(step + 1)], stderr=subprocess.PIPE, text=True)
+        r = subprocess.run([stream, ref, replay_log, str(seed), str(step + 1)], stderr=subprocess.PIPE, text=True)
         replay = read_log(replay_log)
         n = len(lines)  # lines are positional: the replay's line n is the call after the last logged one
         if r.returncode != 0 or len(replay) < n + 1:
@@ -265,18 +266,26 @@ def main():
     ap.add_argument("--build-dir", help="the build folder (finds app/reefsearch and tests/reliability/reef_edit_stream)")
     ap.add_argument("--reefsearch")
     ap.add_argument("--edit-stream")
+    ap.add_argument("--gui-stream", help="reef_gui_edit_stream (adds the kind 'gui' to the default kinds)")
     ap.add_argument("--trials", type=int, default=200)
     ap.add_argument("--seed", type=int, default=None, help="seeds the whole run (default: time)")
     ap.add_argument("--max-delay", type=float, default=3.0, help="kill after a uniform 0..D seconds")
-    ap.add_argument("--kinds", default="edit,track,embed,cluster")
+    ap.add_argument("--kinds", default=None, help="default edit,gui,track,embed,cluster (gui when a GUI stream is known)")
     ap.add_argument("--keep", action="store_true", help="keep the work folder")
     a = ap.parse_args()
     if a.build_dir:
         a.reefsearch = a.reefsearch or os.path.join(a.build_dir, "app", "reefsearch")
         a.edit_stream = a.edit_stream or os.path.join(a.build_dir, "tests", "reliability", "reef_edit_stream")
+        gui = os.path.join(a.build_dir, "tests", "reliability", "reef_gui_edit_stream")
+        if not a.gui_stream and os.access(gui, os.X_OK):
+            a.gui_stream = gui
+    if a.kinds is None:
+        a.kinds = "edit,gui,track,embed,cluster" if a.gui_stream else "edit,track,embed,cluster"
+    if "gui" in a.kinds.split(",") and not a.gui_stream:
+        ap.error("--kinds gui needs --gui-stream (or a build dir with reef_gui_edit_stream)")
     if not a.reefsearch or not a.edit_stream:
         ap.error("give --build-dir or both --reefsearch and --edit-stream")
-    for exe in (a.reefsearch, a.edit_stream):
+    for exe in [a.reefsearch, a.edit_stream] + ([a.gui_stream] if a.gui_stream else []):
         if not os.access(exe, os.X_OK):
             ap.error("%s: not an executable (build it first)" % exe)
     run_seed = a.seed if a.seed is not None else int(time.time())
