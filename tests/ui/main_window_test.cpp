@@ -154,7 +154,7 @@ class MainWindowTest : public QObject {
     QString dir = m_dir.path() + "/demo";
     QDir().mkpath(dir);
     w.buildDemo(dir, false);
-    QVERIFY(opened.wait(120000));
+    QVERIFY(opened.wait(600000));  // ~10 s in release; sanitizer builds (Debug + ASan) are far slower
     QCOMPARE(w.projectPath(), QFileInfo(dir + "/demo.reef").absoluteFilePath());
     QVERIFY(summaryValue(w.summaryModel(), "Patches").toInt() > 0);
     QCOMPARE(w.sourcesModel()->rowCount(), 1);
