@@ -20,7 +20,7 @@ endif()
 set(REEF_FUZZ_SANITIZERS address,undefined)
 set(REEF_FUZZ_COMPILE_FLAGS -fsanitize=fuzzer-no-link,${REEF_FUZZ_SANITIZERS}
     -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
-foreach(lib reef_util reef_store reef_embed reef_project reef_cluster reef_track reef_video reef_synth)
+foreach(lib reef_util reef_store reef_embed reef_search reef_project reef_cluster reef_track reef_video reef_synth)
   if(TARGET ${lib})
     target_compile_options(${lib} PRIVATE ${REEF_FUZZ_COMPILE_FLAGS})
     # Whatever else links an instrumented library in this build (tests, the CLI) needs the runtimes.
@@ -52,5 +52,7 @@ reef_add_fuzzer(fuzz_json DEPS reef_util)
 reef_add_fuzzer(fuzz_weights DEPS reef_embed reef_util)
 reef_add_fuzzer(fuzz_project DEPS reef_project reef_store reef_util)
 reef_add_fuzzer(fuzz_labels DEPS reef_project reef_util)
+reef_add_fuzzer(fuzz_pack DEPS reef_search reef_embed reef_util)
+reef_add_fuzzer(fuzz_model_blob DEPS reef_embed reef_util)
 
-add_custom_target(reef_fuzzers DEPENDS fuzz_npy fuzz_json fuzz_weights fuzz_project fuzz_labels)
+add_custom_target(reef_fuzzers DEPENDS fuzz_npy fuzz_json fuzz_weights fuzz_project fuzz_labels fuzz_pack fuzz_model_blob)

@@ -18,7 +18,7 @@ SECONDS_PER_TARGET=${1:-60}
 shift || true
 TARGETS=("$@")
 if [ ${#TARGETS[@]} -eq 0 ]; then
-  TARGETS=(fuzz_npy fuzz_json fuzz_weights fuzz_project fuzz_labels)
+  TARGETS=(fuzz_npy fuzz_json fuzz_weights fuzz_project fuzz_labels fuzz_pack fuzz_model_blob)
 fi
 BUILD_DIR=build-fuzz
 JOBS=${JOBS:-1}

@@ -16,9 +16,13 @@ after a random delay and checks that
   * track: the second source is complete (as many sequences and frames as a full run) or absent;
   * embed: the new embeddings are whole chunks (a multiple of 256) or all;
   * cluster: each clustering has members for every embedded sequence of its model, or is absent.
+  * train (reefsearch train --mode clusters --trainable head): a finished run has its model, whose
+    weights are whole; an unfinished run's checkpoint is whole (epoch > 0 has weights and optimizer
+    state); no trained model without weights; and running the same command again (not killed)
+    finishes, resuming the unfinished run: afterwards no run is left unfinished.
 
 Usage: kill_harness.py (--build-dir BUILD | --reefsearch EXE --edit-stream EXE [--gui-stream EXE])
-       [--trials N] [--seed S] [--max-delay SECONDS] [--kinds edit,gui,track,embed,cluster] [--keep]
+       [--trials N] [--seed S] [--max-delay SECONDS] [--kinds edit,gui,track,embed,cluster,train] [--keep]
 Exit status 0 when every trial passed; the failures print the seed that reproduces them.
 """
 
@@ -136,6 +140,16 @@ class Harness:
         self.base_embeddings = con.execute("SELECT count(*) FROM embeddings").fetchone()[0]
         self.base_clusterings = con.execute("SELECT coalesce(max(id), 0) FROM clusterings").fetchone()[0]
         con.close()
+        self.train_ok = True
+        if "train" in self.a.kinds.split(","):
+            probe = w + "/probe_train.reef"
+            copy_project(self.base, probe)
+            r = subprocess.run(self.train_cmd(probe, 1), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            if r.returncode != 0 and "LibTorch" in r.stderr:
+                self.train_ok = False
+                print("setup: this build cannot train (%s); the train trials are left out" % r.stderr.strip()[-200:])
+            elif r.returncode != 0:
+                raise SystemExit("setup: reefsearch train failed on the base project: " + r.stderr[-500:])
         print("setup: base project %d sequences; a full track of the second source gives %d sequences, "
               "%d patches, %d frames" % (self.base_embeddings, *self.full_track))
 
@@ -152,6 +166,8 @@ class Harness:
             cmd = [self.exe, "track", proj, self.work + "/second/reef.avi"]
         elif kind == "embed":
             cmd = [self.exe, "embed", proj]
+        elif kind == "train":
+            cmd = self.train_cmd(proj, seed)
         else:
             cmd = [self.exe, "cluster", proj, "--clusters", str(rng.randint(5, 60))]
         delay = rng.uniform(0, self.a.max_delay)
@@ -172,6 +188,39 @@ class Harness:
         if not problems and not self.a.keep:
             shutil.rmtree(d, ignore_errors=True)
         return killed, delay, problems, d
+
+    def train_cmd(self, proj, seed):
+        return [self.exe, "train", proj, "--mode", "clusters", "--trainable", "head", "--epochs", "4",
+                "--triplets-per-epoch", "240", "--threads", "1", "--seed", str(seed % 1000)]
+
+    def check_train(self, con, proj, seed):
+        problems = []
+        for (rid, state, epoch, w, opt, model) in con.execute(
+                "SELECT id, state, epoch, length(weights), length(optimizer), model_id FROM train_runs"):
+            if state == "done" and (model is None or not con.execute(
+                    "SELECT length(weights) > 0 FROM models WHERE id = ?", (model,)).fetchone()):
+                problems.append("train: run %d is done without its model" % rid)
+            if state == "unfinished" and epoch > 0 and not (w and opt):
+                problems.append("train: run %d is at epoch %d without weights or optimizer state" % (rid, epoch))
+        bad = con.execute("SELECT count(*) FROM models WHERE parent_id IS NOT NULL AND "
+                          "(weights IS NULL OR length(weights) = 0)").fetchone()[0]
+        if bad:
+            problems.append("train: %d trained models without weights" % bad)
+        return problems
+
+    def check_train_resumes(self, proj, seed):
+        r = subprocess.run(self.train_cmd(proj, seed), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if r.returncode != 0:
+            return ["train: running the command again after the kill failed: " + r.stderr.strip()[-400:]]
+        con = sqlite3.connect(proj)
+        try:
+            left = con.execute("SELECT count(*) FROM train_runs WHERE state = 'unfinished'").fetchone()[0]
+            done = con.execute("SELECT count(*) FROM train_runs WHERE state = 'done'").fetchone()[0]
+        finally:
+            con.close()
+        if left or done < 1:
+            return ["train: after the second run %d runs are unfinished and %d done" % (left, done)]
+        return []
 
     def check(self, kind, proj, log, seed, d):
         problems = []
@@ -226,8 +275,12 @@ class Harness:
                 bad = con.execute("SELECT count(*) FROM embeddings WHERE length(data) != rows * cols * 4").fetchone()[0]
                 if bad:
                     problems.append("embed: %d embeddings with a blob of the wrong size" % bad)
+            elif kind == "train":
+                problems += self.check_train(con, proj, seed)
         finally:
             con.close()
+        if kind == "train" and not problems:
+            problems += self.check_train_resumes(proj, seed)
         if kind in ("edit", "gui") and not problems:
             problems += self.check_edits(self.streams[kind], proj, log, seed, d)
         return problems
@@ -270,7 +323,7 @@ def main():
     ap.add_argument("--trials", type=int, default=200)
     ap.add_argument("--seed", type=int, default=None, help="seeds the whole run (default: time)")
     ap.add_argument("--max-delay", type=float, default=3.0, help="kill after a uniform 0..D seconds")
-    ap.add_argument("--kinds", default=None, help="default edit,gui,track,embed,cluster (gui when a GUI stream is known)")
+    ap.add_argument("--kinds", default=None, help="default edit,gui,track,embed,cluster,train (gui when a GUI stream is known)")
     ap.add_argument("--keep", action="store_true", help="keep the work folder")
     a = ap.parse_args()
     if a.build_dir:
@@ -280,7 +333,7 @@ def main():
         if not a.gui_stream and os.access(gui, os.X_OK):
             a.gui_stream = gui
     if a.kinds is None:
-        a.kinds = "edit,gui,track,embed,cluster" if a.gui_stream else "edit,track,embed,cluster"
+        a.kinds = "edit,gui,track,embed,cluster,train" if a.gui_stream else "edit,track,embed,cluster,train"
     if "gui" in a.kinds.split(",") and not a.gui_stream:
         ap.error("--kinds gui needs --gui-stream (or a build dir with reef_gui_edit_stream)")
     if not a.reefsearch or not a.edit_stream:
@@ -299,6 +352,8 @@ def main():
     failures = []
     try:
         h.setup()
+        if not h.train_ok:
+            kinds = [k for k in kinds if k != "train"]
         for i in range(a.trials):
             kind = kinds[i % len(kinds)] if i < len(kinds) else rng.choice(kinds)
             seed = rng.randrange(1, 2**31)
