@@ -8,4 +8,6 @@ add_subdirectory(track)
 add_subdirectory(cluster)
 add_subdirectory(embed)
 add_subdirectory(search)
+add_subdirectory(eval)
 add_subdirectory(project)
+add_subdirectory(train)  # above project: a training run is a project job

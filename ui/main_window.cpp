@@ -3,6 +3,7 @@
 #include <QAction>
 #include <QApplication>
 #include <QCloseEvent>
+#include <QDialog>
 #include <QDockWidget>
 #include <QFileDialog>
 #include <QFileInfo>
@@ -27,8 +28,11 @@
 #include "core/project/import.h"
 #include "core/project/project.h"
 #include "core/util/job.h"
+#include "ui/eval_report.h"
 #include "ui/job_panel.h"
 #include "ui/job_runner.h"
+#include "ui/search_panel.h"
+#include "ui/train_dialog.h"
 #include "ui/workbench.h"
 
 namespace reef::ui {
@@ -88,6 +92,18 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   layout->addLayout(columns, 1);
   m_tabs->addTab(central, tr("&Overview"));
   m_tabs->addTab(m_workbench, tr("&Merge workbench"));
+  m_searchTab = new SearchTab(this);
+  m_tabs->addTab(m_searchTab, tr("&Search preview"));
+  connect(m_searchTab, &SearchTab::statusMessage, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
+  connect(m_workbench, &Workbench::exemplarsRequested, this, [this](const QVector<qint64>& seqs, bool negative, bool all) {
+    m_searchTab->panel()->addSequences(seqs, negative, all);
+  });
+  // The search tab shares the workbench's project connection (see Workbench::connectionOpened).
+  connect(m_workbench, &Workbench::connectionClosing, m_searchTab, [this] { m_searchTab->closeProject(); });
+  connect(m_workbench, &Workbench::connectionOpened, m_searchTab,
+          [this] { m_searchTab->setProject(m_projectPath, m_workbench->project()); });
+  connect(m_workbench, &Workbench::patchExemplarRequested, this,
+          [this](qint64 patch, bool negative) { m_searchTab->panel()->addPatch(patch, negative); });
   setCentralWidget(m_tabs);
   connect(m_workbench, &Workbench::errorOccurred, this, [this](const QString& m) { showError(tr("Edit failed"), m); });
   connect(m_workbench, &Workbench::statusMessage, this, [this](const QString& m) { statusBar()->showMessage(m, 6000); });
@@ -104,6 +120,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   connect(m_runner, &JobRunner::finished, this, [this](bool ok, bool, const QString& message) {
     updateActions();
     refresh();
+    m_searchTab->preview()->refreshSources();
     if (!ok && !message.isEmpty()) showError(tr("Job failed"), message);
   });
 
@@ -206,6 +223,14 @@ void MainWindow::buildMenus() {
   pipeline->addAction(m_embedAction);
   pipeline->addAction(m_embedResnetAction);
   pipeline->addAction(m_clusterAction);
+  QAction* train = pipeline->addAction(tr("&Train..."), this, [this] {
+    // Triplet fine-tuning of a descriptor as a job on the shared runner (ui/train_dialog.h).
+    if (!m_project) return showError(tr("No project"), tr("Open or create a project first."));
+    auto* dialog = new TrainDialog(m_runner, m_projectPath, this);
+    dialog->setAttribute(Qt::WA_DeleteOnClose);
+    dialog->show();
+  });
+  train->setObjectName(QStringLiteral("train"));
   file->addSeparator();
   file->addAction(m_quitAction);
   QMenu* edit = menuBar()->addMenu(tr("&Edit"));
@@ -215,6 +240,21 @@ void MainWindow::buildMenus() {
     if (id == QLatin1String("undo") || id == QLatin1String("redo") || id == QLatin1String("find")) edit->addAction(a);
     else if (id != QLatin1String("help")) curate->addAction(a);
   }
+  QMenu* tools = menuBar()->addMenu(tr("&Tools"));
+  QAction* evaluate = tools->addAction(tr("&Evaluate..."), this, [this] {
+    // The paper's classification table on a folder of labelled patches (ui/eval_report.h).
+    auto* dialog = new QDialog(this);
+    dialog->setObjectName(QStringLiteral("evalDialog"));
+    dialog->setAttribute(Qt::WA_DeleteOnClose);
+    dialog->setWindowTitle(tr("Evaluate a descriptor"));
+    auto* report = new EvalReport(m_runner, dialog);
+    report->setProjectPath(m_projectPath);
+    auto* layout = new QVBoxLayout(dialog);
+    layout->addWidget(report);
+    dialog->resize(960, 760);
+    dialog->show();
+  });
+  evaluate->setObjectName(QStringLiteral("evaluate"));
   QMenu* help = menuBar()->addMenu(tr("&Help"));
   help->addAction(m_workbench->action(QStringLiteral("help")));
   help->addAction(tr("&About ReefSearch"), this, [this] {
@@ -270,7 +310,8 @@ bool MainWindow::openProject(const QString& path) {
     return false;
   }
   addRecent(m_projectPath);
-  m_workbench->setProject(m_projectPath);
+  m_workbench->setProject(m_projectPath);  // the search tab follows through connectionOpened
+  if (!m_workbench->project()) m_searchTab->setProject(m_projectPath);
   m_clusteringsSeen = m_project->info().clusterings;
   if (m_workbench->hasClustering()) m_tabs->setCurrentWidget(m_workbench);
   setWindowTitle(tr("%1 — ReefSearch Studio").arg(QFileInfo(m_projectPath).fileName()));
@@ -453,6 +494,8 @@ void MainWindow::refresh() {
 
 void MainWindow::showWorkbench(bool on) { m_tabs->setCurrentIndex(on ? 1 : 0); }
 
+void MainWindow::showSearch() { m_tabs->setCurrentWidget(m_searchTab); }
+
 void MainWindow::updateActions() {
   bool busy = m_runner->isRunning();
   m_importVideoAction->setEnabled(m_project && !busy);
@@ -465,6 +508,7 @@ void MainWindow::updateActions() {
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {
+  m_searchTab->closeProject();
   m_workbench->closeProject();
   if (m_runner->isRunning()) {
     m_runner->cancel();

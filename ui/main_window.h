@@ -23,6 +23,7 @@ namespace reef::ui {
 class JobRunner;
 class JobPanel;
 class Workbench;
+class SearchTab;
 
 class MainWindow : public QMainWindow {
   Q_OBJECT
@@ -54,6 +55,9 @@ class MainWindow : public QMainWindow {
   Workbench* workbench() const { return m_workbench; }
   // Shows the merge workbench tab (true) or the overview (false).
   void showWorkbench(bool on);
+  // The search tab: exemplars of a search and the live heatmap preview.
+  SearchTab* searchTab() const { return m_searchTab; }
+  void showSearch();
   QStandardItemModel* sourcesModel() const { return m_sources; }
   // Re-reads the project's counts and sources.
   void refresh();
@@ -84,6 +88,7 @@ class MainWindow : public QMainWindow {
   QStandardItemModel* m_sources;
   QLabel* m_header;
   Workbench* m_workbench;
+  SearchTab* m_searchTab;
   class QTabWidget* m_tabs;
   std::int64_t m_clusteringsSeen = -1;
   QTableView* m_summaryView;

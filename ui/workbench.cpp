@@ -218,6 +218,26 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   m_sequenceView->setDragEnabled(true);
   m_sequenceView->setDragDropMode(QAbstractItemView::DragOnly);
   m_sequenceView->setDefaultDropAction(Qt::MoveAction);
+  m_sequenceView->setContextMenuPolicy(Qt::CustomContextMenu);
+  connect(m_sequenceView, &QWidget::customContextMenuRequested, this, [this](const QPoint& pos) {
+    const QModelIndex at = m_sequenceView->indexAt(pos);
+    if (!at.isValid()) return;
+    QMenu menu(this);
+    for (const char* id : {"exemplar", "exemplar_negative", "exemplar_all"})
+      if (QAction* a = action(QString::fromLatin1(id))) menu.addAction(a);
+    QMenu* one = menu.addMenu(tr("Use one patch as exemplar"));
+    const QVariantList patches = at.data(PatchIdsRole).toList();
+    for (int i = 0; i < patches.size(); ++i) {
+      const qint64 patch = patches[i].toLongLong();
+      QImage thumb = m_thumbs->patch(patch);
+      one->addAction(thumb.isNull() ? QIcon() : QIcon(QPixmap::fromImage(thumb)), tr("Patch %1 of %2").arg(i + 1).arg(patches.size()),
+                     this, [this, patch] { Q_EMIT patchExemplarRequested(patch, false); });
+    }
+    menu.addSeparator();
+    for (const char* id : {"frame", "move_new"})
+      if (QAction* a = action(QString::fromLatin1(id))) menu.addAction(a);
+    menu.exec(m_sequenceView->viewport()->mapToGlobal(pos));
+  });
 
   m_classList = new QListWidget(page);
   m_classList->setObjectName(QStringLiteral("classList"));
@@ -394,6 +414,12 @@ void Workbench::buildActions() {
       [this] { showFrameOfSelection(); });
   add(QStringLiteral("suggest"), tr("Suggested &classes for unlabelled clusters..."), QKeySequence(tr("G")),
       [this] { showSuggestions(); });
+  add(QStringLiteral("exemplar"), tr("Use the sequence as &exemplar of the search"), QKeySequence(tr("E")),
+      [this] { useSelectionAsExemplar(false); });
+  add(QStringLiteral("exemplar_negative"), tr("Use the sequence as negative exemplar (\"not this\")"),
+      QKeySequence(tr("Shift+E")), [this] { useSelectionAsExemplar(true); });
+  add(QStringLiteral("exemplar_all"), tr("Use every patch of the sequence as exemplars"), QKeySequence(),
+      [this] { useSelectionAsExemplar(false, true); });
   add(QStringLiteral("find"), tr("&Find cluster or class"), QKeySequence::Find, [this] {
     m_search->setFocus();
     m_search->selectAll();
@@ -418,6 +444,7 @@ bool Workbench::setProject(const QString& path) {
     m_stack->setCurrentWidget(m_placeholder);
     m_clusters->load(nullptr, nullptr);
     m_sequences->setProject(nullptr);
+    if (m_project) Q_EMIT connectionOpened();
     return false;
   }
   m_thumbs->setProject(path);
@@ -436,6 +463,7 @@ bool Workbench::setProject(const QString& path) {
   resync();
   m_stack->setCurrentIndex(1);
   if (m_proxy->rowCount() > 0) m_clusterView->setCurrentIndex(m_proxy->index(0, 0));
+  Q_EMIT connectionOpened();
   return true;
 }
 
@@ -465,6 +493,7 @@ void Workbench::startCheckpoint() {
 }
 
 void Workbench::closeProject() {
+  if (m_project) Q_EMIT connectionClosing();
   if (m_checkpointTimer) m_checkpointTimer->stop();
   if (m_externalTimer) m_externalTimer->stop();
   m_seenVersion = -1;
@@ -990,6 +1019,17 @@ QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize) {
   }
   if (page.isEmpty() && m_lastError.isEmpty()) Q_EMIT statusMessage(tr("No suggestions: label a few clusters first."));
   return page;
+}
+
+bool Workbench::useSelectionAsExemplar(bool negative, bool allPatches) {
+  QVector<qint64> seqs;
+  // In view order (most atypical first), so ranks follow what the user sees.
+  QModelIndexList rows = m_sequenceView->selectionModel()->selectedIndexes();
+  std::sort(rows.begin(), rows.end(), [](const QModelIndex& a, const QModelIndex& b) { return a.row() < b.row(); });
+  for (const auto& i : rows) seqs << i.data(IdRole).toLongLong();
+  if (seqs.isEmpty()) return refuse(this, m_lastError, tr("Select sequences in the right-hand view first."));
+  Q_EMIT exemplarsRequested(seqs, negative, allPatches);
+  return true;
 }
 
 bool Workbench::confirmSuggestions(const QVector<QPair<qint64, qint64>>& page) {

@@ -117,6 +117,10 @@ class Workbench : public QWidget {
   // Non-interactive form: the current page (up to `pageSize`) as (cluster, suggested class).
   QVector<QPair<qint64, qint64>> suggestionPage(int pageSize = 24);
   bool confirmSuggestions(const QVector<QPair<qint64, qint64>>& page);
+  // "Use as exemplar" (E) / "Use as negative" (Shift+E): asks for the selected sequences (their
+  // middle patch, or every patch with allPatches) as exemplars of the current search, through
+  // exemplarsRequested (the search panel stores them). False when no sequence is selected.
+  bool useSelectionAsExemplar(bool negative, bool allPatches = false);
 
   // Used by EditCommand.
   bool replaying() const { return m_replaying; }
@@ -139,6 +143,13 @@ class Workbench : public QWidget {
   void progressChanged(const QString& summary);
   void errorOccurred(const QString& message);
   void statusMessage(const QString& message);
+  void exemplarsRequested(const QVector<qint64>& sequences, bool negative, bool allPatches);
+  // One patch of a sequence as exemplar (the sequence view's context menu, "Use one patch").
+  void patchExemplarRequested(qint64 patchId, bool negative);
+  // The workbench's project connection (project()) is about to close / was opened. The search tab
+  // shares it, so that its exemplar edits are not changes "by another program" to the workbench.
+  void connectionClosing();
+  void connectionOpened();
 
  private:
   void buildActions();

@@ -17,5 +17,11 @@ int cmdWeights(int argc, char** argv);
 int cmdExport(int argc, char** argv);
 int cmdSimulate(int argc, char** argv);
 int cmdSynthProject(int argc, char** argv);
+int cmdEval(int argc, char** argv);
+int cmdTrain(int argc, char** argv);
+int cmdExemplar(int argc, char** argv);
+int cmdHeatmap(int argc, char** argv);
+int cmdPack(int argc, char** argv);
+int cmdSteer(int argc, char** argv);
 
 }  // namespace reef::cli

@@ -31,6 +31,12 @@ const Command kCommands[] = {
     {"export", reef::cli::cmdExport, "export the labels of the current clustering (csv, imagefolder, coco)"},
     {"simulate", reef::cli::cmdSimulate, "count a simulated annotator's actions: paper flow vs workbench"},
     {"synth-project", reef::cli::cmdSynthProject, "write a large synthetic project (benchmarks, simulate)"},
+    {"train", reef::cli::cmdTrain, "triplet fine-tuning of a model (weak, clusters or sequences mode)"},
+    {"eval", reef::cli::cmdEval, "the paper's tables: few-shot classification and heatmap segmentation"},
+    {"exemplar", reef::cli::cmdExemplar, "add, list, reorder, weight and remove the exemplars of a search"},
+    {"heatmap", reef::cli::cmdHeatmap, "similarity heatmap of an image for a search or exemplar images"},
+    {"pack", reef::cli::cmdPack, "write a dive pack (model, exemplar descriptors, parameters) for the robot"},
+    {"steer", reef::cli::cmdSteer, "replay the steering decisions of a dive pack over a video or image folder"},
 
 };
 

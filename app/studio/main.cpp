@@ -1,5 +1,6 @@
 // reefsearch-studio: the desktop GUI. Wiring only: parses the command line and opens the window.
-//   reefsearch-studio [PROJECT.reef] [--demo [--demo-dir DIR] [--rebuild-demo]] [--screenshot OUT.png]
+//   reefsearch-studio [PROJECT.reef] [--demo [--demo-dir DIR] [--rebuild-demo]] [--tab overview|workbench|search]
+//                     [--screenshot OUT.png]
 
 #include <QApplication>
 #include <QCommandLineParser>
@@ -8,8 +9,12 @@
 #include <QStandardPaths>
 #include <QTimer>
 
+#include <cstdio>
+
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
+#include "ui/preview_view.h"
+#include "ui/search_panel.h"
 
 int main(int argc, char** argv) {
   QApplication app(argc, argv);
@@ -31,19 +36,57 @@ int main(int argc, char** argv) {
   QCommandLineOption shot(QStringLiteral("screenshot"),
                           QStringLiteral("save a screenshot of the window once the project is open, then quit"),
                           QStringLiteral("PNG"));
-  parser.addOptions({demo, demoDir, rebuild, shot});
+  QCommandLineOption tab(QStringLiteral("tab"),
+                         QStringLiteral("the tab to show once the project is open: overview, workbench or search (with "
+                                        "--demo and an empty search, a brain-coral sequence is pre-picked as exemplar)"),
+                         QStringLiteral("NAME"));
+  parser.addOptions({demo, demoDir, rebuild, shot, tab});
   parser.process(app);
+  const QString tabName = parser.value(tab);
+  if (parser.isSet(tab) && tabName != QLatin1String("overview") && tabName != QLatin1String("workbench") &&
+      tabName != QLatin1String("search")) {
+    fprintf(stderr, "reefsearch-studio: --tab must be overview, workbench or search (got '%s')\n", qPrintable(tabName));
+    return 2;
+  }
 
   reef::ui::MainWindow window;
   window.show();
+  if (parser.isSet(tab)) {
+    const bool isDemo = parser.isSet(demo);
+    const QString labels = parser.value(demoDir) + QStringLiteral("/demo.labels.csv");
+    QObject::connect(&window, &reef::ui::MainWindow::projectOpened, &window, [&window, tabName, isDemo, labels] {
+      if (tabName == QLatin1String("overview")) window.showWorkbench(false);
+      else if (tabName == QLatin1String("workbench")) window.showWorkbench(true);
+      else {
+        window.showSearch();
+        reef::ui::SearchPanel* panel = window.searchTab()->panel();
+        if (isDemo && panel->model()->rowCount() == 0 && panel->addExemplarOfClass(labels, QStringLiteral("brain_coral"))) {
+          // The classic backend's similarities are high everywhere: the top of the scale shows the contrast.
+          window.searchTab()->preview()->setColourRange(0.6, 1.0);
+          window.searchTab()->preview()->showFrame(panel->model()->exemplars().front().frameIndex);
+        }
+      }
+    });
+  }
 
   if (parser.isSet(shot)) {
     const QString out = parser.value(shot);
+    // On the search tab, waits (up to 30 s) for the preview's first answer before the picture.
     auto take = [&window, out] {
-      QTimer::singleShot(400, &window, [&window, out] {
-        window.grab().save(out);
-        QApplication::quit();
+      auto* poll = new QTimer(&window);
+      auto* waited = new int(0);
+      QObject::connect(poll, &QTimer::timeout, &window, [&window, out, poll, waited] {
+        reef::ui::PreviewPanel* preview = window.searchTab()->preview();
+        const bool searching = window.searchTab()->isVisible() && !preview->source().path.isEmpty();
+        if (searching && !(preview->resultsReceived() > 0 && preview->idle()) && ++*waited < 300) return;
+        poll->stop();
+        delete waited;
+        QTimer::singleShot(200, &window, [&window, out] {
+          window.grab().save(out);
+          QApplication::quit();
+        });
       });
+      poll->start(100);
     };
     QObject::connect(&window, &reef::ui::MainWindow::projectOpened, &window, take);
     QObject::connect(window.jobRunner(), &reef::ui::JobRunner::finished, &window,

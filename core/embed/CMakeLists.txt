@@ -3,7 +3,7 @@
 # or no LibTorch installed) resnet18_stub.cpp makes the resnet18 backend fail with a clear message.
 set(REEF_EMBED_SOURCES
   descriptor.cpp classic.cpp sequence_embedding.cpp resnet18_spec.cpp
-  weights.cpp weights_pth.cpp sha256.cpp fetch.cpp)
+  weights.cpp weights_pth.cpp sha256.cpp fetch.cpp model_blob.cpp)
 
 set(REEF_EMBED_TORCH OFF)
 if(REEF_WITH_TORCH)

@@ -179,7 +179,12 @@ ResNet18Backend::ResNet18Backend(const ResNet18Options& options) : m_impl(std::m
   REEF_CHECK(options.batchSize >= 1, "resnet18: batch size must be >= 1");
   m_impl->options = options;
   StateDict weights;
-  if (options.weightsPath.empty()) {
+  if (options.weights) {
+    checkResNet18Weights(*options.weights, options.weightsLabel);
+    m_impl->format = "memory";
+    weights = *options.weights;
+    m_impl->options.weights = nullptr;  // not kept: the caller's dict may go away
+  } else if (options.weightsPath.empty()) {
     m_impl->random = true;
     weights = resnet18RandomInit(options.randomSeed);
   } else {
@@ -224,7 +229,9 @@ Json ResNet18Backend::params() const {
   if (m_impl->random) {
     j.set("weights", "random").set("random_seed", static_cast<std::int64_t>(o.randomSeed));
   } else {
-    j.set("weights", o.weightsPath).set("weights_file_sha256", m_impl->fileSha).set("weights_format", m_impl->format);
+    j.set("weights", m_impl->format == "memory" ? o.weightsLabel : o.weightsPath)
+        .set("weights_file_sha256", m_impl->fileSha)
+        .set("weights_format", m_impl->format);
   }
   j.set("weights_sha256", m_impl->sha);
   j.set("input", Json::object()

@@ -33,7 +33,12 @@ const char* resNetModeName(ResNetMode mode);
 ResNetMode parseResNetMode(const std::string& name);
 
 struct ResNet18Options {
-  std::string weightsPath;     // "" = random initialisation
+  std::string weightsPath;     // "" = random initialisation (unless `weights` is set)
+  // In-memory trunk weights (e.g. a trained model from a project, see core/embed/model_blob.h);
+  // when set they are used instead of weightsPath, checked like a file, and copied (the pointer
+  // need not outlive the constructor). `weightsLabel` names them in messages and params.
+  const StateDict* weights = nullptr;
+  std::string weightsLabel = "in-memory weights";
   std::uint64_t randomSeed = 0;
   int threads = 0;             // 0 = hardware concurrency; applied to LibTorch on every describe()
   int batchSize = 16;

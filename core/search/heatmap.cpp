@@ -2,6 +2,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -52,9 +54,16 @@ cv::Mat separableUpsample(const cv::Mat& windows, int exemplarRows, int exemplar
   const double firstY = kCell * (exemplarRows / 2.0), firstX = kCell * (exemplarCols / 2.0);
   cv::Mat ry = interpolationMatrix(outRows, windows.rows, firstY, kCell, rowPos);
   cv::Mat rx = interpolationMatrix(outCols, windows.cols, firstX, kCell, colPos);
-  cv::Mat tmp, out;
-  cv::gemm(ry, windows, 1.0, cv::noArray(), 0.0, tmp);          // outRows x nw
-  cv::gemm(tmp, rx, 1.0, cv::noArray(), 0.0, out, cv::GEMM_2_T);  // outRows x outCols
+  // out = ry * windows * rx^T, with Eigen (single-threaded: never competes with the backend's
+  // thread pool, which cv::gemm's parallel loops did, measurably, right after a forward pass).
+  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  cv::Mat win = windows.isContinuous() ? windows : windows.clone();
+  Eigen::Map<const RowMat> Ry(ry.ptr<float>(), ry.rows, ry.cols), Rx(rx.ptr<float>(), rx.rows, rx.cols);
+  Eigen::Map<const RowMat> Wm(win.ptr<float>(), win.rows, win.cols);
+  const RowMat tmp = Ry * Wm;  // outRows x nw
+  cv::Mat out(outRows, outCols, CV_32F);
+  Eigen::Map<RowMat> O(out.ptr<float>(), outRows, outCols);
+  O.noalias() = tmp * Rx.transpose();
   return out;
 }
 
@@ -126,38 +135,60 @@ cv::Point2d FrameFit::toSquare(cv::Point2d p) const { return {p.x * sx + ox, p.y
 cv::Point2d FrameFit::toFrame(cv::Point2d p) const { return {(p.x - ox) / sx, (p.y - oy) / sy}; }
 
 cv::Mat slidingCosine(const GridView& frame, const GridView& exemplar) {
-  checkPair(frame, exemplar);
-  const int C = frame.channels, H = frame.rows, W = frame.cols, h = exemplar.rows, w = exemplar.cols;
-  const int outH = H - h + 1, outW = W - w + 1;
-  // D(p, q) = <frame cell p, exemplar cell q> over channels: one GEMM (HW x C) * (C x hw).
-  cv::Mat f(C, H * W, CV_32F, const_cast<float*>(frame.data));
-  cv::Mat e(C, h * w, CV_32F, const_cast<float*>(exemplar.data));
-  cv::Mat d;
-  cv::gemm(f, e, 1.0, cv::noArray(), 0.0, d, cv::GEMM_1_T);  // HW x hw
-  // Squared norm of every frame cell and of the whole exemplar (double accumulation).
+  return slidingCosineBatch(frame, {exemplar}).front();
+}
+
+std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector<GridView>& exemplars) {
+  checkGrid(frame, "frame");
+  const int C = frame.channels, H = frame.rows, W = frame.cols;
+  std::vector<int> offset(exemplars.size() + 1, 0);
+  for (std::size_t k = 0; k < exemplars.size(); ++k) {
+    checkPair(frame, exemplars[k]);
+    offset[k + 1] = offset[k] + exemplars[k].rows * exemplars[k].cols;
+  }
+  std::vector<cv::Mat> out;
+  if (exemplars.empty()) return out;
+  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<const RowMat> f(frame.data, C, H * W);
+  RowMat e(C, offset.back());
+  for (std::size_t k = 0; k < exemplars.size(); ++k)
+    e.middleCols(offset[k], offset[k + 1] - offset[k]) =
+        Eigen::Map<const RowMat>(exemplars[k].data, C, exemplars[k].rows * exemplars[k].cols);
+  // D(p, q) = <frame cell p, exemplar cell q>: (HW x C) * (C x Q).
+  const RowMat d = f.transpose() * e;
+  // Squared norm of every frame cell (double accumulation) and its 2-D prefix sums for window norms.
   std::vector<double> cellSq(static_cast<std::size_t>(H) * W, 0.0);
   for (int c = 0; c < C; ++c) {
     const float* row = frame.data + static_cast<std::size_t>(c) * H * W;
     for (int p = 0; p < H * W; ++p) cellSq[p] += static_cast<double>(row[p]) * row[p];
   }
-  double exSq = 0;
-  for (std::size_t k = 0; k < static_cast<std::size_t>(C) * h * w; ++k)
-    exSq += static_cast<double>(exemplar.data[k]) * exemplar.data[k];
-  const double exNorm = std::sqrt(exSq);
-  cv::Mat out(outH, outW, CV_32F);
-  for (int i = 0; i < outH; ++i) {
-    for (int j = 0; j < outW; ++j) {
-      double dot = 0, sq = 0;
-      for (int dy = 0; dy < h; ++dy) {
-        for (int dx = 0; dx < w; ++dx) {
-          const int p = (i + dy) * W + (j + dx);
-          dot += d.at<float>(p, dy * w + dx);
-          sq += cellSq[p];
+  std::vector<double> prefix(static_cast<std::size_t>(H + 1) * (W + 1), 0.0);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      prefix[(y + 1) * (W + 1) + x + 1] = cellSq[y * W + x] + prefix[y * (W + 1) + x + 1] +
+                                          prefix[(y + 1) * (W + 1) + x] - prefix[y * (W + 1) + x];
+  for (std::size_t k = 0; k < exemplars.size(); ++k) {
+    const GridView& ex = exemplars[k];
+    const int h = ex.rows, w = ex.cols, outH = H - h + 1, outW = W - w + 1;
+    double exSq = 0;
+    for (std::size_t i = 0; i < static_cast<std::size_t>(C) * h * w; ++i)
+      exSq += static_cast<double>(ex.data[i]) * ex.data[i];
+    const double exNorm = std::sqrt(exSq);
+    cv::Mat m(outH, outW, CV_32F);
+    for (int i = 0; i < outH; ++i) {
+      for (int j = 0; j < outW; ++j) {
+        double dot = 0;
+        for (int dy = 0; dy < h; ++dy) {
+          const float* drow = d.data() + static_cast<std::size_t>((i + dy) * W + j) * d.cols() + offset[k] + dy * w;
+          for (int dx = 0; dx < w; ++dx) dot += drow[static_cast<std::size_t>(dx) * d.cols() + dx];
         }
+        const double sq = prefix[(i + h) * (W + 1) + j + w] - prefix[i * (W + 1) + j + w] -
+                          prefix[(i + h) * (W + 1) + j] + prefix[i * (W + 1) + j];
+        const double denom = std::sqrt(std::max(sq, 0.0)) * exNorm;
+        m.at<float>(i, j) = denom > 0 ? static_cast<float>(std::clamp(dot / denom, -1.0, 1.0)) : 0.0f;
       }
-      const double denom = std::sqrt(sq) * exNorm;
-      out.at<float>(i, j) = denom > 0 ? static_cast<float>(std::clamp(dot / denom, -1.0, 1.0)) : 0.0f;
     }
+    out.push_back(m);
   }
   return out;
 }

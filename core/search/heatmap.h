@@ -59,6 +59,11 @@ struct FrameFit {
 // larger than the frame grid and have the same channels (reef::Error otherwise). A window or
 // exemplar whose norm is zero gets cosine 0.
 cv::Mat slidingCosine(const GridView& frame, const GridView& exemplar);
+// The same for several exemplars (any grid sizes, same channels) against one frame: one product
+// of the frame's cells with all exemplar cells (Eigen, single-threaded, so it never competes with
+// the backend's thread pool), then the window sums. Returns one window map per exemplar, in order;
+// equal to slidingCosine() of each (to float rounding). What SearchEngine uses per frame.
+std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector<GridView>& exemplars);
 // The same computed by plain loops over windows, cells and channels, in double: the reference the
 // tests compare against (slow; not for production use).
 cv::Mat slidingCosineReference(const GridView& frame, const GridView& exemplar);

@@ -124,6 +124,47 @@ CREATE TABLE cluster_links (
   CHECK (a < b));
 ALTER TABLE clusters ADD COLUMN label INTEGER NOT NULL DEFAULT -1;
 )SQL",
+    // 3 -> 4: searches. Exemplars say where they came from ('patch', 'source' frame box, any
+    // 'file' box), keep the crop of box exemplars (so the search survives the file moving) and a
+    // label; a searches table holds each search's settings (core/search/exemplars.h).
+    R"SQL(
+ALTER TABLE exemplars ADD COLUMN origin TEXT NOT NULL DEFAULT 'patch';
+ALTER TABLE exemplars ADD COLUMN file_path TEXT;
+ALTER TABLE exemplars ADD COLUMN label TEXT NOT NULL DEFAULT '';
+ALTER TABLE exemplars ADD COLUMN encoding TEXT;
+ALTER TABLE exemplars ADD COLUMN image BLOB;
+CREATE INDEX exemplars_by_search ON exemplars(search, rank);
+CREATE TABLE searches (
+  name TEXT PRIMARY KEY,
+  rank_rule TEXT NOT NULL DEFAULT 'inverse',
+  negative_gain REAL NOT NULL DEFAULT 1.0,
+  fit TEXT NOT NULL DEFAULT 'letterbox' CHECK (fit IN ('letterbox', 'crop', 'squash')),
+  size INTEGER NOT NULL DEFAULT 512,
+  exemplar_size INTEGER NOT NULL DEFAULT 128,
+  model TEXT NOT NULL DEFAULT '',
+  hold_seconds REAL NOT NULL DEFAULT 10.0,
+  params TEXT NOT NULL DEFAULT '{}',
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now')));
+)SQL",
+    // 4 -> 5: triplet fine-tuning runs (core/train): options, state, the last epoch's checkpoint
+    // (weights and optimizer state as safetensors blobs), the best epoch's weights, the curve.
+    R"SQL(
+CREATE TABLE train_runs (
+  id INTEGER PRIMARY KEY,
+  key TEXT NOT NULL,
+  state TEXT NOT NULL CHECK (state IN ('unfinished', 'done')),
+  params TEXT NOT NULL DEFAULT '{}',
+  epoch INTEGER NOT NULL DEFAULT 0,
+  weights BLOB,
+  optimizer BLOB,
+  best_epoch INTEGER NOT NULL DEFAULT 0,
+  best_weights BLOB,
+  curve TEXT NOT NULL DEFAULT '[]',
+  model_id INTEGER REFERENCES models(id) ON DELETE SET NULL,
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now')),
+  updated_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%SZ', 'now')));
+CREATE INDEX train_runs_by_key ON train_runs(key, state);
+)SQL",
 };
 
 static_assert(kSchemaVersion >= 1, "schema version");

@@ -8,7 +8,7 @@ namespace reef {
 
 class Database;
 
-constexpr int kSchemaVersion = 3;          // the newest version this build writes and reads
+constexpr int kSchemaVersion = 5;          // the newest version this build writes and reads
 constexpr int kApplicationId = 0x52454546;  // 'REEF'
 
 // Creates the schema in an empty database (application id, all migrations).

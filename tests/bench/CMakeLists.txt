@@ -1,5 +1,8 @@
 add_subdirectory(cluster)
 add_subdirectory(track)
+add_subdirectory(search)
+add_subdirectory(eval)
+add_subdirectory(train)
 if(REEF_BUILD_GUI)
   add_subdirectory(workbench)
 endif()

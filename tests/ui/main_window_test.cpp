@@ -21,6 +21,7 @@
 #include "ui/job_panel.h"
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
+#include "tests/common/ui_fixture.h"
 
 using namespace reef;
 using namespace reef::ui;
@@ -40,16 +41,8 @@ class MainWindowTest : public QObject {
 
  private Q_SLOTS:
   void initTestCase() {
-    QStandardPaths::setTestModeEnabled(true);
-    QSettings().clear();
     QVERIFY(m_dir.isValid());
-    SynthOptions o;
-    o.frames = 20;
-    o.width = 320;
-    o.height = 240;
-    SilentJobContext ctx;
-    writeSynthDataset(o, (m_dir.path() + "/synth").toStdString(), ctx);
-    m_video = m_dir.path() + "/synth/reef.avi";
+    m_video = test::startUiTestCase(m_dir.path(), 20);
   }
 
   void createShowsAnEmptySummary() {

@@ -19,6 +19,7 @@
 #include "core/store/database.h"
 #include "core/synth/synth.h"
 #include "core/util/job.h"
+#include "tests/common/ui_fixture.h"
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
 #include "ui/thumbnail_loader.h"
@@ -36,11 +37,7 @@ class WorkbenchTest : public QObject {
   int m_counter = 0;
 
   // A fresh copy of a project with tracked sequences clustered into 8 clusters.
-  QString freshProject() {
-    QString path = m_dir.path() + QStringLiteral("/p%1.reef").arg(++m_counter);
-    QFile::copy(m_template, path);
-    return path;
-  }
+  QString freshProject() { return test::copyProject(m_dir.path(), m_template, m_counter); }
 
   static qint64 count(const QString& path, const std::string& sql) {
     Database db(path.toStdString(), OpenMode::ReadOnly);
@@ -48,48 +45,16 @@ class WorkbenchTest : public QObject {
   }
 
   // Keyboard shortcuts need an active window.
-  static void show(QWidget& w) {
-    w.show();
-    QApplication::setActiveWindow(&w);
-    w.activateWindow();
-    QVERIFY(QTest::qWaitForWindowActive(&w));
-  }
+  static void show(QWidget& w) { test::showActive(w); }
 
-  static void select(Workbench& w, const QVector<int>& proxyRows) {
-    QItemSelection sel;
-    for (int r : proxyRows) {
-      QModelIndex i = w.clusterProxy()->index(r, 0);
-      sel.select(i, i);
-    }
-    w.clusterView()->selectionModel()->setCurrentIndex(w.clusterProxy()->index(proxyRows[0], 0), QItemSelectionModel::NoUpdate);
-    w.clusterView()->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
-  }
+  static void select(Workbench& w, const QVector<int>& proxyRows) { test::selectRows(w.clusterView(), w.clusterProxy(), proxyRows); }
 
  private Q_SLOTS:
   void initTestCase() {
-    QStandardPaths::setTestModeEnabled(true);
-    QSettings().clear();
     QVERIFY(m_dir.isValid());
-    SynthOptions o;
-    o.frames = 30;
-    o.width = 320;
-    o.height = 240;
-    SilentJobContext ctx;
-    writeSynthDataset(o, (m_dir.path() + "/synth").toStdString(), ctx);
+    const QString video = test::startUiTestCase(m_dir.path(), 30);
     m_template = m_dir.path() + "/template.reef";
-    auto p = Project::create(m_template.toStdString());
-    importSource(*p, (m_dir.path() + "/synth/reef.avi").toStdString(), ImportOptions{}, ctx);
-    std::vector<std::int64_t> seqs;
-    std::vector<int> labels;
-    auto& q = p->db().prepare("SELECT id FROM sequences ORDER BY id");
-    while (q.step()) {
-      seqs.push_back(q.int64(0));
-      labels.push_back(static_cast<int>(seqs.size() % 8));
-    }
-    q.reset();
-    QVERIFY(seqs.size() >= 16);
-    saveClustering(*p, 0, Json::object(), seqs, labels, {});
-    p->db().exec("PRAGMA wal_checkpoint(TRUNCATE)");
+    test::writeClusteredProject(m_template, video, 8, 16);
   }
 
   void modelsPassTheTesterAndLoad() {

@@ -32,6 +32,29 @@ TEST(SlidingCosine, MatchesPlainLoopReference) {
   }
 }
 
+TEST(SlidingCosine, BatchEqualsOneByOneAndTheReference) {
+  std::mt19937 rng(5);
+  const int C = 40, H = 16, W = 14;
+  auto f = randomGrid(C, H, W, rng);
+  std::vector<std::vector<float>> ex = {randomGrid(C, 4, 4, rng), randomGrid(C, 2, 4, rng), randomGrid(C, 4, 4, rng),
+                                        randomGrid(C, 1, 1, rng)};
+  const int dims[4][2] = {{4, 4}, {2, 4}, {4, 4}, {1, 1}};
+  std::vector<GridView> views;
+  for (int k = 0; k < 4; ++k) views.push_back({ex[k].data(), C, dims[k][0], dims[k][1]});
+  GridView fv{f.data(), C, H, W};
+  auto maps = slidingCosineBatch(fv, views);
+  ASSERT_EQ(maps.size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    cv::Mat ref = slidingCosineReference(fv, views[k]);
+    ASSERT_EQ(maps[k].size(), ref.size()) << k;
+    EXPECT_LT(cv::norm(maps[k], ref, cv::NORM_INF), 1e-5) << k;
+    EXPECT_LT(cv::norm(maps[k], slidingCosine(fv, views[k]), cv::NORM_INF), 1e-5) << k;
+  }
+  EXPECT_TRUE(slidingCosineBatch(fv, {}).empty());
+  std::vector<float> other(8 * 16, 1.f);
+  EXPECT_THROW(slidingCosineBatch(fv, {GridView{other.data(), 8, 4, 4}}), Error);
+}
+
 TEST(SlidingCosine, PastedExemplarPeaksAtItsWindow) {
   std::mt19937 rng(11);
   const int C = 32;

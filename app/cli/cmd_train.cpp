@@ -1,0 +1,131 @@
+// train: triplet fine-tuning of a project's model (core/train).
+
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "app/cli/args.h"
+#include "app/cli/progress.h"
+#include "core/project/project.h"
+#include "core/train/train.h"
+#include "core/util/error.h"
+
+namespace reef::cli {
+
+int cmdTrain(int argc, char** argv);
+
+namespace {
+
+std::string fewShotLine(const Json& fs) {
+  std::string out;
+  for (const char* where : {"val_sequences", "folder"}) {
+    const Json* w = fs.find(where);
+    if (!w) continue;
+    for (const char* k : {"1-shot", "5-shot"}) {
+      const Json* s = w->find(k);
+      if (!s) continue;
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%s%s %s %.3f", out.empty() ? "" : ", ", where, k, (*s)["accuracy"].asDouble());
+      out += buf;
+    }
+  }
+  return out.empty() ? std::string("n/a (no labelled validation data)") : out;
+}
+
+}  // namespace
+
+int cmdTrain(int argc, char** argv) {
+  TrainOptions d;
+  Args args("train",
+            "PROJECT.reef [--mode weak|clusters|sequences] [--trainable all|last|head] [--epochs N] "
+            "[--triplets-per-epoch N] [--from MODEL|--weights FILE] [--seed S] [--reembed] [--json]",
+            "Fine-tunes a descriptor model with a triplet loss (cosine distance, margin 0.5, Adam 6e-4,\n"
+            "semi-hard negatives in each batch) and stores it as a new model of the project.\n"
+            "  weak:      anchor and positive from one of your classes, negative from another\n"
+            "  clusters:  the same on the automatic over-clusters (before any merge)\n"
+            "  sequences: anchor and positive from one tracked sequence, negative from another\n"
+            "Validation: the last sequences of every source (by frame), never seen in training.\n"
+            "A checkpoint is stored in the project after every epoch. Ctrl-C (or a crash) keeps it, and\n"
+            "running the same command again resumes the run where it stopped, with the same result as\n"
+            "an uninterrupted run; --restart starts it over.\n"
+            "Starting point: --from an earlier model, --weights a resnet18 file ('random' = random init),\n"
+            "default: the ImageNet file of 'reefsearch weights fetch' when present, else random init;\n"
+            "--trainable head trains a per-cell linear head on the classic backend instead.");
+  args.positionals("PROJECT.reef", 1, 1, "the project");
+  args.option("mode", "M", "weak, clusters or sequences", d.mode);
+  args.option("trainable", "T", "all (whole resnet18 trunk), last (layer3 + layer4) or head (classic backend)",
+              d.trainable);
+  args.option("epochs", "N", "maximum epochs", std::to_string(d.epochs));
+  args.option("triplets-per-epoch", "N", "triplets per epoch", std::to_string(d.tripletsPerEpoch));
+  args.option("batch", "N", "triplets per optimisation step", std::to_string(d.batch));
+  args.option("from", "MODEL", "start from this model of the project");
+  args.option("weights", "FILE", "start from this resnet18 weight file (.pth / .safetensors) or 'random'");
+  args.option("seed", "S", "seed of sampling, augmentation and random init", "0");
+  args.option("lr", "LR", "Adam learning rate (the paper's 6e-4)", "0.0006");
+  args.option("margin", "M", "triplet margin on the cosine distance (the paper's 0.5)", "0.5");
+  args.option("patience", "N", "stop after N epochs without a better validation accuracy", std::to_string(d.patience));
+  args.option("val-fraction", "F", "fraction of each source's sequences (the last ones) for validation", "0.2");
+  args.option("val-triplets", "N", "fixed validation triplets", std::to_string(d.valTriplets));
+  args.option("size", "N", "patch input size in pixels", std::to_string(d.inputSize));
+  args.option("threads", "T", "compute threads (0 = all cores)", "0");
+  args.option("eval-folder", "DIR", "also report few-shot accuracy on labelled images DIR/<class>/<image>");
+  args.option("eval-per-class", "N", "at most N images per class of --eval-folder (0 = all)", "0");
+  args.option("name", "NAME", "name of the new model (default <mode>-<trainable>-run<id>)");
+  args.option("no-augment", "", "train without augmentation");
+  args.option("restart", "", "discard an unfinished run with the same options instead of resuming it");
+  args.option("reembed", "", "afterwards embed every sequence with the new model and re-cluster");
+  args.option("json", "", "print the result as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  TrainOptions o;
+  o.mode = args.get("mode");
+  o.trainable = args.get("trainable");
+  o.epochs = static_cast<int>(args.getInt("epochs"));
+  o.tripletsPerEpoch = static_cast<int>(args.getInt("triplets-per-epoch"));
+  o.batch = static_cast<int>(args.getInt("batch"));
+  o.from = args.get("from");
+  o.weights = args.get("weights");
+  o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
+  o.patience = static_cast<int>(args.getInt("patience"));
+  o.lr = args.getDouble("lr");
+  o.margin = args.getDouble("margin");
+  o.valFraction = args.getDouble("val-fraction");
+  o.valTriplets = static_cast<int>(args.getInt("val-triplets"));
+  o.inputSize = static_cast<int>(args.getInt("size"));
+  o.threads = static_cast<int>(args.getInt("threads"));
+  o.evalFolder = args.get("eval-folder");
+  o.evalPerClass = static_cast<int>(args.getInt("eval-per-class"));
+  o.name = args.get("name");
+  o.augment = !args.has("no-augment");
+  o.restart = args.has("restart");
+  o.reembed = args.has("reembed");
+  try {
+    o.check();
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
+  TrainReport r;
+  {
+    TerminalProgress progress;
+    runRecordedJob(*project, "train", o.toJson(), [&] { r = trainModel(*project, o, progress); });
+  }
+  if (args.has("json")) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("model %s (id %lld) from %s, %s mode, trainable %s, on %s%s\n", r.modelName.c_str(),
+              static_cast<long long>(r.modelId), r.startModel.c_str(), o.mode.c_str(), o.trainable.c_str(),
+              r.device.c_str(), r.resumed ? (", resumed after epoch " + std::to_string(r.resumedFromEpoch)).c_str() : "");
+  std::printf("  epochs %d (best %d%s), %.1f triplets/s, %.1f s per epoch\n", r.epochsRun, r.bestEpoch,
+              r.stoppedEarly ? ", stopped early" : "", r.tripletsPerSecond, r.secondsPerEpoch);
+  std::printf("  validation triplet accuracy %.3f -> %.3f\n", r.valAccuracyBefore, r.valAccuracyAfter);
+  std::printf("  few-shot before: %s\n  few-shot after:  %s\n", fewShotLine(r.fewShotBefore).c_str(),
+              fewShotLine(r.fewShotAfter).c_str());
+  if (!r.reembed.isNull())
+    std::printf("  re-embedded %lld sequences and re-clustered into %lld clusters\n",
+                static_cast<long long>(r.reembed["embed"]["embedded"].asInt()),
+                static_cast<long long>(r.reembed["cluster"]["clusters"].asInt()));
+  return 0;
+}
+
+}  // namespace reef::cli

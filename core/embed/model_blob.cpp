@@ -1,0 +1,273 @@
+#include "core/embed/model_blob.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "core/embed/classic.h"
+#include "core/embed/resnet18.h"
+#include "core/util/error.h"
+#include "core/util/fileio.h"
+
+namespace reef {
+
+namespace {
+
+constexpr char kMagic[8] = {'R', 'E', 'E', 'F', 'M', 'D', 'L', '1'};
+constexpr std::uint64_t kMaxHeader = 16u << 20;  // 16 MiB of JSON is already absurd
+
+void putU64(std::string& out, std::uint64_t v) {
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+std::uint64_t getU64(const std::string& s, std::size_t at) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(static_cast<unsigned char>(s[at + i])) << (8 * i);
+  return v;
+}
+
+// A backend under another name (a model's name in its project), otherwise unchanged.
+class NamedBackend : public DescriptorBackend {
+ public:
+  NamedBackend(std::unique_ptr<DescriptorBackend> inner, std::string name)
+      : m_inner(std::move(inner)), m_name(std::move(name)) {}
+  std::string backendName() const override { return m_inner->backendName(); }
+  std::string modelName() const override { return m_name; }
+  Json params() const override { return m_inner->params(); }
+  int channels() const override { return m_inner->channels(); }
+  std::string warning() const override { return m_inner->warning(); }
+  DescriptorBatch describe(const std::vector<cv::Mat>& images) override { return m_inner->describe(images); }
+
+ private:
+  std::unique_ptr<DescriptorBackend> m_inner;
+  std::string m_name;
+};
+
+std::uint64_t randomSeedOf(const ModelBlob& blob) {
+  const Json* s = blob.params.isObject() ? blob.params.find("random_seed") : nullptr;
+  if (!s) return 0;
+  const std::int64_t v = s->asInt("model '" + blob.name + "' params.random_seed");
+  REEF_CHECK(v >= 0, "model '", blob.name, "': params.random_seed must be >= 0, got ", v);
+  return static_cast<std::uint64_t>(v);
+}
+
+}  // namespace
+
+void parseClassicProjection(const StateDict& tensors, const std::string& what, int* outChannels,
+                            std::vector<float>* projection, std::vector<float>* bias) {
+  const WeightTensor* p = tensors.find("projection");
+  REEF_CHECK(p, what, ": a classic head needs a tensor named 'projection' [Cout, ", kClassicChannels, "]");
+  REEF_CHECK(p->shape.size() == 2 && p->shape[1] == kClassicChannels && p->shape[0] >= 1 && p->shape[0] <= 4096,
+             what, ": 'projection' must be [Cout, ", kClassicChannels, "] with 1 <= Cout <= 4096, got ",
+             p->shapeString());
+  for (const auto& name : tensors.names())
+    REEF_CHECK(name == "projection" || name == "bias", what, ": unexpected tensor '", name,
+               "' in a classic head (only 'projection' and 'bias')");
+  const int out = static_cast<int>(p->shape[0]);
+  for (float v : p->data) REEF_CHECK(std::isfinite(v), what, ": 'projection' holds a NaN or infinite value");
+  std::vector<float> b;
+  if (const WeightTensor* bt = tensors.find("bias")) {
+    REEF_CHECK(bt->shape.size() == 1 && bt->shape[0] == out, what, ": 'bias' must be [", out, "], got ",
+               bt->shapeString());
+    for (float v : bt->data) REEF_CHECK(std::isfinite(v), what, ": 'bias' holds a NaN or infinite value");
+    b = bt->data;
+  }
+  *outChannels = out;
+  *projection = p->data;
+  *bias = std::move(b);
+}
+
+ProjectedClassicBackend::ProjectedClassicBackend(int outChannels, std::vector<float> projection,
+                                                 std::vector<float> bias, int threads, std::string name)
+    : m_out(outChannels), m_projection(std::move(projection)), m_bias(std::move(bias)), m_threads(threads),
+      m_name(std::move(name)) {
+  REEF_CHECK(m_out >= 1 && m_projection.size() == static_cast<std::size_t>(m_out) * kClassicChannels,
+             "classic head: projection must be ", m_out, " x ", kClassicChannels);
+  REEF_CHECK(m_bias.empty() || m_bias.size() == static_cast<std::size_t>(m_out), "classic head: bias must have ",
+             m_out, " values");
+  StateDict d;
+  d.set("projection", WeightTensor{{m_out, kClassicChannels}, m_projection, "F32"});
+  std::vector<std::string> names{"projection"};
+  if (!m_bias.empty()) {
+    d.set("bias", WeightTensor{{m_out}, m_bias, "F32"});
+    names.push_back("bias");
+  }
+  m_sha = tensorsSha256(d, names);
+  if (m_name.empty()) m_name = std::string(kClassicVersion) + "-head-" + m_sha.substr(0, 12);
+}
+
+Json ProjectedClassicBackend::params() const {
+  return Json::object()
+      .set("backend", "classic")
+      .set("version", kClassicVersion)
+      .set("channels", m_out)
+      .set("cell", kCellSize)
+      .set("head", "linear per cell")
+      .set("head_in", kClassicChannels)
+      .set("head_bias", !m_bias.empty())
+      .set("weights_sha256", m_sha);
+}
+
+DescriptorBatch ProjectedClassicBackend::describe(const std::vector<cv::Mat>& images) {
+  ClassicOptions o;
+  o.threads = m_threads;
+  ClassicBackend base(o);
+  DescriptorBatch in = base.describe(images);
+  DescriptorBatch out;
+  out.n = in.n;
+  out.channels = m_out;
+  out.rows = in.rows;
+  out.cols = in.cols;
+  out.data.assign(static_cast<std::size_t>(out.n) * out.imageSize(), 0.0f);
+  const std::size_t cells = static_cast<std::size_t>(in.rows) * in.cols;
+  for (int i = 0; i < in.n; ++i) {
+    const float* src = in.image(i);
+    float* dst = out.image(i);
+    for (int o2 = 0; o2 < m_out; ++o2) {
+      const float* w = m_projection.data() + static_cast<std::size_t>(o2) * kClassicChannels;
+      const float b = m_bias.empty() ? 0.0f : m_bias[static_cast<std::size_t>(o2)];
+      float* d = dst + static_cast<std::size_t>(o2) * cells;
+      for (std::size_t c = 0; c < cells; ++c) {
+        // Double accumulation: the trainer's float matmul agrees to ~1e-6 (tested).
+        double acc = b;
+        for (int k = 0; k < kClassicChannels; ++k) acc += double(w[k]) * src[static_cast<std::size_t>(k) * cells + c];
+        d[c] = static_cast<float>(acc);
+      }
+    }
+  }
+  return out;
+}
+
+std::unique_ptr<DescriptorBackend> createBackendFromBlob(const ModelBlob& blob, const BackendOptions& runtime) {
+  BackendOptions rt = runtime;
+  rt.backend = blob.backend == "classic" || blob.backend == "resnet18" ? blob.backend : "classic";
+  rt.weights.clear();
+  REEF_CHECK(blob.backend == "classic" || blob.backend == "resnet18", "model '", blob.name, "': unknown backend '",
+             blob.backend, "' (this build knows classic and resnet18)");
+  rt.check();
+  const std::string what = "model '" + blob.name + "' weights";
+  if (blob.backend == "classic") {
+    if (blob.weights.empty()) {
+      ClassicOptions o;
+      o.threads = rt.threads;
+      return std::make_unique<NamedBackend>(std::make_unique<ClassicBackend>(o), blob.name.empty() ? kClassicVersion : blob.name);
+    }
+    StateDict d = parseSafetensors(blob.weights, what);
+    int out = 0;
+    std::vector<float> p, b;
+    parseClassicProjection(d, what, &out, &p, &b);
+    return std::make_unique<ProjectedClassicBackend>(out, std::move(p), std::move(b), rt.threads, blob.name);
+  }
+  ResNet18Options o;
+  o.threads = rt.threads;
+  o.batchSize = rt.batchSize;
+  o.mode = parseResNetMode(rt.mode);
+  StateDict trunk;
+  if (blob.weights.empty()) {
+    o.randomSeed = randomSeedOf(blob);
+  } else {
+    trunk = parseSafetensors(blob.weights, what);
+    o.weights = &trunk;
+    o.weightsLabel = what;
+  }
+  auto backend = std::make_unique<ResNet18Backend>(o);
+  if (blob.name.empty()) return backend;
+  return std::make_unique<NamedBackend>(std::move(backend), blob.name);
+}
+
+ModelBlob blobFromResNet18Weights(const std::string& name, const StateDict& trunk, const Json& params) {
+  checkResNet18Weights(trunk, "model '" + name + "'");
+  StateDict only;
+  for (const auto& spec : resnet18Spec()) only.set(spec.name, *trunk.find(spec.name));
+  ModelBlob b;
+  b.name = name;
+  b.backend = "resnet18";
+  b.params = params;
+  b.weights = serializeSafetensors(only);
+  return b;
+}
+
+ModelBlob blobFromBackendOptions(const BackendOptions& options) {
+  options.check();
+  ModelBlob b;
+  b.backend = options.backend;
+  if (options.backend == "classic") {
+    b.name = kClassicVersion;
+    b.params = Json::object().set("backend", "classic").set("version", kClassicVersion);
+    return b;
+  }
+  std::string path = options.weights;
+  if (path.empty() && pathExists(defaultWeightsPath())) path = defaultWeightsPath();
+  if (path.empty() || path == "random") {
+    b.name = "resnet18-random-seed" + std::to_string(options.randomSeed);
+    b.params = Json::object()
+                   .set("backend", "resnet18")
+                   .set("weights", "random")
+                   .set("random_seed", static_cast<std::int64_t>(options.randomSeed))
+                   .set("weights_sha256", resnet18WeightsSha256(resnet18RandomInit(options.randomSeed)));
+    return b;
+  }
+  WeightFile f = readWeightFile(path);
+  checkResNet18Weights(f.tensors, path);
+  const std::string sha = resnet18WeightsSha256(f.tensors);
+  const std::string name =
+      f.sha256.rfind(kResNet18ImageNetSha256Prefix, 0) == 0 ? "resnet18-imagenet" : "resnet18-" + sha.substr(0, 12);
+  Json params = Json::object()
+                    .set("backend", "resnet18")
+                    .set("weights", path)
+                    .set("weights_file_sha256", f.sha256)
+                    .set("weights_format", f.format)
+                    .set("weights_sha256", sha);
+  return blobFromResNet18Weights(name, f.tensors, params);
+}
+
+std::string serializeModelBlob(const ModelBlob& blob) {
+  const std::string header =
+      Json::object().set("name", blob.name).set("backend", blob.backend).set("params", blob.params).dump();
+  std::string out(kMagic, sizeof kMagic);
+  putU64(out, header.size());
+  out += header;
+  putU64(out, blob.weights.size());
+  out += blob.weights;
+  return out;
+}
+
+ModelBlob parseModelBlob(const std::string& bytes, const std::string& what) {
+  REEF_CHECK(bytes.size() >= 24, what, ": too short to be a model blob (", bytes.size(), " bytes)");
+  REEF_CHECK(std::memcmp(bytes.data(), kMagic, sizeof kMagic) == 0, what,
+             ": not a ReefSearch model blob (bad magic; expected REEFMDL1)");
+  const std::uint64_t headerLen = getU64(bytes, 8);
+  REEF_CHECK(headerLen <= kMaxHeader && headerLen <= bytes.size() - 16 - 8, what, ": header length ", headerLen,
+             " runs past the end of the data (", bytes.size(), " bytes)");
+  const std::size_t wAt = 16 + static_cast<std::size_t>(headerLen);
+  const std::uint64_t weightsLen = getU64(bytes, wAt);
+  REEF_CHECK(weightsLen == bytes.size() - wAt - 8, what, ": weights length ", weightsLen, " does not match the ",
+             bytes.size() - wAt - 8, " bytes that follow the header");
+  const Json h = Json::parse(bytes.substr(16, static_cast<std::size_t>(headerLen)), what + " header");
+  REEF_CHECK(h.isObject(), what, ": header is not a JSON object");
+  ModelBlob b;
+  const Json* name = h.find("name");
+  const Json* backend = h.find("backend");
+  const Json* params = h.find("params");
+  REEF_CHECK(name && backend && params, what, ": header needs name, backend and params");
+  b.name = name->asString(what + " name");
+  b.backend = backend->asString(what + " backend");
+  REEF_CHECK(params->isObject(), what, ": params must be a JSON object");
+  b.params = *params;
+  REEF_CHECK(b.backend == "classic" || b.backend == "resnet18", what, ": unknown backend '", b.backend,
+             "' (classic or resnet18)");
+  b.weights = bytes.substr(wAt + 8);
+  if (!b.weights.empty()) {
+    StateDict d = parseSafetensors(b.weights, what + " weights");
+    if (b.backend == "resnet18") {
+      checkResNet18Weights(d, what + " weights");
+    } else {
+      int out = 0;
+      std::vector<float> p, bias;
+      parseClassicProjection(d, what + " weights", &out, &p, &bias);
+    }
+  } else if (b.backend == "resnet18") {
+    randomSeedOf(b);
+  }
+  return b;
+}
+
+}  // namespace reef

@@ -1,0 +1,207 @@
+#include "core/search/runtime.h"
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "core/search/overlay.h"
+#include "core/util/error.h"
+#include "core/util/fileio.h"
+#include "core/util/job.h"
+#include "core/video/frame_source.h"
+
+namespace reef {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  if (s.size() < suffix.size()) return false;
+  for (std::size_t i = 0; i < suffix.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - suffix.size() + i])) != suffix[i]) return false;
+  return true;
+}
+
+SteerOptions steerOptionsFor(const DivePack& pack, const RuntimeOptions& o) {
+  SteerOptions s = pack.steer;
+  if (o.holdSeconds > 0) s.holdSeconds = o.holdSeconds;
+  return s;
+}
+
+}  // namespace
+
+std::unique_ptr<DiveRuntime> DiveRuntime::load(const std::string& packPath, const RuntimeOptions& options) {
+  return std::make_unique<DiveRuntime>(readPackFile(packPath), options);
+}
+
+DiveRuntime::DiveRuntime(DivePack pack, const RuntimeOptions& options)
+    : m_pack(std::move(pack)), m_options(options), m_steering(steerOptionsFor(m_pack, options)) {
+  BackendOptions runtime;
+  runtime.threads = options.threads;
+  runtime.mode = options.mode;
+  runtime.batchSize = 1;
+  std::shared_ptr<DescriptorBackend> backend = createBackendFromBlob(m_pack.model, runtime);
+  m_engine = std::make_unique<SearchEngine>(backend, m_pack.exemplars, m_pack.engine);
+}
+
+HeatmapResult DiveRuntime::heatmap(const cv::Mat& bgr) { return m_engine->heatmap(bgr); }
+
+RuntimeOutput DiveRuntime::process(const cv::Mat& bgr, double timestamp) {
+  REEF_CHECK(!bgr.empty() && bgr.type() == CV_8UC3, "dive runtime: the frame must be a non-empty BGR image");
+  RuntimeOutput out;
+  const bool wants = m_steering.wantsMap(timestamp);
+  if (wants || m_options.heatmapWhileHeld) {
+    HeatmapResult r = m_engine->heatmap(bgr);
+    out.heatmap = r.map;
+    out.timings = r.timings;
+  }
+  out.decision = wants ? m_steering.update(timestamp, out.heatmap) : m_steering.updateWith(timestamp, Roll::None);
+  return out;
+}
+
+Json ReplayReport::toJson() const {
+  Json j = Json::object();
+  j.set("source", source).set("frames", frames).set("evaluated", evaluated);
+  Json d = Json::object();
+  d.set("left", left).set("none", none).set("right", right);
+  j.set("decisions", d);
+  j.set("truncated", truncated);
+  if (truncated) j.set("claimed_frames", claimedFrames);
+  j.set("seconds", seconds);
+  j.set("mean_ms", meanTimings.toJson());
+  return j;
+}
+
+cv::VideoWriter openOverlayWriter(const std::string& path, double fps, cv::Size size) {
+  int fourcc = 0;
+  std::string codec;
+  if (endsWith(path, ".avi")) {
+    fourcc = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+    codec = "MJPG";
+  } else if (endsWith(path, ".mp4")) {
+    fourcc = cv::VideoWriter::fourcc('m', 'p', '4', 'v');
+    codec = "MPEG-4 (mp4v)";
+  } else {
+    REEF_FAIL(path, ": the overlay video must be .avi (MJPG) or .mp4 (MPEG-4)");
+  }
+  cv::VideoWriter w;
+  try {
+    w.open(path, cv::CAP_FFMPEG, fourcc, fps > 0 ? fps : 10.0, size, true);
+  } catch (const cv::Exception&) {
+  }
+  if (!w.isOpened()) {
+    if (endsWith(path, ".mp4"))
+      REEF_FAIL(path, ": no ", codec, " encoder in this OpenCV/FFmpeg build; write an .avi (MJPG) overlay instead");
+    REEF_FAIL(path, ": cannot open the overlay video for writing (", codec, "; folder missing or not writable?)");
+  }
+  return w;
+}
+
+cv::Mat steeringOverlay(const cv::Mat& frame, const cv::Mat& heatmap, const SteerDecision& d) {
+  cv::Mat out = heatmap.empty() ? frame.clone() : heatmapOverlay(frame, heatmap);
+  const int W = out.cols, H = out.rows;
+  for (int k = 1; k <= 2; ++k) {
+    const int x = static_cast<int>(std::lround(k * W / 3.0));
+    cv::line(out, {x, 0}, {x, H - 1}, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  const double scale = std::max(0.4, H / 720.0);
+  char text[160];
+  if (d.evaluated)
+    std::snprintf(text, sizeof text, "t=%.1fs  L %.0f  C %.0f  R %.0f  -> %s", d.time, d.sums.left, d.sums.centre,
+                  d.sums.right, rollName(d.decision));
+  else
+    std::snprintf(text, sizeof text, "t=%.1fs  holding %s until %.1fs", d.time, rollName(d.decision), d.holdUntil);
+  cv::putText(out, text, {8, H - 10}, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+  cv::putText(out, text, {8, H - 10}, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  if (d.decision != Roll::None) {
+    const int cx = W / 2, cy = H / 2, len = W / 6 * (d.decision == Roll::Left ? -1 : 1);
+    cv::arrowedLine(out, {cx, cy}, {cx + len, cy}, cv::Scalar(255, 255, 255), std::max(2, W / 200), cv::LINE_AA, 0,
+                    0.3);
+  }
+  return out;
+}
+
+ReplayReport replay(DiveRuntime& runtime, const std::string& source, const ReplayOptions& options, JobContext& ctx) {
+  FrameSourceOptions fo;
+  fo.targetFps = 1000;  // every frame
+  fo.downscale = 1.0;
+  fo.folderFps = options.folderFps;
+  fo.maxFrames = options.maxFrames;
+  FrameSource src(source, fo);
+  ReplayReport rep;
+  rep.source = source;
+  const double fps = src.info().fps > 0 ? src.info().fps : options.folderFps;
+  std::ostringstream csv;
+  csv << steerCsvHeader() << "\n";
+  cv::VideoWriter writer;
+  const bool overlay = !options.overlayPath.empty();
+  if (overlay) writer = openOverlayWriter(options.overlayPath, options.overlayFps > 0 ? options.overlayFps : fps, src.frameSize());
+  const auto t0 = Clock::now();
+  std::int64_t computed = 0;
+  try {
+    Frame f;
+    while (true) {
+      ctx.checkCancelled();
+      auto td = Clock::now();
+      if (!src.read(f)) break;
+      const double decodeMs = std::chrono::duration<double, std::milli>(Clock::now() - td).count();
+      const double t = static_cast<double>(f.index) / fps;
+      RuntimeOutput out;
+      if (overlay && !runtime.steering().wantsMap(t)) {
+        // Held frame: still show its heatmap in the overlay video.
+        HeatmapResult r = runtime.heatmap(f.image);
+        out = runtime.process(f.image, t);
+        out.heatmap = r.map;
+      } else {
+        out = runtime.process(f.image, t);
+      }
+      if (!out.heatmap.empty() && out.decision.evaluated) {
+        out.timings.decodeMs = decodeMs;
+        rep.meanTimings += out.timings;
+        ++computed;
+      }
+      ++rep.frames;
+      if (out.decision.evaluated) {
+        ++rep.evaluated;
+        (out.decision.decision == Roll::Left ? rep.left : out.decision.decision == Roll::Right ? rep.right : rep.none)++;
+      }
+      csv << steerCsvLine(f.index, out.decision) << "\n";
+      if (overlay) writer.write(steeringOverlay(f.image, out.heatmap, out.decision));
+      ctx.report(rep.frames, src.expectedSamples(), "steering");
+    }
+  } catch (...) {
+    if (overlay) {
+      writer.release();
+      std::remove(options.overlayPath.c_str());
+    }
+    throw;
+  }
+  if (overlay) writer.release();
+  rep.truncated = src.truncated();
+  rep.claimedFrames = src.claimedFrameCount();
+  if (rep.truncated)
+    ctx.note(source + ": the video ended early, after " + std::to_string(rep.frames) + " of the " +
+             std::to_string(rep.claimedFrames) + " frames its header claims; decisions cover what was there");
+  REEF_CHECK(rep.frames > 0, source, ": no frame could be read");
+  if (computed > 0) {
+    const double k = 1.0 / static_cast<double>(computed);
+    StageTimings& m = rep.meanTimings;
+    m.decodeMs *= k;
+    m.fitMs *= k;
+    m.descriptorMs *= k;
+    m.slidingMs *= k;
+    m.upsampleMs *= k;
+    m.fusionMs *= k;
+  }
+  rep.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (!options.csvPath.empty()) writeFileAtomic(options.csvPath, csv.str());
+  return rep;
+}
+
+}  // namespace reef

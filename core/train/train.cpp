@@ -1,0 +1,553 @@
+#include "core/train/train.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <unordered_map>
+
+#include "core/embed/model_blob.h"
+#include "core/embed/resnet18.h"
+#include "core/embed/sequence_embedding.h"
+#include "core/embed/sha256.h"
+#include "core/project/cluster_service.h"
+#include "core/project/embed_service.h"
+#include "core/project/model_service.h"
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/train/fewshot.h"
+#include "core/train/train_data.h"
+#include "core/train/triplet_net.h"
+#include "core/util/error.h"
+#include "core/util/job.h"
+
+namespace reef {
+
+void TrainOptions::check() const {
+  REEF_CHECK(mode == "weak" || mode == "clusters" || mode == "sequences", "--mode must be weak, clusters or sequences, got '",
+             mode, "'");
+  REEF_CHECK(trainable == "all" || trainable == "last" || trainable == "head",
+             "--trainable must be all, last or head, got '", trainable, "'");
+  REEF_CHECK(from.empty() || weights.empty(), "--from and --weights exclude each other (one starting point)");
+  REEF_CHECK(trainable != "head" || weights.empty(), "--trainable head trains the classic backend's head; --weights is "
+             "for resnet18");
+  REEF_CHECK(epochs >= 1 && epochs <= 10000, "--epochs must be in [1, 10000], got ", epochs);
+  REEF_CHECK(tripletsPerEpoch >= 1 && tripletsPerEpoch <= 10000000, "--triplets-per-epoch must be in [1, 1e7], got ",
+             tripletsPerEpoch);
+  REEF_CHECK(batch >= 2 && batch <= 1024, "batch must be in [2, 1024] triplets, got ", batch);
+  REEF_CHECK(lr > 0 && lr < 1, "learning rate must be in (0, 1), got ", lr);
+  REEF_CHECK(margin > 0 && margin <= 2, "margin must be in (0, 2], got ", margin);
+  REEF_CHECK(valFraction > 0 && valFraction < 1, "validation fraction must be in (0, 1), got ", valFraction);
+  REEF_CHECK(valTriplets >= 10 && valTriplets <= 100000, "validation triplets must be in [10, 100000], got ", valTriplets);
+  REEF_CHECK(patience >= 1, "patience must be >= 1, got ", patience);
+  REEF_CHECK(inputSize >= 32 && inputSize <= 512 && inputSize % 32 == 0, "input size must be a multiple of 32 in [32, 512]");
+  REEF_CHECK(threads >= 0 && threads <= 256, "threads must be in [0, 256]");
+  REEF_CHECK(fewShotEpisodes >= 1, "few-shot episodes must be >= 1");
+  REEF_CHECK(evalPerClass >= 0, "eval images per class must be >= 0");
+}
+
+Json TrainOptions::toJson() const {
+  return Json::object()
+      .set("mode", mode)
+      .set("trainable", trainable)
+      .set("from", from)
+      .set("weights", weights)
+      .set("seed", static_cast<std::int64_t>(seed))
+      .set("epochs", epochs)
+      .set("triplets_per_epoch", tripletsPerEpoch)
+      .set("batch", batch)
+      .set("lr", lr)
+      .set("margin", margin)
+      .set("val_fraction", valFraction)
+      .set("val_triplets", valTriplets)
+      .set("patience", patience)
+      .set("input_size", inputSize)
+      .set("augment", augment)
+      .set("optimizer", "adam(0.9, 0.999, 1e-8)")
+      .set("distance", "cosine on L2-normalised flattened descriptors")
+      .set("mining", "semi-hard in batch")
+      .set("batchnorm", "eval mode: running statistics frozen, affine trained");
+}
+
+Json TrainReport::toJson() const {
+  Json j = Json::object()
+               .set("run_id", runId)
+               .set("model_id", modelId)
+               .set("model", modelName)
+               .set("parent_id", parentId)
+               .set("start_model", startModel)
+               .set("device", device)
+               .set("resumed", resumed)
+               .set("resumed_from_epoch", resumedFromEpoch)
+               .set("epochs_run", epochsRun)
+               .set("best_epoch", bestEpoch)
+               .set("stopped_early", stoppedEarly)
+               .set("val_triplet_accuracy_before", valAccuracyBefore)
+               .set("val_triplet_accuracy_after", valAccuracyAfter)
+               .set("few_shot_before", fewShotBefore)
+               .set("few_shot_after", fewShotAfter)
+               .set("curve", curve)
+               .set("data", data)
+               .set("seconds", seconds)
+               .set("train_seconds", trainSeconds)
+               .set("triplets_trained", tripletsTrained)
+               .set("triplets_per_second", tripletsPerSecond)
+               .set("seconds_per_epoch", secondsPerEpoch)
+               .set("trainable_parameters", trainableParameters);
+  if (!reembed.isNull()) j.set("reembed", reembed);
+  return j;
+}
+
+namespace {
+
+struct Start {
+  ModelBlob blob;
+  std::int64_t modelId = 0;  // a row of the project, 0 when it is not one
+  StateDict tensors;         // what the network starts from
+  std::string identity;      // sha256 of the starting weights
+};
+
+Start resolveStart(Database& db, const TrainOptions& o) {
+  Start s;
+  const bool head = o.trainable == "head";
+  if (!o.from.empty()) {
+    s.modelId = resolveModel(db, o.from);
+    s.blob = loadModelBlob(db, s.modelId);
+  } else {
+    BackendOptions b;
+    b.backend = head ? "classic" : "resnet18";
+    b.weights = o.weights;
+    b.randomSeed = o.seed;
+    s.blob = blobFromBackendOptions(b);
+    s.modelId = findModel(db, s.blob.name);
+  }
+  if (head)
+    REEF_CHECK(s.blob.backend == "classic", "--trainable head trains a classic model's head; the starting model '",
+               s.blob.name, "' is ", s.blob.backend, " (use --trainable last or all)");
+  else
+    REEF_CHECK(s.blob.backend == "resnet18", "--trainable ", o.trainable, " trains a resnet18 trunk; the starting model '",
+               s.blob.name, "' is ", s.blob.backend, " (use --trainable head for classic)");
+  if (s.blob.backend == "resnet18") {
+    if (s.blob.weights.empty()) {
+      const Json* seed = s.blob.params.find("random_seed");
+      s.tensors = resnet18RandomInit(seed ? static_cast<std::uint64_t>(seed->asInt("random_seed")) : 0);
+    } else {
+      s.tensors = parseSafetensors(s.blob.weights, "model '" + s.blob.name + "'");
+    }
+    s.identity = resnet18WeightsSha256(s.tensors);
+  } else {
+    if (!s.blob.weights.empty()) s.tensors = parseSafetensors(s.blob.weights, "model '" + s.blob.name + "'");
+    s.identity = s.blob.weights.empty() ? std::string("classic-identity") : sha256Hex(s.blob.weights);
+  }
+  return s;
+}
+
+std::string encodeDict(const StateDict& d) { return serializeSafetensors(d); }
+StateDict decodeDict(const std::vector<unsigned char>& b, const std::string& what) {
+  return parseSafetensors(std::string(b.begin(), b.end()), what);
+}
+
+struct Evaluator {
+  const TrainData& data;
+  const TrainOptions& opt;
+  std::vector<ValTriplet> triplets;
+  std::vector<std::int64_t> patches;  // distinct patch ids of the triplets
+  std::vector<cv::Mat> folderImages;
+  LabelledImages folder;
+  std::vector<int> fewShotSeqs;       // val sequences with a class
+  std::vector<std::int64_t> fewShotLabels;
+  SequenceEmbeddingOptions rule = SequenceEmbeddingOptions::parse(kDefaultSequenceRule);
+
+  Evaluator(const TrainData& d, const TrainOptions& o) : data(d), opt(o) {
+    triplets = sampleValTriplets(d, o.valTriplets, o.seed);
+    std::unordered_map<std::int64_t, int> seen;
+    for (const auto& t : triplets)
+      for (auto p : {t.anchor, t.positive, t.negative})
+        if (seen.emplace(p, 0).second) patches.push_back(p);
+    for (int i : d.val)
+      if (d.sequences[static_cast<std::size_t>(i)].cls >= 0) {
+        fewShotSeqs.push_back(i);
+        fewShotLabels.push_back(d.sequences[static_cast<std::size_t>(i)].cls);
+      }
+    if (!o.evalFolder.empty()) {
+      folder = listImageFolder(o.evalFolder, o.evalPerClass);
+      for (const auto& path : folder.paths) {
+        cv::Mat img;
+        try {
+          img = cv::imread(path, cv::IMREAD_COLOR);
+        } catch (const cv::Exception&) {
+          img.release();
+        }
+        REEF_CHECK(!img.empty(), path, ": cannot read or decode the evaluation image");
+        if (img.rows != o.inputSize || img.cols != o.inputSize) {
+          cv::Mat r;
+          cv::resize(img, r, cv::Size(o.inputSize, o.inputSize), 0, 0,
+                     img.rows > o.inputSize ? cv::INTER_AREA : cv::INTER_LINEAR);
+          img = r;
+        }
+        folderImages.push_back(img);
+      }
+    }
+  }
+
+  // Validation triplet accuracy and loss.
+  std::pair<double, double> triplet(TripletNet& net) const {
+    std::vector<cv::Mat> imgs;
+    imgs.reserve(patches.size());
+    for (auto p : patches) imgs.push_back(decodeTrainPatch(data, p, opt.inputSize));
+    const std::vector<float> e = net.embed(imgs);
+    const std::size_t dim = e.size() / patches.size();
+    std::unordered_map<std::int64_t, const float*> row;
+    for (std::size_t i = 0; i < patches.size(); ++i) row[patches[i]] = e.data() + i * dim;
+    auto dist = [&](std::int64_t a, std::int64_t b) {
+      double s = 0;
+      const float* x = row.at(a);
+      const float* y = row.at(b);
+      for (std::size_t k = 0; k < dim; ++k) s += double(x[k]) * y[k];
+      return 1.0 - s;
+    };
+    std::int64_t right = 0;
+    double loss = 0;
+    for (const auto& t : triplets) {
+      const double dap = dist(t.anchor, t.positive), dan = dist(t.anchor, t.negative);
+      right += dap < dan;
+      loss += std::max(0.0, dap - dan + opt.margin);
+    }
+    const double n = static_cast<double>(triplets.size());
+    return {static_cast<double>(right) / n, loss / n};
+  }
+
+  // Few-shot accuracies (1 and 5 shots) on the validation sequences' classes and the folder.
+  Json fewShot(TripletNet& net) const {
+    Json j = Json::object();
+    auto both = [&](const std::vector<float>& e, int dim, const std::vector<std::int64_t>& labels) {
+      Json r = Json::object();
+      for (int shots : {1, 5}) {
+        FewShotResult f = fewShotAccuracy(e, dim, labels, shots, opt.fewShotEpisodes, opt.seed);
+        if (f.classes >= 2) r.set(std::to_string(shots) + "-shot", f.toJson());
+      }
+      return r;
+    };
+    if (!fewShotSeqs.empty()) {
+      std::vector<cv::Mat> imgs;
+      std::vector<std::vector<int>> rows(fewShotSeqs.size());
+      for (std::size_t k = 0; k < fewShotSeqs.size(); ++k) {
+        const auto& s = data.sequences[static_cast<std::size_t>(fewShotSeqs[k])];
+        for (int c : selectPatches(static_cast<int>(s.patches.size()), s.id, rule)) {
+          rows[k].push_back(static_cast<int>(imgs.size()));
+          imgs.push_back(decodeTrainPatch(data, s.patches[static_cast<std::size_t>(c)], opt.inputSize));
+        }
+      }
+      const std::vector<float> e = net.embed(imgs);
+      const std::size_t dim = e.size() / imgs.size();
+      std::vector<float> seq(fewShotSeqs.size() * dim, 0.0f);
+      for (std::size_t k = 0; k < fewShotSeqs.size(); ++k) {
+        std::vector<const float*> ptrs;
+        for (int r : rows[k]) ptrs.push_back(e.data() + static_cast<std::size_t>(r) * dim);
+        aggregateSequence(ptrs, dim, seq.data() + k * dim);
+      }
+      Json r = both(seq, static_cast<int>(dim), fewShotLabels);
+      r.set("items", static_cast<std::int64_t>(fewShotSeqs.size())).set("on", "validation sequences, by class");
+      j.set("val_sequences", r);
+    }
+    if (!folderImages.empty()) {
+      const std::vector<float> e = net.embed(folderImages);
+      const std::size_t dim = e.size() / folderImages.size();
+      Json r = both(e, static_cast<int>(dim), folder.labels);
+      r.set("items", static_cast<std::int64_t>(folderImages.size())).set("on", opt.evalFolder);
+      j.set("folder", r);
+    }
+    return j;
+  }
+};
+
+std::string runKey(const TrainOptions& o, const Start& s, const TrainData& d) {
+  Json k = o.toJson();
+  // What does not change the result stays out of the key (threads, reembed, evaluation folder, name).
+  k.set("start", s.identity).set("start_backend", s.blob.backend).set("data", d.summary());
+  return sha256Hex(k.dump());
+}
+
+std::vector<cv::Mat> batchImages(const TrainData& d, const TrainOptions& o, const std::vector<TrainPair>& pairs,
+                                 std::size_t begin, std::size_t end, int epoch, std::vector<std::int64_t>* labels) {
+  std::vector<cv::Mat> imgs;
+  labels->clear();
+  for (std::size_t i = begin; i < end; ++i) {
+    for (int k = 0; k < 2; ++k) {
+      cv::Mat img = decodeTrainPatch(d, k == 0 ? pairs[i].anchor : pairs[i].positive, o.inputSize);
+      if (o.augment) {
+        std::mt19937_64 rng = derivedRng(o.seed, 4, static_cast<std::uint64_t>(epoch), i * 2 + static_cast<std::size_t>(k));
+        img = augmentPatch(img, rng);
+      }
+      imgs.push_back(img);
+      labels->push_back(pairs[i].group);
+    }
+  }
+  // Random (sand / water) patches as negatives only, a quarter of the pairs.
+  if (!d.trainNegatives.empty()) {
+    std::mt19937_64 rng = derivedRng(o.seed, 5, static_cast<std::uint64_t>(epoch), begin);
+    const std::size_t n = std::max<std::size_t>(1, (end - begin) / 4);
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto& s = d.sequences[static_cast<std::size_t>(d.trainNegatives[uniformIndex(rng, d.trainNegatives.size())])];
+      cv::Mat img = decodeTrainPatch(d, s.patches[uniformIndex(rng, s.patches.size())], o.inputSize);
+      if (o.augment) img = augmentPatch(img, rng);
+      imgs.push_back(img);
+      labels->push_back(-1 - s.id);
+    }
+  }
+  return imgs;
+}
+
+}  // namespace
+
+TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx) {
+  o.check();
+  const auto t0 = std::chrono::steady_clock::now();
+  REEF_CHECK(trainingAvailable(), "training needs LibTorch: this build has none (install libtorch-dev and configure "
+             "with -DREEF_WITH_TORCH=ON)");
+  Database& db = project.db();
+  // Everything that can be refused is checked before any work.
+  Start start = resolveStart(db, o);
+  TrainData data = loadTrainData(db, o.mode, o.valFraction);
+  Evaluator eval(data, o);
+  const std::string key = runKey(o, start, data);
+
+  TripletNetOptions no;
+  no.backend = start.blob.backend;
+  no.trainable = o.trainable;
+  no.start = start.tensors;
+  no.lr = o.lr;
+  no.margin = o.margin;
+  no.threads = o.threads;
+  auto net = createTripletNet(no);
+
+  TrainReport r;
+  r.startModel = start.blob.name;
+  r.parentId = start.modelId;
+  r.device = net->device();
+  r.trainableParameters = net->trainableParameters();
+  r.data = data.summary();
+
+  if (o.restart) {
+    Transaction tx(db);
+    db.prepare("DELETE FROM train_runs WHERE key = ? AND state = 'unfinished'").bind(1, key).run();
+    tx.commit();
+  }
+  int epoch = 0, bestEpoch = 0;
+  Json curve = Json::array();
+  Json before = Json::object();
+  StateDict best;
+  {
+    auto& s = db.prepare(
+        "SELECT id, epoch, weights, optimizer, best_epoch, best_weights, curve, params FROM train_runs WHERE key = ? AND "
+        "state = 'unfinished' ORDER BY id DESC LIMIT 1");
+    s.bind(1, key);
+    if (s.step()) {
+      r.runId = s.int64(0);
+      epoch = static_cast<int>(s.int64(1));
+      const auto w = s.blob(2), opt = s.blob(3), bw = s.blob(5);
+      bestEpoch = static_cast<int>(s.int64(4));
+      curve = Json::parse(s.text(6), "train_runs.curve");
+      const Json params = Json::parse(s.text(7), "train_runs.params");
+      s.reset();
+      const std::string what = "training run " + std::to_string(r.runId) + " checkpoint";
+      net->load(decodeDict(w, what + " weights"), decodeDict(opt, what + " optimizer state"));
+      best = decodeDict(bw, what + " best weights");
+      before = params["before"];
+      r.resumed = true;
+      r.resumedFromEpoch = epoch;
+      ctx.note("resuming training run " + std::to_string(r.runId) + " after epoch " + std::to_string(epoch));
+    } else {
+      s.reset();
+    }
+  }
+  if (!r.resumed) {
+    ctx.report(0, 0, "evaluating the starting model " + start.blob.name);
+    const auto [acc, loss] = eval.triplet(*net);
+    before = Json::object().set("val_triplet_accuracy", acc).set("val_loss", loss).set("few_shot", eval.fewShot(*net));
+    curve.push(Json::object().set("epoch", 0).set("val_triplet_accuracy", acc).set("val_loss", loss));
+    best = net->weights();
+    Json params = Json::object()
+                      .set("options", o.toJson())
+                      .set("start", Json::object().set("name", start.blob.name).set("model_id", start.modelId).set("sha256", start.identity))
+                      .set("data", data.summary())
+                      .set("before", before);
+    Transaction tx(db);
+    auto& ins = db.prepare(
+        "INSERT INTO train_runs(key, state, params, epoch, weights, optimizer, best_epoch, best_weights, curve) VALUES "
+        "(?, 'unfinished', ?, 0, ?, ?, 0, ?, ?)");
+    const std::string w = encodeDict(best), opt = encodeDict(net->optimizerState());
+    ins.bind(1, key).bind(2, params.dump()).bindBlob(3, w.data(), w.size()).bindBlob(4, opt.data(), opt.size());
+    ins.bindBlob(5, w.data(), w.size()).bind(6, curve.dump()).run();
+    r.runId = db.lastInsertId();
+    tx.commit();
+  }
+  r.valAccuracyBefore = before["val_triplet_accuracy"].asDouble();
+  r.fewShotBefore = before["few_shot"];
+  auto lastAcc = [&] {
+    return curve.items().back()["val_triplet_accuracy"].asDouble();
+  };
+  auto bestOf = [&](const char* field) {
+    for (const auto& c : curve.items())
+      if (c["epoch"].asInt() == bestEpoch) return c[field].asDouble();
+    return 0.0;
+  };
+  auto bestAcc = [&] { return bestOf("val_triplet_accuracy"); };
+
+  const std::int64_t total = static_cast<std::int64_t>(o.epochs) * o.tripletsPerEpoch;
+  const auto tTrain = std::chrono::steady_clock::now();
+  for (int e = epoch + 1; e <= o.epochs && (e - 1) - bestEpoch < o.patience; ++e) {
+    const auto te = std::chrono::steady_clock::now();
+    const std::vector<TrainPair> pairs = sampleEpochPairs(data, o.tripletsPerEpoch, o.seed, e);
+    double lossSum = 0;
+    std::int64_t steps = 0, semi = 0;
+    std::vector<std::int64_t> labels;
+    for (std::size_t b = 0; b < pairs.size(); b += static_cast<std::size_t>(o.batch)) {
+      ctx.checkCancelled();
+      const std::size_t end = std::min(pairs.size(), b + static_cast<std::size_t>(o.batch));
+      if (end - b < 2 && data.trainNegatives.empty() && b > 0) break;  // a lone pair has no negative
+      std::vector<cv::Mat> imgs = batchImages(data, o, pairs, b, end, e, &labels);
+      TripletStepStats st = net->step(imgs, labels, static_cast<int>(end - b));
+      lossSum += st.loss;
+      semi += st.semiHard;
+      ++steps;
+      r.tripletsTrained += st.triplets;
+      const std::int64_t done = static_cast<std::int64_t>(e - 1) * o.tripletsPerEpoch + static_cast<std::int64_t>(end);
+      char text[160];
+      std::snprintf(text, sizeof text, "epoch %d/%d: loss %.4f, val triplet accuracy %.3f", e, o.epochs,
+                    lossSum / static_cast<double>(steps), lastAcc());
+      ctx.report(done, total, text);
+    }
+    const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - te).count();
+    ctx.checkCancelled();
+    const auto [acc, vloss] = eval.triplet(*net);
+    const double prevBest = bestAcc(), prevBestLoss = bestOf("val_loss");
+    curve.push(Json::object()
+                   .set("epoch", e)
+                   .set("loss", steps ? lossSum / static_cast<double>(steps) : 0.0)
+                   .set("semi_hard_fraction",
+                        steps ? static_cast<double>(semi) / static_cast<double>(pairs.size()) : 0.0)
+                   .set("val_triplet_accuracy", acc)
+                   .set("val_loss", vloss)
+                   .set("seconds", epochSeconds));
+    // Better: a higher validation triplet accuracy, or the same with a lower validation loss (the
+    // accuracy saturates on easy validation sets, e.g. sequences mode).
+    if (acc > prevBest || (acc == prevBest && vloss < prevBestLoss)) {
+      bestEpoch = e;
+      best = net->weights();
+    }
+    {
+      Transaction tx(db);
+      auto& up = db.prepare(
+          "UPDATE train_runs SET epoch = ?, weights = ?, optimizer = ?, best_epoch = ?, best_weights = ?, curve = ?, "
+          "updated_at = strftime('%Y-%m-%dT%H:%M:%SZ', 'now') WHERE id = ?");
+      const std::string w = encodeDict(net->weights()), opt = encodeDict(net->optimizerState()), bw = encodeDict(best);
+      up.bind(1, e).bindBlob(2, w.data(), w.size()).bindBlob(3, opt.data(), opt.size()).bind(4, bestEpoch);
+      up.bindBlob(5, bw.data(), bw.size()).bind(6, curve.dump()).bind(7, r.runId).run();
+      tx.commit();
+    }
+    char text[200];
+    std::snprintf(text, sizeof text, "epoch %d: loss %.4f, val triplet accuracy %.3f (best %.3f at epoch %d); checkpoint stored",
+                  e, steps ? lossSum / static_cast<double>(steps) : 0.0, acc, bestAcc(), bestEpoch);
+    ctx.note(text);
+    epoch = e;
+  }
+  r.trainSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tTrain).count();
+  r.epochsRun = epoch;
+  r.bestEpoch = bestEpoch;
+  r.stoppedEarly = epoch < o.epochs;
+  r.curve = curve;
+  double epochSum = 0;
+  int epochCount = 0;
+  for (const auto& c : curve.items())
+    if (const Json* s = c.find("seconds")) {
+      epochSum += s->asDouble();
+      ++epochCount;
+    }
+  r.secondsPerEpoch = epochCount ? epochSum / epochCount : 0.0;
+  r.tripletsPerSecond = r.trainSeconds > 0 ? static_cast<double>(r.tripletsTrained) / r.trainSeconds : 0.0;
+
+  // The best epoch becomes the model.
+  net->loadWeights(best);
+  ctx.report(total, total, "evaluating the trained model");
+  r.valAccuracyAfter = bestAcc();
+  r.fewShotAfter = eval.fewShot(*net);
+
+  std::string name = o.name;
+  if (name.empty()) name = o.mode + "-" + o.trainable + "-run" + std::to_string(r.runId);
+  REEF_CHECK(findModel(db, name) == 0, db.path(), ": a model named '", name, "' exists already; choose another --name");
+  ModelBlob blob;
+  blob.name = name;
+  blob.backend = start.blob.backend;
+  if (blob.backend == "resnet18") {
+    blob = blobFromResNet18Weights(name, best, Json::object());
+  } else {
+    StateDict head;
+    head.set("projection", *best.find("projection"));
+    head.set("bias", *best.find("bias"));
+    blob.weights = serializeSafetensors(head);
+  }
+  BackendOptions rt;
+  rt.threads = o.threads;
+  const Json backendParams = createBackendFromBlob(blob, rt)->params();
+  const std::string sha = backendParams["weights_sha256"].asString();
+  const int grid = o.inputSize / kCellSize;
+  const int channels = net->dim(o.inputSize) / (grid * grid);
+  Json params = backendParams;
+  params.set("key", blob.backend + ":" + sha)
+      .set("purpose", "triplet fine-tuned descriptors")
+      .set("input_size", o.inputSize)
+      .set("descriptor_shape", Json::array().push(channels).push(grid).push(grid))
+      .set("embedding_dim", static_cast<std::int64_t>(net->dim(o.inputSize)))
+      .set("flatten", "CHW")
+      .set("sequence_rule", SequenceEmbeddingOptions::parse(kDefaultSequenceRule).name())
+      .set("sequence_normalisation", "each patch descriptor flattened and L2-normalised; mean; L2-normalised")
+      .set("training", Json::object()
+                           .set("run_id", r.runId)
+                           .set("options", o.toJson())
+                           .set("start", Json::object().set("name", start.blob.name).set("model_id", start.modelId))
+                           .set("data", data.summary())
+                           .set("best_epoch", bestEpoch)
+                           .set("stopped_early", r.stoppedEarly)
+                           .set("curve", curve)
+                           .set("before", before)
+                           .set("after", Json::object()
+                                             .set("val_triplet_accuracy", r.valAccuracyAfter)
+                                             .set("few_shot", r.fewShotAfter)));
+  {
+    Transaction tx(db);
+    auto& ins = db.prepare("INSERT INTO models(name, backend, parent_id, weights, params) VALUES (?, ?, ?, ?, ?)");
+    ins.bind(1, name).bind(2, blob.backend);
+    if (start.modelId)
+      ins.bind(3, start.modelId);
+    else
+      ins.bindNull(3);
+    ins.bindBlob(4, blob.weights.data(), blob.weights.size()).bind(5, params.dump()).run();
+    r.modelId = db.lastInsertId();
+    auto& up = db.prepare("UPDATE train_runs SET state = 'done', model_id = ?, updated_at = strftime('%Y-%m-%dT%H:%M:%SZ', 'now') WHERE id = ?");
+    up.bind(1, r.modelId).bind(2, r.runId).run();
+    tx.commit();
+  }
+  r.modelName = name;
+  ctx.note("stored model '" + name + "' (id " + std::to_string(r.modelId) + ")");
+
+  if (o.reembed) {
+    BackendOptions runtime;
+    runtime.threads = o.threads;
+    auto backend = openModelBackend(db, r.modelId, runtime);
+    EmbedOptions eo;
+    eo.inputSize = o.inputSize;
+    eo.backend.threads = o.threads;
+    EmbedReport er = embedSequences(project, *backend, eo, ctx);
+    ClusterOptions co;
+    co.model = name;
+    co.threads = o.threads;
+    ClusterReport cr = clusterProject(project, co, ctx);
+    r.reembed = Json::object().set("embed", er.toJson()).set("cluster", cr.toJson());
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace reef

@@ -1,0 +1,367 @@
+// The trainable networks in LibTorch: the only translation unit of core/train that includes it.
+
+#include "core/train/triplet_net.h"
+
+#include <torch/cuda.h>
+#include <torch/script.h>
+
+#include <ATen/Parallel.h>
+
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <unordered_map>
+
+#include "core/embed/classic.h"
+#include "core/embed/descriptor.h"
+#include "core/embed/resnet18.h"
+#include "core/util/error.h"
+
+namespace reef {
+
+bool trainingAvailable() { return true; }
+
+namespace {
+
+const float kMean[3] = {0.485f, 0.456f, 0.406f};  // RGB, as the resnet18 backend
+const float kStd[3] = {0.229f, 0.224f, 0.225f};
+constexpr double kBeta1 = 0.9, kBeta2 = 0.999, kEps = 1e-8;
+
+struct Block {
+  std::string prefix;
+  int stride;
+  bool downsample;
+  int layer;
+};
+std::vector<Block> blocks() {
+  std::vector<Block> b;
+  for (int l = 1; l <= 4; ++l)
+    for (int k = 0; k < 2; ++k)
+      b.push_back({"layer" + std::to_string(l) + "." + std::to_string(k), (l > 1 && k == 0) ? 2 : 1, l > 1 && k == 0, l});
+  return b;
+}
+
+at::Tensor l2rows(const at::Tensor& y) {
+  at::Tensor f = y.flatten(1);
+  return f / f.norm(2, {1}, true).clamp_min(1e-12);
+}
+
+WeightTensor toWeight(const at::Tensor& t) {
+  at::Tensor c = t.detach().to(at::kCPU).contiguous();
+  WeightTensor w;
+  w.shape.assign(c.sizes().begin(), c.sizes().end());
+  w.data.resize(static_cast<std::size_t>(c.numel()));
+  if (c.numel()) std::memcpy(w.data.data(), c.data_ptr<float>(), w.data.size() * sizeof(float));
+  return w;
+}
+
+at::Tensor fromWeight(const WeightTensor& w, const std::string& what, const std::vector<std::int64_t>& shape) {
+  REEF_CHECK(w.shape == shape, what, ": shape ", w.shapeString(), " where the network needs another");
+  return at::from_blob(const_cast<float*>(w.data.data()), w.shape, at::kFloat).clone();
+}
+
+// The shared part: parameters, Adam, the semi-hard triplet step.
+class NetBase : public TripletNet {
+ public:
+  explicit NetBase(const TripletNetOptions& o) : m_opt(o) {
+    m_device = (o.allowCuda && torch::cuda::is_available()) ? at::Device(at::kCUDA) : at::Device(at::kCPU);
+    setThreads();
+  }
+
+  std::string device() const override { return m_device.is_cuda() ? "cuda" : "cpu"; }
+  std::int64_t trainableParameters() const override {
+    std::int64_t n = 0;
+    for (const auto& name : m_trainable) n += m_params.at(name).numel();
+    return n;
+  }
+
+  std::vector<float> embed(const std::vector<cv::Mat>& images) override {
+    checkDescriptorInput(images);
+    setThreads();
+    at::NoGradGuard guard;
+    std::vector<float> out;
+    const std::size_t bs = 64;
+    try {
+      for (std::size_t b = 0; b < images.size(); b += bs) {
+        const std::size_t e = std::min(images.size(), b + bs);
+        std::vector<cv::Mat> part(images.begin() + static_cast<std::ptrdiff_t>(b),
+                                  images.begin() + static_cast<std::ptrdiff_t>(e));
+        at::Tensor y = l2rows(forward(part, false)).to(at::kCPU).contiguous();
+        const float* p = y.data_ptr<float>();
+        out.insert(out.end(), p, p + y.numel());
+      }
+    } catch (const c10::Error& e) {
+      REEF_FAIL("training: LibTorch failed: ", e.what_without_backtrace());
+    }
+    return out;
+  }
+
+  TripletStepStats step(const std::vector<cv::Mat>& images, const std::vector<std::int64_t>& labels,
+                        int pairs) override {
+    REEF_CHECK(pairs >= 1 && static_cast<std::size_t>(2 * pairs) <= images.size() && labels.size() == images.size(),
+               "training: malformed batch (", images.size(), " images, ", labels.size(), " labels, ", pairs, " pairs)");
+    for (int t = 0; t < pairs; ++t)
+      REEF_CHECK(labels[2 * t] == labels[2 * t + 1], "training: pair ", t, " has two labels");
+    checkDescriptorInput(images);
+    setThreads();
+    TripletStepStats st;
+    try {
+      at::Tensor e = l2rows(forward(images, true));
+      const int n = static_cast<int>(images.size());
+      at::Tensor dist = (1.0 - at::matmul(e.detach(), e.detach().t())).to(at::kCPU).contiguous();
+      const float* d = dist.data_ptr<float>();
+      std::vector<std::int64_t> A, P, N;
+      for (int t = 0; t < pairs; ++t) {
+        const int a = 2 * t, p = 2 * t + 1;
+        const float dap = d[static_cast<std::size_t>(a) * n + p];
+        bool semi = false;
+        const int neg = chooseNegative(d + static_cast<std::size_t>(a) * n, labels.data(), n, labels[a], dap,
+                                       static_cast<float>(m_opt.margin), &semi);
+        if (neg < 0) continue;
+        A.push_back(a);
+        P.push_back(p);
+        N.push_back(neg);
+        st.semiHard += semi ? 1 : 0;
+      }
+      st.triplets = pairs;
+      REEF_CHECK(!A.empty(), "training: a batch without any negative (all images have one label)");
+      auto idx = [&](const std::vector<std::int64_t>& v) {
+        return at::from_blob(const_cast<std::int64_t*>(v.data()), {static_cast<std::int64_t>(v.size())}, at::kLong)
+            .clone()
+            .to(m_device);
+      };
+      at::Tensor ea = e.index_select(0, idx(A)), ep = e.index_select(0, idx(P)), en = e.index_select(0, idx(N));
+      at::Tensor dap = 1.0 - (ea * ep).sum(1), dan = 1.0 - (ea * en).sum(1);
+      at::Tensor l = at::relu(dap - dan + m_opt.margin);
+      st.active = static_cast<int>((l > 0).sum().item<std::int64_t>());
+      at::Tensor loss = l.mean();
+      st.loss = loss.item<double>();
+      for (const auto& name : m_trainable) {
+        at::Tensor& t = m_params.at(name);
+        if (t.grad().defined()) t.mutable_grad().zero_();
+      }
+      loss.backward();
+      adam();
+    } catch (const c10::Error& e) {
+      REEF_FAIL("training: LibTorch failed: ", e.what_without_backtrace());
+    }
+    return st;
+  }
+
+  StateDict weights() const override {
+    StateDict d;
+    for (const auto& name : m_names) d.set(name, toWeight(m_params.at(name)));
+    return d;
+  }
+
+  StateDict optimizerState() const override {
+    StateDict d;
+    for (const auto& name : m_trainable) {
+      d.set("exp_avg." + name, toWeight(m_m.at(name)));
+      d.set("exp_avg_sq." + name, toWeight(m_v.at(name)));
+    }
+    d.set("step", WeightTensor{{1}, {static_cast<float>(m_step)}, "F32"});
+    return d;
+  }
+
+  void loadWeights(const StateDict& w) override {
+    at::NoGradGuard guard;
+    for (const auto& name : m_names) {
+      const WeightTensor* t = w.find(name);
+      REEF_CHECK(t, "checkpoint: missing tensor '", name, "'");
+      at::Tensor& p = m_params.at(name);
+      p.copy_(fromWeight(*t, "checkpoint tensor '" + name + "'", p.sizes().vec()).to(m_device));
+    }
+  }
+
+  void load(const StateDict& w, const StateDict& opt) override {
+    loadWeights(w);
+    at::NoGradGuard guard;
+    for (const auto& name : m_trainable) {
+      const WeightTensor* a = opt.find("exp_avg." + name);
+      const WeightTensor* b = opt.find("exp_avg_sq." + name);
+      REEF_CHECK(a && b, "checkpoint: the optimizer state lacks '", name,
+                 "' (saved with another 'trainable' setting?)");
+      m_m.at(name).copy_(fromWeight(*a, "checkpoint exp_avg." + name, m_m.at(name).sizes().vec()).to(m_device));
+      m_v.at(name).copy_(fromWeight(*b, "checkpoint exp_avg_sq." + name, m_v.at(name).sizes().vec()).to(m_device));
+    }
+    const WeightTensor* s = opt.find("step");
+    REEF_CHECK(s && s->data.size() == 1 && s->data[0] >= 0, "checkpoint: the optimizer state lacks its step count");
+    m_step = static_cast<std::int64_t>(s->data[0]);
+  }
+
+ protected:
+  virtual at::Tensor forward(const std::vector<cv::Mat>& images, bool train) = 0;
+
+  void setThreads() const {
+    const int n = resolveThreads(m_opt.threads);
+    if (at::get_num_threads() != n) at::set_num_threads(n);
+  }
+
+  void addParam(const std::string& name, at::Tensor value, bool trainable) {
+    value = value.to(m_device);
+    if (trainable) {
+      value.requires_grad_(true);
+      m_trainable.push_back(name);
+      m_m.emplace(name, at::zeros_like(value).detach());
+      m_v.emplace(name, at::zeros_like(value).detach());
+    }
+    m_names.push_back(name);
+    m_params.emplace(name, value);
+  }
+
+  // One Adam step, PyTorch's torch.optim.Adam (non-amsgrad, no weight decay) arithmetic.
+  void adam() {
+    at::NoGradGuard guard;
+    ++m_step;
+    const double bc1 = 1.0 - std::pow(kBeta1, static_cast<double>(m_step));
+    const double bc2 = 1.0 - std::pow(kBeta2, static_cast<double>(m_step));
+    const double stepSize = m_opt.lr / bc1;
+    const double bc2Sqrt = std::sqrt(bc2);
+    for (const auto& name : m_trainable) {
+      at::Tensor& p = m_params.at(name);
+      if (!p.grad().defined()) continue;
+      const at::Tensor& g = p.grad();
+      at::Tensor& m = m_m.at(name);
+      at::Tensor& v = m_v.at(name);
+      m.mul_(kBeta1).add_(g, 1.0 - kBeta1);
+      v.mul_(kBeta2).addcmul_(g, g, 1.0 - kBeta2);
+      at::Tensor denom = (v.sqrt() / bc2Sqrt).add_(kEps);
+      p.addcdiv_(m, denom, -stepSize);
+    }
+  }
+
+  TripletNetOptions m_opt;
+  at::Device m_device{at::kCPU};
+  std::vector<std::string> m_names, m_trainable;
+  std::unordered_map<std::string, at::Tensor> m_params, m_m, m_v;
+  std::int64_t m_step = 0;
+};
+
+class ResNetNet : public NetBase {
+ public:
+  explicit ResNetNet(const TripletNetOptions& o) : NetBase(o) {
+    REEF_CHECK(o.trainable == "all" || o.trainable == "last", "training: resnet18 trains 'all' or 'last', not '",
+               o.trainable, "'");
+    checkResNet18Weights(o.start, "the starting model");
+    m_last = o.trainable == "last";
+    for (const auto& spec : resnet18Spec()) {
+      const bool stat = spec.name.find("running_") != std::string::npos;
+      const bool late = spec.name.rfind("layer3.", 0) == 0 || spec.name.rfind("layer4.", 0) == 0;
+      at::Tensor v = fromWeight(*o.start.find(spec.name), spec.name, spec.shape);
+      // NHWC (channels_last) runs oneDNN's convolutions forward and backward: ~3x the NCHW path.
+      if (v.dim() == 4) v = v.contiguous(at::MemoryFormat::ChannelsLast);
+      addParam(spec.name, v, !stat && (!m_last || late));
+    }
+  }
+  int dim(int imageSize) const override { return 512 * (imageSize / kCellSize) * (imageSize / kCellSize); }
+
+ protected:
+  const at::Tensor& p(const std::string& name) const { return m_params.at(name); }
+  at::Tensor conv(const at::Tensor& x, const std::string& prefix, int stride, int pad) const {
+    return at::conv2d(x, p(prefix + ".weight"), {}, {stride, stride}, {pad, pad});
+  }
+  // Eval-mode BatchNorm: running statistics frozen, affine parameters trainable.
+  at::Tensor bn(const at::Tensor& x, const std::string& prefix) const {
+    return at::batch_norm(x, p(prefix + ".weight"), p(prefix + ".bias"), p(prefix + ".running_mean"),
+                          p(prefix + ".running_var"), false, 0.1, 1e-5, true);
+  }
+  at::Tensor block(at::Tensor x, const Block& b) const {
+    at::Tensor y = at::relu(bn(conv(x, b.prefix + ".conv1", b.stride, 1), b.prefix + ".bn1"));
+    y = bn(conv(y, b.prefix + ".conv2", 1, 1), b.prefix + ".bn2");
+    if (b.downsample) x = bn(conv(x, b.prefix + ".downsample.0", b.stride, 0), b.prefix + ".downsample.1");
+    return at::relu(y + x);
+  }
+  at::Tensor forward(const std::vector<cv::Mat>& images, bool train) override {
+    at::Tensor x = input(images).to(m_device);
+    const auto bl = blocks();
+    std::size_t i = 0;
+    {
+      // The frozen front of "last" needs no graph.
+      at::AutoGradMode mode(train && !m_last && at::GradMode::is_enabled());
+      x = at::relu(bn(conv(x, "conv1", 2, 3), "bn1"));
+      x = at::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
+      for (; i < bl.size() && (bl[i].layer <= 2 || !m_last); ++i) x = block(x, bl[i]);
+      if (m_last) x = x.detach();
+    }
+    for (; i < bl.size(); ++i) x = block(x, bl[i]);
+    return x;
+  }
+  static at::Tensor input(const std::vector<cv::Mat>& images) {
+    const int h = images[0].rows, w = images[0].cols;
+    const auto n = static_cast<std::int64_t>(images.size());
+    at::Tensor t = at::empty({n, 3, h, w}, at::TensorOptions(at::kFloat).memory_format(at::MemoryFormat::ChannelsLast));
+    float* out = t.data_ptr<float>();  // NHWC in memory
+    float lut[3][256];
+    for (int c = 0; c < 3; ++c)
+      for (int v = 0; v < 256; ++v) lut[c][v] = (static_cast<float>(v) / 255.0f - kMean[c]) / kStd[c];
+    const std::size_t plane = static_cast<std::size_t>(h) * w;
+    for (std::size_t i = 0; i < images.size(); ++i) {
+      float* img = out + i * plane * 3;
+      for (int y = 0; y < h; ++y) {
+        const unsigned char* row = images[i].ptr<unsigned char>(y);
+        float* o = img + static_cast<std::size_t>(y) * w * 3;
+        for (int x = 0; x < w; ++x)
+          for (int c = 0; c < 3; ++c) o[3 * x + c] = lut[c][row[3 * x + (2 - c)]];  // BGR -> RGB
+      }
+    }
+    return t;
+  }
+
+ private:
+  bool m_last = true;
+};
+
+class HeadNet : public NetBase {
+ public:
+  explicit HeadNet(const TripletNetOptions& o) : NetBase(o) {
+    REEF_CHECK(o.trainable == "head", "training: the classic backend trains its 'head' only, not '", o.trainable, "'");
+    at::Tensor w, b;
+    if (o.start.empty()) {
+      w = at::eye(kClassicChannels, at::kFloat);
+      b = at::zeros({kClassicChannels}, at::kFloat);
+    } else {
+      const WeightTensor* pw = o.start.find("projection");
+      REEF_CHECK(pw && pw->shape.size() == 2 && pw->shape[1] == kClassicChannels,
+                 "the starting classic head has no projection [Cout, 48]");
+      w = fromWeight(*pw, "projection", pw->shape);
+      const WeightTensor* pb = o.start.find("bias");
+      b = pb ? fromWeight(*pb, "bias", {pw->shape[0]}) : at::zeros({pw->shape[0]}, at::kFloat);
+    }
+    m_out = static_cast<int>(w.size(0));
+    addParam("projection", w, true);
+    addParam("bias", b, true);
+  }
+  int dim(int imageSize) const override { return m_out * (imageSize / kCellSize) * (imageSize / kCellSize); }
+
+ protected:
+  at::Tensor forward(const std::vector<cv::Mat>& images, bool) override {
+    ClassicOptions co;
+    co.threads = m_opt.threads;
+    ClassicBackend classic(co);
+    DescriptorBatch d = classic.describe(images);
+    const std::int64_t cells = static_cast<std::int64_t>(d.rows) * d.cols;
+    at::Tensor x = at::from_blob(d.data.data(), {d.n, kClassicChannels, cells}, at::kFloat).clone().to(m_device);
+    at::Tensor y = at::matmul(m_params.at("projection"), x) + m_params.at("bias").view({1, m_out, 1});
+    return y;  // N x Cout x cells (CHW order when flattened)
+  }
+
+ private:
+  int m_out = kClassicChannels;
+};
+
+}  // namespace
+
+std::unique_ptr<TripletNet> createTripletNet(const TripletNetOptions& options) {
+  REEF_CHECK(options.lr > 0 && options.lr < 1, "training: learning rate must be in (0, 1), got ", options.lr);
+  REEF_CHECK(options.margin > 0 && options.margin <= 2, "training: margin must be in (0, 2], got ", options.margin);
+  try {
+    if (options.backend == "resnet18") return std::make_unique<ResNetNet>(options);
+    if (options.backend == "classic") return std::make_unique<HeadNet>(options);
+  } catch (const c10::Error& e) {
+    REEF_FAIL("training: LibTorch failed to build the network: ", e.what_without_backtrace());
+  }
+  REEF_FAIL("training: unknown backend '", options.backend, "' (resnet18 or classic)");
+}
+
+}  // namespace reef

@@ -1,0 +1,223 @@
+// core/train without training: data, split, sampling, mining, few-shot, bad input.
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "core/project/model_service.h"
+#include "core/train/fewshot.h"
+#include "core/train/train.h"
+#include "core/train/train_data.h"
+#include "core/train/triplet_net.h"
+#include "tests/common/curation_fixture.h"
+#include "tests/common/error_of.h"
+#include "tests/core/train/train_fixture.h"
+
+namespace reef {
+namespace {
+
+class TrainDataTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { dir = testing::makeTempDir("train-data"); }
+  static std::string dir;
+};
+std::string TrainDataTest::dir;
+
+TEST_F(TrainDataTest, SplitKeepsEverySourceFrameOnOneSide) {
+  auto p = Project::open(testing::labelledReefCopy(dir));
+  for (const char* mode : {"weak", "clusters", "sequences"}) {
+    TrainData d = loadTrainData(p->db(), mode, 0.2);
+    ASSERT_GE(d.train.size(), 10u) << mode;
+    ASSERT_GE(d.val.size(), 4u) << mode;
+    std::int64_t lastTrain = -1, firstVal = 1 << 30;
+    for (int i : d.train) lastTrain = std::max(lastTrain, d.sequences[static_cast<size_t>(i)].lastFrame);
+    for (int i : d.val) firstVal = std::min(firstVal, d.sequences[static_cast<size_t>(i)].firstFrame);
+    EXPECT_LT(lastTrain, firstVal) << mode << ": a frame is on both sides of the split";
+    std::set<int> tr(d.train.begin(), d.train.end());
+    for (int i : d.val) EXPECT_EQ(tr.count(i), 0u);
+    EXPECT_EQ(d.train.size() + d.val.size() + d.dropped.size(), d.sequences.size());
+    const double valShare = static_cast<double>(d.val.size()) / static_cast<double>(d.sequences.size());
+    EXPECT_GT(valShare, 0.1) << mode;
+    EXPECT_LT(valShare, 0.3) << mode;
+    if (std::string(mode) == "sequences") {
+      EXPECT_FALSE(d.trainNegatives.empty()) << "random patches should serve as negatives";
+      for (int i : d.trainNegatives) EXPECT_TRUE(d.sequences[static_cast<size_t>(i)].random);
+    }
+  }
+}
+
+TEST_F(TrainDataTest, EpochPairsAreBalancedAndReproducible) {
+  auto p = Project::open(testing::labelledReefCopy(dir));
+  TrainData d = loadTrainData(p->db(), "weak", 0.2);
+  const auto a = sampleEpochPairs(d, 600, 7, 3), b = sampleEpochPairs(d, 600, 7, 3), c = sampleEpochPairs(d, 600, 7, 4);
+  ASSERT_EQ(a.size(), 600u);
+  std::map<std::int64_t, int> count;
+  bool same = true, differs = false;
+  std::unordered_map<std::int64_t, std::int64_t> groupOfPatch;
+  for (const auto& s : d.sequences)
+    for (auto pid : s.patches) groupOfPatch[pid] = s.group;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ++count[a[i].group];
+    same = same && a[i].anchor == b[i].anchor && a[i].positive == b[i].positive;
+    differs = differs || a[i].anchor != c[i].anchor;
+    EXPECT_EQ(groupOfPatch.at(a[i].anchor), a[i].group);
+    EXPECT_EQ(groupOfPatch.at(a[i].positive), a[i].group);
+    EXPECT_NE(a[i].anchor, a[i].positive);
+  }
+  EXPECT_TRUE(same) << "the same epoch must give the same pairs";
+  EXPECT_TRUE(differs) << "another epoch must give other pairs";
+  int lo = 1 << 30, hi = 0;
+  for (const auto& [g, n] : count) {
+    lo = std::min(lo, n);
+    hi = std::max(hi, n);
+  }
+  EXPECT_LE(hi - lo, 1) << "every class should get the same number of triplets";
+  // Validation triplets come from validation sequences only, the negative from another class.
+  std::set<std::int64_t> valPatches;
+  for (int i : d.val)
+    for (auto pid : d.sequences[static_cast<size_t>(i)].patches) valPatches.insert(pid);
+  for (const auto& t : sampleValTriplets(d, 200, 1)) {
+    EXPECT_TRUE(valPatches.count(t.anchor) && valPatches.count(t.positive) && valPatches.count(t.negative));
+    EXPECT_EQ(groupOfPatch.at(t.anchor), groupOfPatch.at(t.positive));
+    EXPECT_NE(groupOfPatch.at(t.anchor), groupOfPatch.at(t.negative));
+  }
+}
+
+TEST_F(TrainDataTest, AugmentationIsDeterministicAndChangesThePatch) {
+  auto p = Project::open(testing::labelledReefCopy(dir));
+  TrainData d = loadTrainData(p->db(), "weak", 0.2);
+  const cv::Mat img = decodeTrainPatch(d, d.sequences[0].patches[0], 128);
+  auto r1 = derivedRng(1, 4, 1, 0), r2 = derivedRng(1, 4, 1, 0), r3 = derivedRng(1, 4, 1, 1);
+  const cv::Mat a = augmentPatch(img, r1), b = augmentPatch(img, r2), c = augmentPatch(img, r3);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a, img, cv::NORM_L1), 0.0);
+  EXPECT_GT(cv::norm(a, c, cv::NORM_L1), 0.0);
+  EXPECT_EQ(a.size(), img.size());
+  EXPECT_EQ(a.type(), CV_8UC3);
+}
+
+TEST(TripletMining, ChoosesSemiHardThenMildestHardThenClosestEasy) {
+  const std::int64_t labels[] = {0, 0, 1, 2, 3, 4};
+  bool semi = false;
+  // dap = 0.3, margin 0.5: 0.45 and 0.6 are semi-hard; the closest (0.45) is taken.
+  const float d1[] = {0, 0.3f, 0.6f, 0.45f, 0.1f, 0.95f};
+  EXPECT_EQ(chooseNegative(d1, labels, 6, 0, 0.3f, 0.5f, &semi), 3);
+  EXPECT_TRUE(semi);
+  // No semi-hard: hard ones 0.1 and 0.25 -> the mildest (0.25).
+  const float d2[] = {0, 0.3f, 0.1f, 0.25f, 0.9f, 0.95f};
+  EXPECT_EQ(chooseNegative(d2, labels, 6, 0, 0.3f, 0.5f, &semi), 3);
+  EXPECT_FALSE(semi);
+  // Only easy ones: the closest.
+  const float d3[] = {0, 0.3f, 0.9f, 0.85f, 1.2f, 0.95f};
+  EXPECT_EQ(chooseNegative(d3, labels, 6, 0, 0.3f, 0.5f, &semi), 3);
+  // Nobody with another label.
+  const std::int64_t same[] = {0, 0, 0};
+  EXPECT_EQ(chooseNegative(d3, same, 3, 0, 0.3f, 0.5f, &semi), -1);
+}
+
+TEST(FewShot, NearestClassMeanOnKnownEmbeddings) {
+  // Two classes along two axes with small noise: every query is right.
+  std::vector<float> e;
+  std::vector<std::int64_t> labels;
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 40; ++i) {
+    const int c = i % 2;
+    float x = c == 0 ? 1.0f : 0.0f, y = c == 0 ? 0.0f : 1.0f;
+    x += 0.1f * static_cast<float>(uniform01(rng));
+    y += 0.1f * static_cast<float>(uniform01(rng));
+    const float n = std::sqrt(x * x + y * y);
+    e.push_back(x / n);
+    e.push_back(y / n);
+    labels.push_back(c);
+  }
+  FewShotResult r = fewShotAccuracy(e, 2, labels, 1, 5, 1);
+  EXPECT_EQ(r.classes, 2);
+  EXPECT_EQ(r.queries, 5 * 38);
+  EXPECT_DOUBLE_EQ(r.accuracy, 1.0);
+  // Labels independent of the embedding: about chance.
+  std::vector<std::int64_t> shuffled = labels;
+  for (size_t i = 0; i < shuffled.size(); ++i) shuffled[i] = (i / 2) % 2;
+  FewShotResult s = fewShotAccuracy(e, 2, shuffled, 5, 20, 1);
+  EXPECT_GT(s.accuracy, 0.2);
+  EXPECT_LT(s.accuracy, 0.8);
+  // A class with fewer than shots + 1 items takes no part.
+  EXPECT_EQ(fewShotAccuracy(e, 2, labels, 25, 1, 1).classes, 0);
+}
+
+TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
+  // No classes in weak mode.
+  {
+    auto p = Project::open(testing::labelledReefCopy(dir));
+    p->db().exec("UPDATE clusters SET class_id = NULL");
+    const std::string m = errorOf([&] { loadTrainData(p->db(), "weak", 0.2); });
+    EXPECT_NE(m.find("no classes"), std::string::npos) << m;
+    EXPECT_NE(m.find("--mode clusters"), std::string::npos) << m;
+  }
+  // A single class.
+  {
+    auto p = Project::open(testing::labelledReefCopy(dir));
+    p->db().exec("UPDATE clusters SET class_id = (SELECT min(id) FROM classes)");
+    const std::string m = errorOf([&] { loadTrainData(p->db(), "weak", 0.2); });
+    EXPECT_NE(m.find("at least two classes"), std::string::npos) << m;
+  }
+  // A class with one sequence.
+  {
+    auto p = Project::open(testing::labelledReefCopy(dir));
+    Database& db = p->db();
+    db.exec("INSERT INTO classes(name) VALUES ('lonely')");
+    const std::int64_t cls = db.lastInsertId();
+    const std::int64_t clustering = db.queryInt("SELECT id FROM clusterings WHERE is_current = 1");
+    const std::int64_t seq = db.queryInt("SELECT min(sequence_id) FROM cluster_members WHERE clustering_id = ?1", clustering);
+    db.prepare("INSERT INTO clusters(clustering_id, name, class_id) VALUES (?, 'one', ?)").bind(1, clustering).bind(2, cls).run();
+    const std::int64_t cl = db.lastInsertId();
+    db.prepare("UPDATE cluster_members SET cluster_id = ? WHERE clustering_id = ? AND sequence_id = ?")
+        .bind(1, cl)
+        .bind(2, clustering)
+        .bind(3, seq)
+        .run();
+    const std::string m = errorOf([&] { loadTrainData(db, "weak", 0.2); });
+    EXPECT_NE(m.find("'lonely' has a single sequence"), std::string::npos) << m;
+  }
+  // Too few sequences for a split: a project with 8 sequences in two classes of one source.
+  {
+    const std::string path = dir + "/tiny.reef";
+    auto p = testing::makeRoundRobinProject(path, 8, 2);
+    Database& db = p->db();
+    db.exec("UPDATE sequences SET first_frame = id, last_frame = id");
+    db.exec("INSERT INTO classes(id, name) VALUES (1, 'a'), (2, 'b')");
+    db.exec("UPDATE clusters SET class_id = 1 + (id % 2)");
+    auto& ins = db.prepare("INSERT INTO patches(sequence_id, ord, frame_index, x, y, w, h, encoding, image) VALUES (?, 0, 0, 0, 0, 8, 8, 'png', x'00')");
+    for (int s = 1; s <= 8; ++s) ins.bind(1, s).run();
+    const std::string m = errorOf([&] { loadTrainData(db, "weak", 0.2); });
+    EXPECT_NE(m.find("too few sequences for a train/validation split"), std::string::npos) << m;
+  }
+  // No clustering at all.
+  {
+    auto p = Project::create(dir + "/empty.reef");
+    const std::string m = errorOf([&] { loadTrainData(p->db(), "clusters", 0.2); });
+    EXPECT_NE(m.find("no clustering"), std::string::npos) << m;
+  }
+  // A missing starting model: the message lists the project's models.
+  {
+    auto p = Project::open(testing::labelledReefCopy(dir));
+    const std::string m = errorOf([&] { resolveModel(p->db(), "no-such-model"); });
+    EXPECT_NE(m.find("no model named 'no-such-model'"), std::string::npos) << m;
+    EXPECT_NE(m.find("classic-v1"), std::string::npos) << m;
+    TrainOptions o;
+    o.from = "no-such-model";
+    SilentJobContext ctx;
+    const std::int64_t runsBefore = p->db().queryInt("SELECT count(*) FROM train_runs");
+    const std::string t = errorOf([&] { trainModel(*p, o, ctx); });
+    if (trainingAvailable()) EXPECT_NE(t.find("no model named 'no-such-model'"), std::string::npos) << t;
+    else EXPECT_NE(t.find("training needs LibTorch"), std::string::npos) << t;
+    EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM train_runs"), runsBefore) << "nothing may be stored";
+  }
+  // Options.
+  TrainOptions o;
+  o.trainable = "head";
+  o.weights = "x.pth";
+  EXPECT_NE(errorOf([&] { o.check(); }).find("--weights is for resnet18"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace reef

@@ -1,0 +1,205 @@
+// Training on the synthetic reef (LibTorch): it must raise validation triplet accuracy and few-shot
+// accuracy over the starting model; resume after a cancel must give the uninterrupted result; the
+// stored model must rebuild and re-embed.
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "core/embed/model_blob.h"
+#include "core/embed/resnet18.h"
+#include "core/embed/weights.h"
+#include "core/project/embed_service.h"
+#include "core/project/model_service.h"
+#include "core/train/train.h"
+#include "core/train/triplet_net.h"
+#include "tests/core/train/train_fixture.h"
+
+namespace reef {
+namespace {
+
+class TrainTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { dir = testing::makeTempDir("train"); }
+  void SetUp() override {
+    if (!trainingAvailable()) GTEST_SKIP() << "built without LibTorch: training is refused (tested in train_data_test)";
+  }
+  static std::string dir;
+};
+std::string TrainTest::dir;
+
+double fewShot(const Json& fs, const char* shots) {
+  return fs["val_sequences"][shots]["accuracy"].asDouble();
+}
+
+std::string weightsOf(Database& db, std::int64_t model) {
+  auto& s = db.prepare("SELECT weights FROM models WHERE id = ?");
+  s.bind(1, model);
+  EXPECT_TRUE(s.step());
+  auto b = s.blob(0);
+  s.reset();
+  return std::string(b.begin(), b.end());
+}
+
+double maxAbsDiff(const StateDict& a, const StateDict& b) {
+  double m = 0;
+  EXPECT_EQ(a.names(), b.names());
+  for (const auto& n : a.names()) {
+    const auto& x = a.find(n)->data;
+    const auto& y = b.find(n)->data;
+    EXPECT_EQ(x.size(), y.size()) << n;
+    for (size_t i = 0; i < x.size() && i < y.size(); ++i) m = std::max(m, std::fabs(double(x[i]) - y[i]));
+  }
+  return m;
+}
+
+TEST_F(TrainTest, ClassicHeadWeakModeLowersValidationLoss) {
+  // The classic descriptors already separate the synthetic reef's classes (validation triplet
+  // accuracy ~0.96 before training), so the head is held to what it does improve there: the
+  // validation triplet loss (and the README reports its few-shot figures as they are).
+  auto p = Project::open(testing::labelledReefCopy(dir));
+  TrainOptions o;
+  o.mode = "weak";
+  o.trainable = "head";
+  o.epochs = 4;
+  o.tripletsPerEpoch = 480;
+  o.batch = 24;
+  o.seed = 3;
+  o.patience = 4;
+  o.threads = 2;
+  o.fewShotEpisodes = 10;
+  SilentJobContext ctx;
+  TrainReport r = trainModel(*p, o, ctx);
+  const double lossBefore = r.curve[0]["val_loss"].asDouble();
+  const double lossLast = r.curve[r.curve.size() - 1]["val_loss"].asDouble();
+  std::printf("[classic head, weak] val triplet loss %.3f -> %.3f, accuracy %.3f -> %.3f; 1-shot %.3f -> %.3f; "
+              "5-shot %.3f -> %.3f; %.0f triplets/s\n",
+              lossBefore, lossLast, r.valAccuracyBefore, r.valAccuracyAfter, fewShot(r.fewShotBefore, "1-shot"),
+              fewShot(r.fewShotAfter, "1-shot"), fewShot(r.fewShotBefore, "5-shot"), fewShot(r.fewShotAfter, "5-shot"),
+              r.tripletsPerSecond);
+  EXPECT_LT(lossLast, 0.5 * lossBefore);
+  EXPECT_GE(r.valAccuracyAfter, r.valAccuracyBefore);
+  // The stored model: parent = classic-v1, its curve and key, and it rebuilds from the project.
+  Database& db = p->db();
+  EXPECT_EQ(db.queryInt("SELECT parent_id FROM models WHERE id = ?1", r.modelId), findModel(db, "classic-v1"));
+  const ModelBlob blob = loadModelBlob(db, r.modelId);
+  EXPECT_EQ(blob.backend, "classic");
+  EXPECT_EQ(blob.params["training"]["curve"].size(), static_cast<size_t>(r.epochsRun + 1));
+  EXPECT_EQ(blob.params["training"]["options"]["mode"].asString(), "weak");
+  EXPECT_EQ(db.queryInt("SELECT count(*) FROM train_runs WHERE state = 'done' AND model_id = ?1", r.modelId), 1);
+}
+
+TEST_F(TrainTest, ResNetLastBlocksImprovesOverRandomInitAndReembeds) {
+  auto p = Project::open(testing::labelledReefCopy(dir));
+  TrainOptions o;
+  o.mode = "weak";
+  o.trainable = "last";
+  o.weights = "random";
+  o.epochs = 2;
+  o.tripletsPerEpoch = 192;
+  o.batch = 16;
+  o.inputSize = 64;
+  o.valTriplets = 150;
+  o.fewShotEpisodes = 10;
+  o.seed = 1;
+  o.threads = 2;
+  o.reembed = true;
+  SilentJobContext ctx;
+  TrainReport r = trainModel(*p, o, ctx);
+  std::printf("[resnet18 last, weak, random init, 64 px] val triplet accuracy %.3f -> %.3f; 1-shot %.3f -> %.3f; "
+              "5-shot %.3f -> %.3f; %.1f triplets/s\n",
+              r.valAccuracyBefore, r.valAccuracyAfter, fewShot(r.fewShotBefore, "1-shot"),
+              fewShot(r.fewShotAfter, "1-shot"), fewShot(r.fewShotBefore, "5-shot"), fewShot(r.fewShotAfter, "5-shot"),
+              r.tripletsPerSecond);
+  EXPECT_GT(r.valAccuracyAfter, r.valAccuracyBefore + 0.01);
+  EXPECT_GT(fewShot(r.fewShotAfter, "5-shot"), fewShot(r.fewShotBefore, "5-shot"));
+  // Re-embedded with the new model (its own row, found by its key) and re-clustered with it.
+  Database& db = p->db();
+  EXPECT_EQ(db.queryInt("SELECT count(*) FROM embeddings WHERE model_id = ?1", r.modelId),
+            db.queryInt("SELECT count(*) FROM sequences"));
+  EXPECT_EQ(db.queryInt("SELECT model_id FROM clusterings WHERE is_current = 1"), r.modelId);
+  EXPECT_EQ(resolveModel(db, ""), r.modelId);
+  EXPECT_EQ(db.queryInt("SELECT count(*) FROM models WHERE name LIKE 'resnet18-%'"), 0)
+      << "re-embedding must use the trained model's row, not make another";
+  // Only layer3/layer4 changed (BatchNorm running statistics never).
+  const StateDict start = resnet18RandomInit(1);
+  const StateDict trained = parseSafetensors(weightsOf(db, r.modelId), "trained");
+  for (const auto& n : start.names()) {
+    const bool late = n.rfind("layer3.", 0) == 0 || n.rfind("layer4.", 0) == 0;
+    const bool stat = n.find("running_") != std::string::npos;
+    StateDict a, b;
+    a.set(n, *start.find(n));
+    b.set(n, *trained.find(n));
+    if (late && !stat)
+      EXPECT_GT(maxAbsDiff(a, b), 0.0) << n;
+    else
+      EXPECT_EQ(maxAbsDiff(a, b), 0.0) << n;
+  }
+  // A second run from the trained model, on the new (unlabelled) clusters, links it as the parent.
+  TrainOptions o2 = o;
+  o2.mode = "clusters";
+  o2.weights.clear();
+  o2.from = r.modelName;
+  o2.epochs = 1;
+  o2.tripletsPerEpoch = 32;
+  o2.valTriplets = 30;
+  o2.fewShotEpisodes = 1;
+  o2.reembed = false;
+  TrainReport r2 = trainModel(*p, o2, ctx);
+  EXPECT_EQ(db.queryInt("SELECT parent_id FROM models WHERE id = ?1", r2.modelId), r.modelId);
+}
+
+TEST_F(TrainTest, ResumeAfterCancelEqualsUninterruptedRun) {
+  TrainOptions o;
+  o.mode = "weak";
+  o.trainable = "last";
+  o.weights = "random";
+  o.epochs = 3;
+  o.tripletsPerEpoch = 96;
+  o.batch = 16;
+  o.inputSize = 64;
+  o.valTriplets = 60;
+  o.seed = 5;
+  o.patience = 10;
+  o.threads = 2;
+  o.fewShotEpisodes = 2;
+
+  auto a = Project::open(testing::labelledReefCopy(dir));
+  SilentJobContext quiet;
+  TrainReport ra = trainModel(*a, o, quiet);
+  ASSERT_EQ(ra.epochsRun, 3);
+
+  const std::string pathB = testing::labelledReefCopy(dir);
+  auto b = Project::open(pathB);
+  int checkpoints = 0;
+  CallbackJobContext* self = nullptr;
+  CallbackJobContext cancelAfterFirst([](std::int64_t, std::int64_t, const std::string&) {},
+                                      [&](const std::string& note) {
+                                        if (note.find("checkpoint stored") != std::string::npos && ++checkpoints == 1)
+                                          self->cancel();
+                                      });
+  self = &cancelAfterFirst;
+  EXPECT_THROW(trainModel(*b, o, cancelAfterFirst), Cancelled);
+  EXPECT_EQ(b->db().queryInt("SELECT epoch FROM train_runs WHERE state = 'unfinished'"), 1);
+  EXPECT_EQ(b->db().queryInt("SELECT count(*) FROM models WHERE weights IS NOT NULL"), 0);
+  // As a new process would: open the project anew and run the same command.
+  b.reset();
+  b = Project::open(pathB);
+  TrainReport rb = trainModel(*b, o, quiet);
+  EXPECT_TRUE(rb.resumed);
+  EXPECT_EQ(rb.resumedFromEpoch, 1);
+  EXPECT_EQ(rb.epochsRun, 3);
+  const StateDict wa = parseSafetensors(weightsOf(a->db(), ra.modelId), "uninterrupted");
+  const StateDict wb = parseSafetensors(weightsOf(b->db(), rb.modelId), "resumed");
+  const double diff = maxAbsDiff(wa, wb);
+  std::printf("resumed vs uninterrupted: max |weight difference| = %g\n", diff);
+  EXPECT_LE(diff, 1e-6);
+  EXPECT_DOUBLE_EQ(ra.valAccuracyAfter, rb.valAccuracyAfter);
+  for (size_t e = 0; e < ra.curve.size(); ++e)
+    EXPECT_DOUBLE_EQ(ra.curve[e]["val_triplet_accuracy"].asDouble(), rb.curve[e]["val_triplet_accuracy"].asDouble()) << e;
+  // The run is finished: nothing unfinished is left.
+  EXPECT_EQ(b->db().queryInt("SELECT count(*) FROM train_runs WHERE state = 'unfinished'"), 0);
+}
+
+}  // namespace
+}  // namespace reef

@@ -1,0 +1,317 @@
+// QtTest of the training dialog (Pipeline > Train...), offscreen, on the small labelled synthetic reef
+// of core/train's tests, with the fast path (classic backend, trainable head): bad input is refused
+// with the training code's own message before any job; a short run plots one point per epoch and
+// stores a model with its parent; a cancel stores no model, records the job as cancelled and keeps
+// the checkpoint, and Resume continues that run to a model.
+
+#include <QAction>
+#include <QComboBox>
+#include <QDir>
+#include <QMenu>
+#include <QLineEdit>
+#include <QMenuBar>
+#include <QPushButton>
+#include <QSettings>
+#include <QSignalSpy>
+#include <QSpinBox>
+#include <QStandardPaths>
+#include <QThread>
+#include <QtTest>
+
+#include <cmath>
+
+#include "core/embed/model_blob.h"
+#include "core/project/embed_service.h"
+#include "core/project/model_service.h"
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/train/train.h"
+#include "core/train/train_data.h"
+#include "core/train/triplet_net.h"
+#include "core/util/job.h"
+#include "tests/core/train/train_fixture.h"
+#include "ui/job_runner.h"
+#include "ui/main_window.h"
+#include "ui/train_dialog.h"
+
+using namespace reef;
+using namespace reef::ui;
+
+namespace {
+
+std::int64_t count(const std::string& path, const std::string& sql) {
+  auto p = Project::open(path, OpenMode::ReadOnly);
+  return p->db().queryInt(sql);
+}
+
+std::string text(const std::string& path, const std::string& sql) {
+  auto p = Project::open(path, OpenMode::ReadOnly);
+  auto& s = p->db().prepare(sql);
+  std::string out = s.step() ? s.text(0) : std::string("<no row>");
+  s.reset();
+  return out;
+}
+
+// The fast settings: classic head, a few hundred triplets per epoch, two threads.
+void fastHead(TrainDialog& d, int epochs, int triplets, int patience) {
+  d.trainableBox()->setCurrentIndex(d.trainableBox()->findData(QStringLiteral("head")));
+  d.modeBox()->setCurrentIndex(d.modeBox()->findData(QStringLiteral("weak")));
+  d.epochsBox()->setValue(epochs);
+  d.tripletsBox()->setValue(triplets);
+  d.batchBox()->setValue(24);
+  d.patienceBox()->setValue(patience);
+  d.seedBox()->setValue(3);
+  d.threadsBox()->setValue(2);
+}
+
+}  // namespace
+
+class TrainDialogTest : public QObject {
+  Q_OBJECT
+
+ private:
+  std::string m_dir;
+
+ private Q_SLOTS:
+  void initTestCase() {
+    QStandardPaths::setTestModeEnabled(true);
+    QSettings().clear();
+    m_dir = testing::makeTempDir("train-dialog");
+    QDir().mkpath(QStringLiteral(REEF_SCREENSHOT_DIR));
+  }
+
+  void menuOpensTheDialog() {
+    const std::string path = testing::labelledReefCopy(m_dir);
+    MainWindow w;
+    QVERIFY(w.openProject(QString::fromStdString(path)));
+    auto* action = w.findChild<QAction*>(QStringLiteral("train"));
+    QVERIFY(action);
+    action->trigger();
+    auto* d = w.findChild<TrainDialog*>(QStringLiteral("trainDialog"));
+    QVERIFY(d);
+    // The project's models are offered as starting points; classic-v1 only where a head trains.
+    const int classic = d->startBox()->findText(QStringLiteral("Model classic-v1"), Qt::MatchStartsWith);
+    QVERIFY(classic >= 0);
+    d->trainableBox()->setCurrentIndex(d->trainableBox()->findData(QStringLiteral("last")));
+    d->startBox()->setCurrentIndex(classic);
+    QVERIFY(d->startBox()->currentIndex() != classic);  // disabled for a resnet18 trunk
+    d->trainableBox()->setCurrentIndex(d->trainableBox()->findData(QStringLiteral("head")));
+    d->startBox()->setCurrentIndex(classic);
+    QCOMPARE(d->startBox()->currentIndex(), classic);
+    QCOMPARE(d->options().from, std::string("classic-v1"));
+    QVERIFY(d->options().weights.empty());
+    // A ResNet18 trunk: random init or a weights file (which must be named).
+    d->trainableBox()->setCurrentIndex(d->trainableBox()->findData(QStringLiteral("all")));
+    QVERIFY(d->options().from.empty());  // classic-v1 is not a resnet18 start
+    d->startBox()->setCurrentIndex(d->startBox()->findData(QStringLiteral("random")));
+    QCOMPARE(d->options().weights, std::string("random"));
+    d->startBox()->setCurrentIndex(d->startBox()->findData(QStringLiteral("file")));
+    QVERIFY(d->validate().contains(QStringLiteral("choose the ResNet18 weights file")));
+    // setOptions shows what options() then gives back.
+    TrainOptions o;
+    o.mode = "clusters";
+    o.trainable = "last";
+    o.weights = "/nowhere/w.safetensors";
+    o.epochs = 7;
+    o.tripletsPerEpoch = 900;
+    o.batch = 12;
+    o.seed = 42;
+    o.patience = 5;
+    o.inputSize = 96;
+    o.augment = false;
+    o.reembed = true;
+    o.name = "mine";
+    d->setOptions(o);
+    const TrainOptions back = d->options();
+    QCOMPARE(back.toJson().dump(), o.toJson().dump());
+    QCOMPARE(back.reembed, true);
+    QCOMPARE(back.name, std::string("mine"));
+    d->close();
+  }
+
+  void weakModeWithoutClassesIsRefusedBeforeAnyWork() {
+    const std::string path = testing::labelledReefCopy(m_dir);
+    {
+      auto p = Project::open(path);
+      p->db().exec("UPDATE clusters SET class_id = NULL; DELETE FROM classes;");
+    }
+    std::string coreMessage;
+    {
+      auto p = Project::open(path, OpenMode::ReadOnly);
+      try {
+        loadTrainData(p->db(), "weak", 0.2);
+      } catch (const Error& e) {
+        coreMessage = e.what();
+      }
+    }
+    QVERIFY(coreMessage.find("no classes to train from in weak mode") != std::string::npos);
+    const std::int64_t models = count(path, "SELECT count(*) FROM models");
+    JobRunner runner;
+    TrainDialog d(&runner, QString::fromStdString(path));
+    fastHead(d, 2, 48, 2);
+    QVERIFY(!d.start());
+    QVERIFY(!runner.isRunning());
+    QVERIFY(!d.isRunning());
+    QCOMPARE(d.statusText(), QString::fromStdString(coreMessage));
+    d.resize(1180, 760);
+    d.show();
+    QVERIFY(d.grab().save(QStringLiteral(REEF_SCREENSHOT_DIR "/train_dialog_refused.png")));
+    QCOMPARE(count(path, "SELECT count(*) FROM jobs WHERE kind = 'train'"), std::int64_t(0));
+    QCOMPARE(count(path, "SELECT count(*) FROM train_runs"), std::int64_t(0));
+    QCOMPARE(count(path, "SELECT count(*) FROM models"), models);
+    // The same project trains in sequences mode: the refusal was the mode's, not the form's.
+    d.modeBox()->setCurrentIndex(d.modeBox()->findData(QStringLiteral("sequences")));
+    QCOMPARE(d.validate(), QString());
+    // A taken model name and an evaluation folder without images are refused before any job too.
+    d.findChild<QLineEdit*>(QStringLiteral("modelName"))->setText(QStringLiteral("classic-v1"));
+    QVERIFY(d.validate().contains(QStringLiteral("a model named 'classic-v1' exists already")));
+    d.findChild<QLineEdit*>(QStringLiteral("modelName"))->clear();
+    d.findChild<QLineEdit*>(QStringLiteral("evalFolder"))->setText(QString::fromStdString(m_dir + "/no-such-folder"));
+    QVERIFY(d.validate().contains(QStringLiteral("no-such-folder")));
+    QVERIFY(!d.start());
+    d.findChild<QLineEdit*>(QStringLiteral("evalFolder"))->clear();
+    QCOMPARE(count(path, "SELECT count(*) FROM jobs WHERE kind = 'train'"), std::int64_t(0));
+    // A starting point of the other backend is not offered.
+    d.modeBox()->setCurrentIndex(d.modeBox()->findData(QStringLiteral("weak")));
+    d.startBox()->setCurrentIndex(d.startBox()->findData(QStringLiteral("file")));
+    QVERIFY(d.startBox()->currentData().toString() != QLatin1String("file"));  // no weights file for a head
+  }
+
+  void anotherJobOfTheSharedRunnerBlocksTraining() {
+    const std::string path = testing::labelledReefCopy(m_dir);
+    JobRunner runner;
+    TrainDialog d(&runner, QString::fromStdString(path));
+    QVERIFY(runner.start(QStringLiteral("other"), [](JobContext& ctx) {
+      while (!ctx.cancelled()) QThread::msleep(5);
+    }));
+    QVERIFY(!d.startButton()->isEnabled());
+    QVERIFY(!d.start());
+    QVERIFY(d.statusText().contains(QStringLiteral("Another job is running")));
+    QSignalSpy ended(&runner, &JobRunner::finished);
+    runner.cancel();
+    QVERIFY(ended.wait(10000));
+    QVERIFY(d.startButton()->isEnabled());
+    QCOMPARE(count(path, "SELECT count(*) FROM jobs WHERE kind = 'train'"), std::int64_t(0));
+  }
+
+  void shortRunPlotsEveryEpochAndStoresAModel() {
+    if (!trainingAvailable()) QSKIP("built without LibTorch: training is refused");
+    const std::string path = testing::labelledReefCopy(m_dir);
+    const std::int64_t classic = count(path, "SELECT id FROM models WHERE name = 'classic-v1'");
+    QVERIFY(classic > 0);
+    JobRunner runner;
+    TrainDialog d(&runner, QString::fromStdString(path));
+    fastHead(d, 3, 240, 3);
+    d.resize(1180, 760);
+    d.show();
+    // At every checkpoint note the curve has one loss point per epoch stored so far.
+    int checkpoints = 0;
+    QVector<int> lossPointsAtCheckpoint;
+    QVector<TrainCurveView::Point> live;
+    connect(&runner, &JobRunner::noted, this, [&](const QString& t) {
+      if (!t.contains(QStringLiteral("checkpoint stored"))) return;
+      ++checkpoints;
+      lossPointsAtCheckpoint.push_back(d.curve()->lossPoints());
+      live = d.curve()->points();
+      if (checkpoints == 2) QVERIFY(d.grab().save(QStringLiteral(REEF_SCREENSHOT_DIR "/train_dialog_running.png")));
+    });
+    QSignalSpy done(&d, &TrainDialog::trainingFinished);
+    QVERIFY(d.start());
+    QVERIFY(d.isRunning());
+    QVERIFY(d.cancelButton()->isEnabled());
+    QVERIFY(!d.startButton()->isEnabled());
+    QVERIFY(done.wait(150000));
+    QCOMPARE(done.at(0).at(0).toBool(), true);
+    const TrainReport* r = d.report();
+    QVERIFY(r);
+    QVERIFY(r->epochsRun >= 1);
+    QCOMPARE(checkpoints, r->epochsRun);
+    for (int k = 0; k < checkpoints; ++k) QCOMPARE(lossPointsAtCheckpoint[k], k + 1);
+    // The live points (parsed from the progress) are the run's curve, to the printed precision.
+    QCOMPARE(live.size(), static_cast<int>(r->curve.size()));
+    for (int k = 0; k < live.size(); ++k) {
+      const Json& c = r->curve[static_cast<size_t>(k)];
+      QCOMPARE(live[k].epoch, static_cast<int>(c["epoch"].asInt()));
+      QVERIFY(std::fabs(live[k].accuracy - c["val_triplet_accuracy"].asDouble()) < 1e-3);
+      if (k > 0) QVERIFY(std::fabs(live[k].loss - c["loss"].asDouble()) < 1e-4);
+    }
+    QCOMPARE(d.curve()->lossPoints(), r->epochsRun);
+    QCOMPARE(d.curve()->accuracyPoints(), r->epochsRun + 1);
+    // The stored model: its row, its parent (the starting classic-v1), the run and the job.
+    QCOMPARE(count(path, "SELECT count(*) FROM models WHERE id = " + std::to_string(r->modelId) +
+                             " AND parent_id = " + std::to_string(classic) + " AND backend = 'classic'"),
+             std::int64_t(1));
+    QCOMPARE(text(path, "SELECT name FROM models WHERE id = " + std::to_string(r->modelId)), r->modelName);
+    QCOMPARE(count(path, "SELECT count(*) FROM train_runs WHERE state = 'done' AND model_id = " +
+                             std::to_string(r->modelId)),
+             std::int64_t(1));
+    QCOMPARE(text(path, "SELECT status FROM jobs WHERE kind = 'train' ORDER BY id DESC LIMIT 1"), std::string("done"));
+    QVERIFY(d.resultText().contains(QString::fromStdString(r->modelName)));
+    QVERIFY(d.resultText().contains(QString::number(r->valAccuracyAfter, 'f', 3)));
+    QVERIFY(d.resultText().contains(QStringLiteral("5-shot")));
+    QVERIFY(!d.cancelButton()->isEnabled());
+    QVERIFY(d.startButton()->isEnabled());
+    QVERIFY(d.grab().save(QStringLiteral(REEF_SCREENSHOT_DIR "/train_dialog.png")));
+  }
+
+  void cancelKeepsTheProjectConsistentAndResumeFinishes() {
+    if (!trainingAvailable()) QSKIP("built without LibTorch: training is refused");
+    const std::string path = testing::labelledReefCopy(m_dir);
+    const std::int64_t models = count(path, "SELECT count(*) FROM models");
+    JobRunner runner;
+    TrainDialog d(&runner, QString::fromStdString(path));
+    fastHead(d, 4, 480, 4);
+    bool cancelAsked = false;
+    auto onCheckpoint = connect(&runner, &JobRunner::noted, this, [&](const QString& t) {
+      if (!cancelAsked && t.contains(QStringLiteral("checkpoint stored"))) {
+        cancelAsked = true;
+        d.cancel();
+      }
+    });
+    QSignalSpy done(&d, &TrainDialog::trainingFinished);
+    QVERIFY(d.start());
+    QVERIFY(done.wait(150000));
+    disconnect(onCheckpoint);
+    QVERIFY(cancelAsked);
+    QCOMPARE(done.at(0).at(0).toBool(), false);
+    QCOMPARE(done.at(0).at(1).toBool(), true);
+    QVERIFY(!d.report());
+    // No half model; the job says cancelled; the checkpoint stays as an unfinished run.
+    QCOMPARE(count(path, "SELECT count(*) FROM models"), models);
+    QCOMPARE(text(path, "SELECT status FROM jobs WHERE kind = 'train' ORDER BY id DESC LIMIT 1"),
+             std::string("cancelled"));
+    QCOMPARE(count(path, "SELECT count(*) FROM train_runs WHERE state = 'unfinished'"), std::int64_t(1));
+    const std::int64_t kept = count(path, "SELECT epoch FROM train_runs WHERE state = 'unfinished'");
+    QVERIFY(kept >= 1 && kept < 4);
+    QVERIFY(d.statusText().contains(QStringLiteral("Cancelled")));
+    QCOMPARE(d.unfinishedRuns(), 1);
+
+    // Resume, from a fresh dialog (as after closing it): the run's options come from the project.
+    TrainDialog again(&runner, QString::fromStdString(path));
+    QCOMPARE(again.unfinishedRuns(), 1);
+    again.epochsBox()->setValue(1);  // overridden by the run's own options
+    again.threadsBox()->setValue(2);
+    int accuracyAtResume = -1;
+    connect(&runner, &JobRunner::noted, this, [&](const QString& t) {
+      if (t.startsWith(QStringLiteral("resuming training run"))) accuracyAtResume = again.curve()->accuracyPoints();
+    });
+    QSignalSpy done2(&again, &TrainDialog::trainingFinished);
+    QVERIFY(again.resumeUnfinished());
+    QCOMPARE(again.epochsBox()->value(), 4);
+    QVERIFY(done2.wait(150000));
+    QCOMPARE(done2.at(0).at(0).toBool(), true);
+    const TrainReport* r = again.report();
+    QVERIFY(r);
+    QVERIFY(r->resumed);
+    QCOMPARE(static_cast<std::int64_t>(r->resumedFromEpoch), kept);
+    QCOMPARE(accuracyAtResume, static_cast<int>(kept) + 1);  // the checkpoint's curve, loaded
+    QCOMPARE(again.curve()->lossPoints(), r->epochsRun);
+    QCOMPARE(count(path, "SELECT count(*) FROM models"), models + 1);
+    QCOMPARE(count(path, "SELECT count(*) FROM train_runs WHERE state = 'unfinished'"), std::int64_t(0));
+    QVERIFY(count(path, "SELECT parent_id FROM models WHERE id = " + std::to_string(r->modelId)) > 0);
+    QCOMPARE(again.unfinishedRuns(), 0);
+  }
+};
+
+QTEST_MAIN(TrainDialogTest)
+#include "train_dialog_test.moc"

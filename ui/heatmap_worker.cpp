@@ -1,0 +1,323 @@
+#include "ui/heatmap_worker.h"
+
+#include <QFileInfo>
+#include <QMetaObject>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#include "core/project/frames.h"
+#include "core/project/project.h"
+#include "core/project/search_service.h"
+#include "core/search/overlay.h"
+#include "core/util/error.h"
+#include "core/video/frame_source.h"
+
+namespace reef::ui {
+
+PreviewSource PreviewSource::file(const QString& path) {
+  PreviewSource s;
+  s.path = path;
+  s.kind = isImageFileName(QFileInfo(path).fileName().toStdString()) ? QStringLiteral("image") : QStringLiteral("video");
+  return s;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// Random access to the frames of one source for scrubbing and playing. Videos keep one open
+// capture and read forward when the next frame is asked for (playback), grab forward over gaps of up
+// to 12 frames (a grab demuxes and decodes; beyond that a seek is cheaper), and seek otherwise
+// (readSourceFrame's rule: trust the seek only when the container reports
+// the position asked for, else read forward from the start). Image folders and stills go through
+// readSourceFrame / readImageFile. Errors are reef::Error naming the file.
+class FrameCursor {
+ public:
+  explicit FrameCursor(PreviewSource source) : m_source(std::move(source)) {
+    const std::string path = m_source.path.toStdString();
+    if (m_source.kind == QLatin1String("video")) {
+      m_capture.open(path);
+      REEF_CHECK(m_capture.isOpened(), path, ": cannot open the video");
+      if (m_source.frameCount <= 0) m_source.frameCount = static_cast<qint64>(m_capture.get(cv::CAP_PROP_FRAME_COUNT));
+      if (m_source.fps <= 0) m_source.fps = m_capture.get(cv::CAP_PROP_FPS);
+      if (m_source.frameCount <= 0) m_source.frameCount = 1;  // unknown: grows as frames decode
+    } else if (m_source.kind == QLatin1String("image")) {
+      m_source.frameCount = 1;
+    }
+    if (!(m_source.fps > 0 && m_source.fps < 1000)) m_source.fps = 10.0;
+  }
+  const PreviewSource& source() const { return m_source; }
+
+  cv::Mat read(qint64 index) {
+    const std::string path = m_source.path.toStdString();
+    if (m_source.kind == QLatin1String("image")) {
+      REEF_CHECK(index == 0, path, ": a still image has only frame 0");
+      return readImageFile(path);
+    }
+    if (m_source.kind == QLatin1String("image_folder")) return readSourceFrame(path, "image_folder", index);
+    REEF_CHECK(index >= 0, path, ": bad frame index ", index);
+    if (index < m_next || index > m_next + 12) {
+      m_capture.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(index));
+      const auto at = static_cast<qint64>(m_capture.get(cv::CAP_PROP_POS_FRAMES));
+      if (at < 0 || at > index) {
+        m_capture.release();
+        m_capture.open(path);
+        REEF_CHECK(m_capture.isOpened(), path, ": cannot reopen the video");
+        m_next = 0;
+      } else {
+        m_next = at;
+      }
+    }
+    for (; m_next < index; ++m_next) {
+      if (!m_capture.grab()) endedAt(m_next, index);
+    }
+    cv::Mat frame;
+    if (!m_capture.read(frame) || frame.empty()) endedAt(index, index);
+    m_next = index + 1;
+    if (index + 1 > m_source.frameCount) m_source.frameCount = index + 1;
+    return frame;
+  }
+
+ private:
+  [[noreturn]] void endedAt(qint64 at, qint64 wanted) {
+    const qint64 claimed = m_source.frameCount;
+    m_source.frameCount = std::max<qint64>(1, at);
+    m_next = 1 << 30;  // force a seek next time
+    REEF_FAIL(m_source.path.toStdString(), ": the video ends after ", at, " frames (its header says ", claimed,
+              "); there is no frame ", wanted);
+  }
+
+  PreviewSource m_source;
+  cv::VideoCapture m_capture;
+  qint64 m_next = 0;
+};
+
+QImage toQImage(const cv::Mat& bgr) {
+  QImage img(bgr.data, bgr.cols, bgr.rows, static_cast<int>(bgr.step), QImage::Format_BGR888);
+  return img.convertToFormat(QImage::Format_RGB32);  // a deep copy in the format painting likes
+}
+
+}  // namespace
+
+HeatmapWorker::HeatmapWorker(QObject* parent) : QObject(parent) {
+  m_thread = std::thread([this] { run(); });
+}
+
+HeatmapWorker::~HeatmapWorker() {
+  {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    m_stop = true;
+    m_pending.reset();
+  }
+  m_wake.notify_all();
+  m_thread.join();
+}
+
+void HeatmapWorker::setProject(const QString& path) {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  m_projectPath = path.toStdString();
+  ++m_specGeneration;
+}
+
+void HeatmapWorker::setSearch(const QString& search) {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  m_searchName = search;
+  m_search = search.toStdString();
+  ++m_specGeneration;
+}
+
+void HeatmapWorker::exemplarsChanged() {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  ++m_specGeneration;
+}
+
+void HeatmapWorker::setColourRange(double lo, double hi) {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  m_lo = lo;
+  m_hi = hi;
+}
+
+quint64 HeatmapWorker::request(const PreviewSource& source, qint64 index) {
+  quint64 serial;
+  {
+    std::lock_guard<std::mutex> lock(m_mutex);
+    if (m_pending) ++m_dropped;
+    serial = ++m_serial;
+    m_pending = Request{serial, source, index};
+  }
+  m_wake.notify_one();
+  return serial;
+}
+
+quint64 HeatmapWorker::dropped() const {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  return m_dropped;
+}
+
+bool HeatmapWorker::busy() const {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  return m_working || m_pending.has_value();
+}
+
+void HeatmapWorker::run() {
+  std::unique_ptr<Project> project;
+  std::string openPath;
+  std::unique_ptr<FrameCursor> cursor;
+  // The engine and what it was built from.
+  std::shared_ptr<DescriptorBackend> backend;
+  std::string backendModel;
+  std::unique_ptr<SearchEngine> engine;
+  quint64 engineGeneration = 0;
+  QString engineMessage, engineModel;
+  // The last frame and its descriptor.
+  PreviewSource frameSource;
+  qint64 frameIndex = -1;
+  cv::Mat frame;
+  double frameDecodeMs = 0;
+  std::optional<FrameDescriptor> descriptor;
+  std::string descriptorKey;
+
+  for (;;) {
+    Request req;
+    std::string path, search;
+    quint64 generation;
+    double lo, hi;
+    {
+      std::unique_lock<std::mutex> lock(m_mutex);
+      m_working = false;
+      m_wake.wait(lock, [this] { return m_stop || m_pending.has_value(); });
+      if (m_stop) return;
+      req = std::move(*m_pending);
+      m_pending.reset();
+      m_working = true;
+      path = m_projectPath;
+      search = m_search;
+      generation = m_specGeneration;
+      lo = m_lo;
+      hi = m_hi;
+    }
+    HeatmapFrame out;
+    out.serial = req.serial;
+    out.source = req.source;
+    out.frameIndex = req.index;
+
+    // 1. The frame (cached when it is the one on screen).
+    bool haveFrame = false;
+    if (frameIndex == req.index && frameSource.sameAs(req.source) && !frame.empty()) {
+      haveFrame = true;
+    } else {
+      descriptor.reset();
+      try {
+        if (!cursor || !cursor->source().sameAs(req.source)) {
+          cursor.reset();
+          cursor = std::make_unique<FrameCursor>(req.source);
+        }
+        auto t0 = Clock::now();
+        frame = cursor->read(req.index);
+        frameDecodeMs = msSince(t0);
+        frameSource = req.source;
+        frameIndex = req.index;
+        haveFrame = true;
+      } catch (const std::exception& e) {
+        frame.release();
+        frameIndex = -1;
+        out.error = QString::fromUtf8(e.what());
+      } catch (...) {
+        frame.release();
+        frameIndex = -1;
+        out.error = QStringLiteral("%1: cannot decode frame %2").arg(req.source.path).arg(req.index);
+      }
+    }
+    if (cursor && cursor->source().sameAs(req.source)) out.source = cursor->source();
+    if (!haveFrame) {
+      QMetaObject::invokeMethod(this, [this, out] { Q_EMIT ready(out); }, Qt::QueuedConnection);
+      continue;
+    }
+    out.frame = toQImage(frame);
+    out.timings.decodeMs = frameDecodeMs;
+
+    // 2. The engine for the current search (rebuilt when the project, search or exemplars changed).
+    if (engineGeneration != generation) {
+      engineGeneration = generation;
+      engine.reset();
+      engineMessage.clear();
+      try {
+        if (path.empty()) {
+          project.reset();
+          openPath.clear();
+          REEF_FAIL("open a project to compute heatmaps of its searches");
+        }
+        if (!project || openPath != path) {
+          project.reset();
+          project = Project::open(path, OpenMode::ReadOnly);
+          openPath = path;
+        }
+        const auto exemplars = listExemplars(*project, search);
+        REEF_CHECK(!exemplars.empty(), "search '", search,
+                   "' has no exemplars yet: press E on a sequence in the workbench, or draw a box here");
+        REEF_CHECK(std::any_of(exemplars.begin(), exemplars.end(), [](const Exemplar& e) { return !e.negative; }),
+                   "search '", search, "' has only negative exemplars: add a positive one");
+        const SearchSpec spec = loadSearchSpec(*project, search);
+        if (!backend || backendModel != spec.model.name) {
+          backend.reset();
+          backendModel.clear();
+          descriptor.reset();
+          backend = openSearchBackend(*project, spec.model, BackendOptions{});
+          backendModel = spec.model.name;
+        }
+        engine = std::make_unique<SearchEngine>(backend, describeExemplars(*backend, spec.inputs()), spec.engineSettings());
+        engineModel = QString::fromStdString(spec.model.name);
+      } catch (const std::exception& e) {
+        engine.reset();
+        engineMessage = QString::fromUtf8(e.what());
+      }
+    }
+    out.model = engineModel;
+    if (!engine) {
+      out.searchMessage = engineMessage;
+      QMetaObject::invokeMethod(this, [this, out] { Q_EMIT ready(out); }, Qt::QueuedConnection);
+      continue;
+    }
+
+    // 3. The heatmap: the frame's descriptor once per frame (and fit), the rest every time.
+    try {
+      const EngineSettings& es = engine->settings();
+      const std::string key = backendModel + "/" + fitModeName(es.fit) + "/" + std::to_string(es.size);
+      if (!descriptor || descriptorKey != key) {
+        descriptor = engine->describeFrame(frame);
+        descriptorKey = key;
+        out.descriptorCached = false;
+      } else {
+        out.descriptorCached = true;
+      }
+      HeatmapResult r = engine->heatmap(*descriptor);
+      out.timings = r.timings;
+      out.timings.decodeMs = frameDecodeMs;
+      if (out.descriptorCached) out.timings.fitMs = out.timings.descriptorMs = 0;
+      out.map = r.map;
+      out.exemplars = static_cast<int>(engine->exemplars().size());
+      OverlayOptions o;
+      o.lo = lo;
+      o.hi = hi;
+      out.colours = toQImage(colorizeHeatmap(r.map, o));
+      out.sums = regionSums(r.map);
+      double mx = 0;
+      cv::Point at;
+      cv::minMaxLoc(r.map, nullptr, &mx, nullptr, &at);
+      out.peakValue = mx;
+      out.peak = QPoint(at.x, at.y);
+    } catch (const std::exception& e) {
+      out.map.release();
+      out.searchMessage = QString::fromUtf8(e.what());
+    }
+    QMetaObject::invokeMethod(this, [this, out] { Q_EMIT ready(out); }, Qt::QueuedConnection);
+  }
+}
+
+}  // namespace reef::ui

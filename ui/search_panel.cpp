@@ -1,0 +1,671 @@
+#include "ui/search_panel.h"
+
+#include <QAction>
+#include <QComboBox>
+#include <QDataStream>
+#include <QDoubleSpinBox>
+#include <QFile>
+#include <QFileInfo>
+#include <QFormLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QHeaderView>
+#include <QInputDialog>
+#include <QLabel>
+#include <QMimeData>
+#include <QPushButton>
+#include <QSignalBlocker>
+#include <QSplitter>
+#include <QStyledItemDelegate>
+#include <QTableView>
+#include <QTimer>
+#include <QVBoxLayout>
+
+#include <algorithm>
+
+#include "core/project/project.h"
+#include "core/project/search_service.h"
+#include "core/store/database.h"
+
+namespace reef::ui {
+
+namespace {
+
+const char* const kExemplarMime = "application/x-reefsearch-exemplars";
+constexpr int kThumb = 56;
+
+QImage toThumb(const cv::Mat& bgr) {
+  QImage img(bgr.data, bgr.cols, bgr.rows, static_cast<int>(bgr.step), QImage::Format_BGR888);
+  return img.scaled(kThumb, kThumb, Qt::KeepAspectRatio, Qt::SmoothTransformation).convertToFormat(QImage::Format_RGB32);
+}
+
+// Weights edit in a spin box with a sensible range (a weight must be > 0).
+class WeightDelegate : public QStyledItemDelegate {
+ public:
+  using QStyledItemDelegate::QStyledItemDelegate;
+  QWidget* createEditor(QWidget* parent, const QStyleOptionViewItem&, const QModelIndex&) const override {
+    auto* s = new QDoubleSpinBox(parent);
+    s->setRange(0.05, 100.0);
+    s->setSingleStep(0.25);
+    s->setDecimals(2);
+    return s;
+  }
+};
+
+}  // namespace
+
+// --- ExemplarModel ----------------------------------------------------------------------------
+
+ExemplarModel::ExemplarModel(QObject* parent) : QAbstractTableModel(parent) {}
+
+void ExemplarModel::reload(Project* project, const std::string& search, const std::string& rankRule) {
+  beginResetModel();
+  m_rows.clear();
+  m_fusion.clear();
+  QHash<qint64, QImage> keep;
+  if (project) {
+    try {
+      ReadTransaction snapshot(project->db());
+      m_rows = listExemplars(*project, search);
+      m_fusion = fusionWeights(m_rows, rankRule);
+      m_sourceNames.clear();
+      auto& q = project->db().prepare("SELECT id, path FROM sources");
+      while (q.step()) m_sourceNames.insert(q.int64(0), QFileInfo(QString::fromStdString(q.text(1))).fileName());
+      q.reset();
+      for (const Exemplar& e : m_rows) {
+        if (m_thumbs.contains(e.id)) {
+          keep.insert(e.id, m_thumbs.value(e.id));
+          continue;
+        }
+        QImage t;
+        try {
+          t = toThumb(loadExemplarImage(*project, e));
+        } catch (const std::exception&) {
+          // An undecodable stored image paints as a placeholder; describing it reports the error.
+        }
+        keep.insert(e.id, t);
+      }
+    } catch (const std::exception&) {
+      m_rows.clear();
+      m_fusion.clear();
+    }
+  }
+  if (m_fusion.size() != m_rows.size()) m_fusion.assign(m_rows.size(), 0.0);
+  m_thumbs = keep;
+  endResetModel();
+}
+
+int ExemplarModel::rowOf(qint64 id) const {
+  for (size_t i = 0; i < m_rows.size(); ++i)
+    if (m_rows[i].id == id) return static_cast<int>(i);
+  return -1;
+}
+
+int ExemplarModel::rowCount(const QModelIndex& parent) const { return parent.isValid() ? 0 : static_cast<int>(m_rows.size()); }
+int ExemplarModel::columnCount(const QModelIndex& parent) const { return parent.isValid() ? 0 : ColumnCount; }
+
+QString ExemplarModel::describe(const Exemplar& e) const {
+  QString where;
+  const QString box = tr("[%1,%2 %3x%4]").arg(e.box.x).arg(e.box.y).arg(e.box.width).arg(e.box.height);
+  switch (e.origin) {
+    case ExemplarOrigin::Patch:
+      where = tr("patch %1 · %2 frame %3").arg(e.patchId).arg(m_sourceNames.value(e.sourceId)).arg(e.frameIndex);
+      break;
+    case ExemplarOrigin::SourceFrame:
+      where = tr("box on %1 frame %2 %3").arg(m_sourceNames.value(e.sourceId)).arg(e.frameIndex).arg(box);
+      break;
+    case ExemplarOrigin::File:
+      where = tr("box on %1 frame %2 %3").arg(QFileInfo(QString::fromStdString(e.filePath)).fileName()).arg(e.frameIndex).arg(box);
+      break;
+  }
+  if (!e.label.empty()) where = QString::fromStdString(e.label) + QStringLiteral(" · ") + where;
+  return where;
+}
+
+QString ExemplarModel::brief(const Exemplar& e) const {
+  QString what;
+  switch (e.origin) {
+    case ExemplarOrigin::Patch: what = tr("patch %1").arg(e.patchId); break;
+    case ExemplarOrigin::SourceFrame: what = tr("box %1x%2").arg(e.box.width).arg(e.box.height); break;
+    case ExemplarOrigin::File: what = QFileInfo(QString::fromStdString(e.filePath)).fileName(); break;
+  }
+  if (!e.label.empty()) what = QString::fromStdString(e.label);
+  return what + QLatin1Char('\n') + tr("frame %1").arg(e.frameIndex);
+}
+
+QVariant ExemplarModel::data(const QModelIndex& index, int role) const {
+  if (!index.isValid() || index.row() >= rowCount()) return {};
+  const Exemplar& e = m_rows[static_cast<size_t>(index.row())];
+  if (role == ExemplarIdRole) return QVariant::fromValue<qint64>(e.id);
+  switch (index.column()) {
+    case RankColumn:
+      if (role == Qt::DisplayRole) return QStringLiteral("#%1").arg(e.rank);
+      if (role == Qt::DecorationRole) return m_thumbs.value(e.id);
+      if (role == Qt::ToolTipRole) return tr("Exemplar %1: drag to change its rank").arg(e.id);
+      break;
+    case OriginColumn:
+      if (role == Qt::DisplayRole) return brief(e);
+      if (role == Qt::ToolTipRole) return describe(e);
+      break;
+    case WeightColumn:
+      if (role == Qt::DisplayRole) return QString::number(e.weight, 'f', 2);
+      if (role == Qt::EditRole) return e.weight;
+      if (role == Qt::ToolTipRole) return tr("Your weight for this exemplar (double-click to edit)");
+      if (role == Qt::TextAlignmentRole) return int(Qt::AlignRight | Qt::AlignVCenter);
+      break;
+    case FusionColumn:
+      if (role == Qt::DisplayRole) return QString::number(m_fusion[static_cast<size_t>(index.row())], 'f', 3);
+      if (role == Qt::ToolTipRole) return tr("Fusion weight: rank weight within its group x your weight");
+      if (role == Qt::TextAlignmentRole) return int(Qt::AlignRight | Qt::AlignVCenter);
+      break;
+    case NegativeColumn:
+      if (role == Qt::CheckStateRole) return e.negative ? Qt::Checked : Qt::Unchecked;
+      if (role == Qt::ToolTipRole) return tr("Negative exemplar: subtracted from the heatmap");
+      break;
+    default: break;
+  }
+  if (role == Qt::BackgroundRole && e.negative) return QColor(255, 228, 228);
+  return {};
+}
+
+QVariant ExemplarModel::headerData(int section, Qt::Orientation orientation, int role) const {
+  if (orientation != Qt::Horizontal || role != Qt::DisplayRole) return QAbstractTableModel::headerData(section, orientation, role);
+  switch (section) {
+    case RankColumn: return tr("Rank");
+    case OriginColumn: return tr("From");
+    case WeightColumn: return tr("Weight");
+    case FusionColumn: return tr("Fusion");
+    case NegativeColumn: return tr("Not this");
+    default: return {};
+  }
+}
+
+Qt::ItemFlags ExemplarModel::flags(const QModelIndex& index) const {
+  if (!index.isValid()) return Qt::ItemIsDropEnabled;
+  Qt::ItemFlags f = Qt::ItemIsEnabled | Qt::ItemIsSelectable | Qt::ItemIsDragEnabled | Qt::ItemIsDropEnabled;
+  if (index.column() == WeightColumn) f |= Qt::ItemIsEditable;
+  if (index.column() == NegativeColumn) f |= Qt::ItemIsUserCheckable;
+  return f;
+}
+
+bool ExemplarModel::setData(const QModelIndex& index, const QVariant& value, int role) {
+  if (!index.isValid()) return false;
+  const qint64 id = idAt(index.row());
+  if (index.column() == WeightColumn && role == Qt::EditRole && onWeight) return onWeight(id, value.toDouble());
+  if (index.column() == NegativeColumn && role == Qt::CheckStateRole && onNegative)
+    return onNegative(id, value.toInt() == Qt::Checked);
+  return false;
+}
+
+QStringList ExemplarModel::mimeTypes() const { return {QString::fromLatin1(kExemplarMime)}; }
+
+QMimeData* ExemplarModel::mimeData(const QModelIndexList& indexes) const {
+  QVector<qint64> ids;
+  for (const QModelIndex& i : indexes) {
+    qint64 id = idAt(i.row());
+    if (!ids.contains(id)) ids << id;
+  }
+  std::sort(ids.begin(), ids.end(), [this](qint64 a, qint64 b) { return rowOf(a) < rowOf(b); });
+  auto* m = new QMimeData;
+  QByteArray bytes;
+  QDataStream out(&bytes, QIODevice::WriteOnly);
+  out << ids;
+  m->setData(QString::fromLatin1(kExemplarMime), bytes);
+  return m;
+}
+
+bool ExemplarModel::canDropMimeData(const QMimeData* data, Qt::DropAction, int, int, const QModelIndex&) const {
+  return data && data->hasFormat(QString::fromLatin1(kExemplarMime));
+}
+
+std::vector<std::int64_t> ExemplarModel::orderAfterMove(const std::vector<std::int64_t>& ids, int before) const {
+  std::vector<std::int64_t> rest;
+  int insertAt = 0;
+  for (int r = 0; r < rowCount(); ++r) {
+    const std::int64_t id = idAt(r);
+    if (std::find(ids.begin(), ids.end(), id) != ids.end()) continue;
+    if (r < before) ++insertAt;
+    rest.push_back(id);
+  }
+  rest.insert(rest.begin() + insertAt, ids.begin(), ids.end());
+  return rest;
+}
+
+bool ExemplarModel::dropMimeData(const QMimeData* data, Qt::DropAction action, int row, int, const QModelIndex& parent) {
+  if (!canDropMimeData(data, action, row, 0, parent) || !onReorder) return false;
+  QVector<qint64> ids;
+  QDataStream in(data->data(QString::fromLatin1(kExemplarMime)));
+  in >> ids;
+  if (ids.isEmpty()) return false;
+  const int before = row >= 0 ? row : parent.isValid() ? parent.row() : rowCount();
+  std::vector<std::int64_t> moved(ids.begin(), ids.end());
+  std::vector<std::int64_t> order = orderAfterMove(moved, before);
+  auto reorder = onReorder;
+  QTimer::singleShot(0, this, [reorder, order] { reorder(order); });
+  return true;
+}
+
+// --- SearchPanel ------------------------------------------------------------------------------
+
+SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
+  setObjectName(QStringLiteral("searchPanel"));
+  setMinimumWidth(440);
+  m_model = new ExemplarModel(this);
+  m_model->onWeight = [this](qint64 id, double w) {
+    return run(tr("Set the weight"), [&] { setExemplarWeight(*m_project, id, w); });
+  };
+  m_model->onNegative = [this](qint64 id, bool n) {
+    return run(n ? tr("Mark as negative") : tr("Mark as positive"), [&] { setExemplarNegative(*m_project, id, n); });
+  };
+  m_model->onReorder = [this](const std::vector<std::int64_t>& ids) {
+    run(tr("Reorder"), [&] { reorderExemplars(*m_project, m_search.toStdString(), ids); });
+  };
+
+  m_searches = new QComboBox(this);
+  m_searches->setObjectName(QStringLiteral("searchName"));
+  m_newSearch = new QPushButton(tr("New..."), this);
+  m_table = new QTableView(this);
+  m_table->setObjectName(QStringLiteral("exemplarTable"));
+  m_table->setModel(m_model);
+  m_table->setItemDelegateForColumn(ExemplarModel::WeightColumn, new WeightDelegate(m_table));
+  m_table->setSelectionBehavior(QAbstractItemView::SelectRows);
+  m_table->setSelectionMode(QAbstractItemView::ExtendedSelection);
+  m_table->setDragEnabled(true);
+  m_table->setAcceptDrops(true);
+  m_table->setDropIndicatorShown(true);
+  m_table->setDragDropMode(QAbstractItemView::DragDrop);
+  m_table->setDefaultDropAction(Qt::MoveAction);
+  m_table->setDragDropOverwriteMode(false);
+  m_table->setIconSize(QSize(kThumb, kThumb));
+  m_table->verticalHeader()->hide();
+  m_table->verticalHeader()->setDefaultSectionSize(kThumb + 6);
+  m_table->horizontalHeader()->setSectionResizeMode(ExemplarModel::OriginColumn, QHeaderView::Stretch);
+  for (int c : {int(ExemplarModel::RankColumn), int(ExemplarModel::WeightColumn), int(ExemplarModel::FusionColumn),
+                int(ExemplarModel::NegativeColumn)})
+    m_table->horizontalHeader()->setSectionResizeMode(c, QHeaderView::ResizeToContents);
+  m_table->setEditTriggers(QAbstractItemView::DoubleClicked | QAbstractItemView::EditKeyPressed |
+                           QAbstractItemView::SelectedClicked);
+  m_table->setWordWrap(true);
+  m_table->setMinimumHeight(3 * (kThumb + 6) + m_table->horizontalHeader()->sizeHint().height() + 4);
+  m_table->setTextElideMode(Qt::ElideRight);
+  m_table->setToolTip(tr("Exemplars by rank: E / Shift+E on sequences in the workbench, or a box drawn on a frame "
+                         "in the preview. Drag rows (or Ctrl+Up / Ctrl+Down) to reorder, Delete removes, "
+                         "double-click a weight to edit it."));
+
+  m_up = new QPushButton(tr("Up"), this);
+  m_up->setToolTip(tr("Move up one rank (Ctrl+Up)"));
+  m_down = new QPushButton(tr("Down"), this);
+  m_down->setToolTip(tr("Move down one rank (Ctrl+Down)"));
+  m_remove = new QPushButton(tr("Remove"), this);
+  m_remove->setToolTip(tr("Remove the selected exemplars (Delete)"));
+  m_summary = new QLabel(this);
+  m_summary->setObjectName(QStringLiteral("searchSummary"));
+  m_summary->setWordWrap(true);
+
+  m_rankRule = new QComboBox(this);
+  m_rankRule->addItem(tr("1 / rank"), QStringLiteral("inverse"));
+  m_rankRule->addItem(tr("linear"), QStringLiteral("linear"));
+  m_rankRule->addItem(tr("equal"), QStringLiteral("equal"));
+  m_rankRule->setToolTip(tr("Weight of rank r among n exemplars of its group: 1/r, (n - r + 1)/n, or 1"));
+  m_gain = new QDoubleSpinBox(this);
+  m_gain->setRange(0.0, 10.0);
+  m_gain->setSingleStep(0.25);
+  m_gain->setToolTip(tr("How strongly the negatives' mean map is subtracted"));
+  m_fit = new QComboBox(this);
+  m_fit->addItem(tr("letterbox"), QStringLiteral("letterbox"));
+  m_fit->addItem(tr("crop the centre"), QStringLiteral("crop"));
+  m_fit->addItem(tr("squash (the paper's)"), QStringLiteral("squash"));
+  m_fit->setToolTip(tr("How a frame reaches the 512x512 square: letterbox keeps everything (padding), crop cuts the "
+                       "long side, squash stretches it"));
+  m_hold = new QDoubleSpinBox(this);
+  m_hold->setRange(0.1, 600.0);
+  m_hold->setSuffix(tr(" s"));
+  m_hold->setToolTip(tr("How long a roll is held before the next decision (the paper: 10 s)"));
+  m_modelLabel = new QLabel(this);
+  m_modelLabel->setWordWrap(true);
+
+  auto* searchRow = new QHBoxLayout;
+  searchRow->addWidget(new QLabel(tr("<b>Search</b>"), this));
+  searchRow->addWidget(m_searches, 1);
+  searchRow->addWidget(m_newSearch);
+  auto* buttons = new QHBoxLayout;
+  buttons->addWidget(m_up);
+  buttons->addWidget(m_down);
+  buttons->addStretch();
+  buttons->addWidget(m_remove);
+  auto* settings = new QGroupBox(tr("Fusion and steering"), this);
+  auto* form = new QFormLayout(settings);
+  form->addRow(tr("Rank weights:"), m_rankRule);
+  form->addRow(tr("Negative gain:"), m_gain);
+  form->addRow(tr("Frame fit:"), m_fit);
+  form->addRow(tr("Roll hold:"), m_hold);
+  form->addRow(m_modelLabel);
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(4, 4, 4, 4);
+  layout->addLayout(searchRow);
+  layout->addWidget(m_table, 1);
+  layout->addLayout(buttons);
+  layout->addWidget(m_summary);
+  layout->addWidget(settings);
+
+  connect(m_searches, qOverload<int>(&QComboBox::activated), this, [this](int i) { setSearch(m_searches->itemText(i)); });
+  connect(m_newSearch, &QPushButton::clicked, this, [this] {
+    bool ok = false;
+    QString name = QInputDialog::getText(this, tr("New search"), tr("Name of the search:"), QLineEdit::Normal, QString(), &ok);
+    if (ok && !name.trimmed().isEmpty()) setSearch(name.trimmed());
+  });
+  connect(m_up, &QPushButton::clicked, this, [this] { moveRow(currentRow(), currentRow() - 1); });
+  connect(m_down, &QPushButton::clicked, this, [this] { moveRow(currentRow(), currentRow() + 1); });
+  connect(m_remove, &QPushButton::clicked, this, [this] {
+    QVector<qint64> ids;
+    for (const QModelIndex& i : m_table->selectionModel()->selectedRows()) ids << m_model->idAt(i.row());
+    for (qint64 id : ids) removeRow(m_model->rowOf(id));
+  });
+  auto addAction = [this](const QKeySequence& key, std::function<void()> f) {
+    auto* a = new QAction(this);
+    a->setShortcut(key);
+    a->setShortcutContext(Qt::WidgetWithChildrenShortcut);
+    connect(a, &QAction::triggered, this, std::move(f));
+    m_table->addAction(a);
+  };
+  addAction(QKeySequence::Delete, [this] { m_remove->click(); });
+  addAction(QKeySequence(tr("Ctrl+Up")), [this] { m_up->click(); });
+  addAction(QKeySequence(tr("Ctrl+Down")), [this] { m_down->click(); });
+  connect(m_rankRule, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { saveSettings(); });
+  connect(m_gain, qOverload<double>(&QDoubleSpinBox::valueChanged), this, [this] { saveSettings(); });
+  connect(m_fit, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { saveSettings(); });
+  connect(m_hold, qOverload<double>(&QDoubleSpinBox::valueChanged), this, [this] { saveSettings(); });
+  setProject(nullptr);
+}
+
+void SearchPanel::setProject(Project* project) {
+  m_project = project;
+  m_search = QStringLiteral("default");
+  setEnabled(project != nullptr);
+  reload();
+}
+
+int SearchPanel::currentRow() const {
+  QModelIndex i = m_table->currentIndex();
+  return i.isValid() ? i.row() : -1;
+}
+
+bool SearchPanel::run(const QString& what, const std::function<void()>& edit) {
+  if (!m_project) {
+    m_lastError = tr("Open a project first.");
+    Q_EMIT statusMessage(m_lastError);
+    return false;
+  }
+  try {
+    edit();
+  } catch (const std::exception& e) {
+    m_lastError = tr("%1: %2").arg(what, QString::fromUtf8(e.what()));
+    Q_EMIT statusMessage(m_lastError);
+    reload();
+    return false;
+  }
+  m_lastError.clear();
+  reload();
+  Q_EMIT exemplarsChanged();
+  return true;
+}
+
+void SearchPanel::fillSearches() {
+  QSignalBlocker block(m_searches);
+  m_searches->clear();
+  if (!m_project) return;
+  try {
+    for (const auto& s : listSearches(*m_project)) m_searches->addItem(QString::fromStdString(s));
+  } catch (const std::exception& e) {
+    Q_EMIT statusMessage(QString::fromUtf8(e.what()));
+  }
+  if (m_searches->findText(m_search) < 0) m_searches->addItem(m_search);
+  m_searches->setCurrentIndex(m_searches->findText(m_search));
+}
+
+void SearchPanel::reload() {
+  const int row = currentRow();
+  m_filling = true;
+  fillSearches();
+  m_settings = SearchSettings();
+  m_settings.name = m_search.toStdString();
+  if (m_project) {
+    try {
+      m_settings = searchSettings(*m_project, m_search.toStdString());
+    } catch (const std::exception& e) {
+      Q_EMIT statusMessage(QString::fromUtf8(e.what()));
+    }
+  }
+  showSettings();
+  m_model->reload(m_project, m_search.toStdString(), m_settings.rankRule);
+  if (row >= 0 && row < m_model->rowCount()) m_table->setCurrentIndex(m_model->index(row, 0));
+  int pos = 0, neg = 0;
+  for (const auto& e : m_model->exemplars()) (e.negative ? neg : pos)++;
+  m_summary->setText(m_model->rowCount() == 0
+                         ? tr("No exemplars yet: E / Shift+E on sequences in the workbench, or draw a box on a "
+                              "frame in the preview.")
+                         : tr("%1 positive, %2 negative. Heatmap: weighted mean of the positives minus %3 x that "
+                              "of the negatives.")
+                               .arg(pos)
+                               .arg(neg)
+                               .arg(m_settings.negativeGain, 0, 'g', 3));
+  m_filling = false;
+}
+
+void SearchPanel::showSettings() {
+  const bool was = m_filling;
+  m_filling = true;
+  QSignalBlocker b1(m_rankRule), b2(m_gain), b3(m_fit), b4(m_hold);
+  m_rankRule->setCurrentIndex(std::max(0, m_rankRule->findData(QString::fromStdString(m_settings.rankRule))));
+  m_gain->setValue(m_settings.negativeGain);
+  m_fit->setCurrentIndex(std::max(0, m_fit->findData(QString::fromLatin1(fitModeName(m_settings.fit)))));
+  m_hold->setValue(m_settings.holdSeconds);
+  QString model;
+  if (m_project) {
+    try {
+      SearchModel m = resolveSearchModel(*m_project, m_search.toStdString());
+      model = tr("Model: <b>%1</b> (%2)")
+                  .arg(QString::fromStdString(m.name).toHtmlEscaped(), QString::fromStdString(m.backend));
+      m_modelLabel->setToolTip(m_settings.model.empty() ? tr("The model of the project's current clustering") : QString());
+    } catch (const std::exception& e) {
+      model = tr("Model: %1").arg(QString::fromUtf8(e.what()).toHtmlEscaped());
+    }
+  }
+  m_modelLabel->setText(model);
+  m_filling = was;
+}
+
+void SearchPanel::saveSettings() {
+  if (m_filling || !m_project) return;
+  SearchSettings s = m_settings;
+  s.name = m_search.toStdString();
+  s.rankRule = m_rankRule->currentData().toString().toStdString();
+  s.negativeGain = m_gain->value();
+  s.fit = parseFitMode(m_fit->currentData().toString().toStdString());
+  const bool holdChanged = s.holdSeconds != m_hold->value();
+  s.holdSeconds = m_hold->value();
+  if (run(tr("Save the search settings"), [&] { setSearchSettings(*m_project, s); }) && holdChanged)
+    Q_EMIT searchChanged(m_search, m_settings.holdSeconds);
+}
+
+bool SearchPanel::setSearch(const QString& name) {
+  if (name.trimmed().isEmpty()) return false;
+  m_search = name.trimmed();
+  reload();
+  Q_EMIT searchChanged(m_search, m_settings.holdSeconds);
+  return true;
+}
+
+bool SearchPanel::setRankRule(const QString& rule) {
+  int i = m_rankRule->findData(rule);
+  if (i < 0) return false;
+  m_rankRule->setCurrentIndex(i);
+  return m_lastError.isEmpty();
+}
+
+bool SearchPanel::setNegativeGain(double gain) {
+  m_gain->setValue(gain);
+  return m_lastError.isEmpty();
+}
+
+bool SearchPanel::addSequences(const QVector<qint64>& sequences, bool negative, bool allPatches) {
+  if (sequences.isEmpty()) {
+    m_lastError = tr("Select sequences first.");
+    Q_EMIT statusMessage(m_lastError);
+    return false;
+  }
+  ExemplarAdd add;
+  add.negative = negative;
+  size_t added = 0;
+  bool ok = run(negative ? tr("Add negative exemplars") : tr("Add exemplars"), [&] {
+    for (qint64 s : sequences) added += addSequenceExemplars(*m_project, m_search.toStdString(), s, allPatches, add).size();
+  });
+  if (ok)
+    Q_EMIT statusMessage(tr("Added %n exemplar(s) to search '%1'", nullptr, static_cast<int>(added)).arg(m_search));
+  return ok;
+}
+
+bool SearchPanel::addPatch(qint64 patchId, bool negative) {
+  ExemplarAdd add;
+  add.negative = negative;
+  return run(tr("Add an exemplar"), [&] { addPatchExemplar(*m_project, m_search.toStdString(), patchId, add); });
+}
+
+bool SearchPanel::addBox(const PreviewSource& source, qint64 frame, const QRect& box, bool negative) {
+  ExemplarAdd add;
+  add.negative = negative;
+  const cv::Rect r(box.x(), box.y(), box.width(), box.height());
+  bool ok = run(tr("Add the box"), [&] {
+    if (source.isFile()) addFileBoxExemplar(*m_project, m_search.toStdString(), source.path.toStdString(), frame, r, add);
+    else addSourceBoxExemplar(*m_project, m_search.toStdString(), source.sourceId, frame, r, add);
+  });
+  if (ok) Q_EMIT statusMessage(tr("Added a box exemplar to search '%1'").arg(m_search));
+  return ok;
+}
+
+bool SearchPanel::addExemplarOfClass(const QString& labelsCsv, const QString& className) {
+  if (!m_project) return false;
+  QFile f(labelsCsv);
+  if (!f.open(QIODevice::ReadOnly | QIODevice::Text)) {
+    m_lastError = tr("%1: cannot read the labels").arg(labelsCsv);
+    Q_EMIT statusMessage(m_lastError);
+    return false;
+  }
+  qint64 best = 0, bestLength = 0;
+  while (!f.atEnd()) {
+    const QList<QByteArray> cells = f.readLine().trimmed().split(',');
+    bool ok = false;
+    const qint64 seq = cells.size() == 2 ? cells[0].toLongLong(&ok) : 0;
+    if (!ok || QString::fromUtf8(cells[1]) != className) continue;
+    const qint64 length = m_project->db().queryInt("SELECT length FROM sequences WHERE id = ?", static_cast<std::int64_t>(seq));
+    if (length > bestLength) {
+      best = seq;
+      bestLength = length;
+    }
+  }
+  if (!best) {
+    m_lastError = tr("%1: no sequence of class %2").arg(labelsCsv, className);
+    Q_EMIT statusMessage(m_lastError);
+    return false;
+  }
+  return addSequences({best}, false);
+}
+
+bool SearchPanel::moveRow(int row, int toRow) {
+  if (row < 0 || row >= m_model->rowCount() || toRow < 0 || toRow >= m_model->rowCount() || row == toRow) return false;
+  const qint64 id = m_model->idAt(row);
+  bool ok = run(tr("Move"), [&] { moveExemplar(*m_project, id, toRow + 1); });
+  if (ok) m_table->setCurrentIndex(m_model->index(m_model->rowOf(id), 0));
+  return ok;
+}
+
+bool SearchPanel::setWeight(int row, double weight) {
+  if (row < 0 || row >= m_model->rowCount()) return false;
+  return m_model->setData(m_model->index(row, ExemplarModel::WeightColumn), weight, Qt::EditRole);
+}
+
+bool SearchPanel::setNegative(int row, bool negative) {
+  if (row < 0 || row >= m_model->rowCount()) return false;
+  return m_model->setData(m_model->index(row, ExemplarModel::NegativeColumn), negative ? Qt::Checked : Qt::Unchecked,
+                          Qt::CheckStateRole);
+}
+
+bool SearchPanel::removeRow(int row) {
+  if (row < 0 || row >= m_model->rowCount()) return false;
+  const qint64 id = m_model->idAt(row);
+  return run(tr("Remove"), [&] { removeExemplar(*m_project, id); });
+}
+
+QVector<PreviewPanel::KnownBox> SearchPanel::knownBoxes() const {
+  QVector<PreviewPanel::KnownBox> out;
+  for (const Exemplar& e : m_model->exemplars()) {
+    PreviewPanel::KnownBox k;
+    k.sourceId = e.origin == ExemplarOrigin::File ? 0 : e.sourceId;
+    k.file = QString::fromStdString(e.filePath);
+    k.frame = e.frameIndex;
+    k.rect = QRect(e.box.x, e.box.y, e.box.width, e.box.height);
+    k.negative = e.negative;
+    k.rank = e.rank;
+    out << k;
+  }
+  return out;
+}
+
+// --- SearchTab --------------------------------------------------------------------------------
+
+SearchTab::SearchTab(QWidget* parent) : QWidget(parent) {
+  setObjectName(QStringLiteral("searchTab"));
+  m_panel = new SearchPanel(this);
+  m_preview = new PreviewPanel(this);
+  auto* split = new QSplitter(Qt::Horizontal, this);
+  split->addWidget(m_panel);
+  split->addWidget(m_preview);
+  split->setStretchFactor(0, 0);
+  split->setStretchFactor(1, 1);
+  split->setSizes({460, 800});
+  split->setCollapsible(0, false);
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(0, 0, 0, 0);
+  layout->addWidget(split);
+  connect(m_panel, &SearchPanel::exemplarsChanged, this, [this] {
+    m_preview->setKnownBoxes(m_panel->knownBoxes());
+    m_preview->exemplarsChanged();
+  });
+  connect(m_panel, &SearchPanel::searchChanged, this, [this](const QString& s, double hold) {
+    m_preview->setKnownBoxes(m_panel->knownBoxes());
+    m_preview->setSearch(s, hold);
+  });
+  connect(m_preview, &PreviewPanel::boxExemplarRequested, this,
+          [this](const PreviewSource& s, qint64 frame, const QRect& box, bool negative) { m_panel->addBox(s, frame, box, negative); });
+  connect(m_panel, &SearchPanel::statusMessage, this, &SearchTab::statusMessage);
+  connect(m_preview, &PreviewPanel::statusMessage, this, &SearchTab::statusMessage);
+}
+
+SearchTab::~SearchTab() { closeProject(); }
+
+bool SearchTab::setProject(const QString& path, Project* shared) {
+  closeProject();
+  m_shared = shared;
+  if (!m_shared) {
+    try {
+      m_project = Project::open(path.toStdString(), OpenMode::ReadWrite);
+    } catch (const std::exception& e) {
+      Q_EMIT statusMessage(QString::fromUtf8(e.what()));
+      return false;
+    }
+  }
+  m_panel->setProject(project());
+  m_preview->setProject(project(), path);
+  m_preview->setKnownBoxes(m_panel->knownBoxes());
+  m_preview->setSearch(m_panel->search(), m_panel->settings().holdSeconds);
+  return true;
+}
+
+void SearchTab::closeProject() {
+  m_preview->setProject(nullptr, QString());
+  m_panel->setProject(nullptr);
+  m_project.reset();
+  m_shared = nullptr;
+}
+
+}  // namespace reef::ui

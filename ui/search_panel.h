@@ -1,0 +1,175 @@
+#pragma once
+// The search panel: which search, its exemplars in rank order (thumbnail, rank, where it came from,
+// user weight, the fusion weight it gets, the "not this" flag), drag or Ctrl+Up/Down to reorder,
+// Delete to remove, and the search's settings (rank rule, negative gain, frame fit, steering hold).
+// Every change is one call of core/project/search_service.h on the panel's project connection (one
+// transaction each), then the list is re-read and exemplarsChanged() tells the preview.
+// SearchTab puts the panel next to the live preview (preview_view.h) and is what the main window
+// shows; the workbench's "Use as exemplar" (E / Shift+E) lands in addSequences().
+
+#include <QAbstractTableModel>
+#include <QHash>
+#include <QImage>
+#include <QString>
+#include <QVector>
+#include <QWidget>
+
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "core/search/exemplars.h"
+#include "ui/preview_view.h"
+
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QPushButton;
+class QTableView;
+
+namespace reef {
+class Project;
+}
+
+namespace reef::ui {
+
+class ExemplarModel : public QAbstractTableModel {
+  Q_OBJECT
+ public:
+  enum Column { RankColumn, OriginColumn, WeightColumn, FusionColumn, NegativeColumn, ColumnCount };
+  enum Role { ExemplarIdRole = Qt::UserRole + 1 };
+  explicit ExemplarModel(QObject* parent = nullptr);
+
+  // Re-reads the search's exemplars (a reset; thumbnails are kept by exemplar id).
+  void reload(Project* project, const std::string& search, const std::string& rankRule);
+  const std::vector<Exemplar>& exemplars() const { return m_rows; }
+  qint64 idAt(int row) const { return m_rows[static_cast<size_t>(row)].id; }
+  int rowOf(qint64 id) const;
+  // Edits go to these callbacks (the panel writes the project); reorder gets the new id order.
+  std::function<bool(qint64 id, double weight)> onWeight;
+  std::function<bool(qint64 id, bool negative)> onNegative;
+  std::function<void(const std::vector<std::int64_t>& ids)> onReorder;
+
+  int rowCount(const QModelIndex& parent = QModelIndex()) const override;
+  int columnCount(const QModelIndex& parent = QModelIndex()) const override;
+  QVariant data(const QModelIndex& index, int role) const override;
+  QVariant headerData(int section, Qt::Orientation orientation, int role) const override;
+  Qt::ItemFlags flags(const QModelIndex& index) const override;
+  bool setData(const QModelIndex& index, const QVariant& value, int role) override;
+  QStringList mimeTypes() const override;
+  QMimeData* mimeData(const QModelIndexList& indexes) const override;
+  bool canDropMimeData(const QMimeData* data, Qt::DropAction action, int row, int column, const QModelIndex& parent) const override;
+  // Dropping rows before `row` (or onto a row: before it) reorders; the write is queued so the
+  // view's drag finishes first.
+  bool dropMimeData(const QMimeData* data, Qt::DropAction action, int row, int column, const QModelIndex& parent) override;
+  Qt::DropActions supportedDropActions() const override { return Qt::MoveAction; }
+  Qt::DropActions supportedDragActions() const override { return Qt::MoveAction; }
+  // The order after moving the exemplars `ids` before row `before` (rowCount() = to the end).
+  std::vector<std::int64_t> orderAfterMove(const std::vector<std::int64_t>& ids, int before) const;
+
+ private:
+  QString describe(const Exemplar& e) const;  // full, for the tooltip
+  QString brief(const Exemplar& e) const;     // two short lines, for the cell
+  std::vector<Exemplar> m_rows;
+  std::vector<double> m_fusion;
+  QHash<qint64, QImage> m_thumbs;
+  QHash<qint64, QString> m_sourceNames;
+};
+
+class SearchPanel : public QWidget {
+  Q_OBJECT
+ public:
+  explicit SearchPanel(QWidget* parent = nullptr);
+
+  // The project connection to use (owned by the caller, GUI thread); nullptr: none.
+  void setProject(Project* project);
+  QString search() const { return m_search; }
+  // Switches to (or creates, when new) a search.
+  bool setSearch(const QString& name);
+  SearchSettings settings() const { return m_settings; }
+
+  // --- adds (append at the end of the ranking; false with lastError() when refused) ---------
+  // Each sequence's middle patch, or every patch of it (allPatches), in the given order.
+  bool addSequences(const QVector<qint64>& sequences, bool negative, bool allPatches = false);
+  bool addPatch(qint64 patchId, bool negative);
+  // A box on a frame of a project source or of a file (as the preview shows it).
+  bool addBox(const PreviewSource& source, qint64 frame, const QRect& box, bool negative);
+  // For the demo: the middle patch of the longest sequence whose true class in a labels CSV
+  // ("sequence_id,class", as `reefsearch demo` writes) is `className`. False when none is found.
+  bool addExemplarOfClass(const QString& labelsCsv, const QString& className);
+
+  // --- edits by row -------------------------------------------------------------------------
+  bool moveRow(int row, int toRow);
+  bool setWeight(int row, double weight);
+  bool setNegative(int row, bool negative);
+  bool removeRow(int row);
+  bool setRankRule(const QString& rule);
+  bool setNegativeGain(double gain);
+
+  ExemplarModel* model() const { return m_model; }
+  QTableView* table() const { return m_table; }
+  QString lastError() const { return m_lastError; }
+  // The boxes of the exemplars (for the preview's frames).
+  QVector<PreviewPanel::KnownBox> knownBoxes() const;
+  // Re-reads the searches, settings and exemplars.
+  void reload();
+
+ Q_SIGNALS:
+  void exemplarsChanged();
+  void searchChanged(const QString& search, double holdSeconds);
+  void statusMessage(const QString& message);
+
+ private:
+  bool run(const QString& what, const std::function<void()>& edit);
+  void fillSearches();
+  void showSettings();
+  void saveSettings();
+  int currentRow() const;
+
+  Project* m_project = nullptr;
+  QString m_search = QStringLiteral("default");
+  SearchSettings m_settings;
+  QString m_lastError;
+  ExemplarModel* m_model;
+  QTableView* m_table;
+  QComboBox* m_searches;
+  QPushButton* m_newSearch;
+  QComboBox* m_rankRule;
+  QDoubleSpinBox* m_gain;
+  QComboBox* m_fit;
+  QDoubleSpinBox* m_hold;
+  QLabel* m_modelLabel;
+  QLabel* m_summary;
+  QPushButton* m_up;
+  QPushButton* m_down;
+  QPushButton* m_remove;
+  bool m_filling = false;
+};
+
+// The "Search" tab: the search panel and the live preview side by side, on one project connection
+// of their own. Wires the preview's boxes into the panel and the panel's changes into the preview.
+class SearchTab : public QWidget {
+  Q_OBJECT
+ public:
+  explicit SearchTab(QWidget* parent = nullptr);
+  ~SearchTab() override;
+  // Uses `shared` (the workbench's connection, so that exemplar edits are not "changes by another
+  // program" to the workbench; it must outlive closeProject()) or, when null, opens its own
+  // read-write connection. False (and says why) when it cannot.
+  bool setProject(const QString& path, Project* shared = nullptr);
+  void closeProject();
+  SearchPanel* panel() const { return m_panel; }
+  PreviewPanel* preview() const { return m_preview; }
+  Project* project() const { return m_shared ? m_shared : m_project.get(); }
+
+ Q_SIGNALS:
+  void statusMessage(const QString& message);
+
+ private:
+  std::unique_ptr<Project> m_project;
+  Project* m_shared = nullptr;
+  SearchPanel* m_panel;
+  PreviewPanel* m_preview;
+};
+
+}  // namespace reef::ui

@@ -1,0 +1,863 @@
+#include "ui/train_dialog.h"
+
+#include <QApplication>
+#include <QCheckBox>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFileDialog>
+#include <QFormLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QLineEdit>
+#include <QPainter>
+#include <QPainterPath>
+#include <QPlainTextEdit>
+#include <QProgressBar>
+#include <QPushButton>
+#include <QRegularExpression>
+#include <QSpinBox>
+#include <QStandardItemModel>
+#include <QVBoxLayout>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/project/embed_service.h"
+#include "core/project/model_service.h"
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "core/train/fewshot.h"
+#include "core/train/train.h"
+#include "core/train/train_data.h"
+#include "core/util/error.h"
+#include "core/util/job.h"
+#include "ui/job_runner.h"
+
+namespace reef::ui {
+
+namespace {
+
+const QColor kLossColour(31, 119, 180);
+const QColor kAccuracyColour(230, 120, 20);
+const QColor kBestColour(44, 160, 44);
+
+// Starting-point kinds of the "Start from" box (item data).
+const char* kStartDefault = "default";
+const char* kStartRandom = "random";
+const char* kStartFile = "file";
+const char* kStartModel = "model";
+constexpr int kKindRole = Qt::UserRole;
+constexpr int kValueRole = Qt::UserRole + 1;
+constexpr int kBackendRole = Qt::UserRole + 2;
+
+QString fewShotCell(const Json& fs, const char* where, const char* shots) {
+  const Json* w = fs.find(where);
+  const Json* s = w ? w->find(shots) : nullptr;
+  return s ? QString::number((*s)["accuracy"].asDouble(), 'f', 3) : QStringLiteral("–");
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// TrainCurveView
+
+TrainCurveView::TrainCurveView(QWidget* parent) : QWidget(parent) {
+  setObjectName(QStringLiteral("trainCurve"));
+  setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Expanding);
+}
+
+void TrainCurveView::clear() {
+  m_points.clear();
+  m_best = -1;
+  m_runningEpoch = 0;
+  update();
+}
+
+void TrainCurveView::setPoint(const Point& p) {
+  auto it = std::lower_bound(m_points.begin(), m_points.end(), p.epoch,
+                             [](const Point& a, int e) { return a.epoch < e; });
+  if (p.loss >= 0 && p.epoch == m_runningEpoch) m_runningEpoch = 0;
+  if (it != m_points.end() && it->epoch == p.epoch) {
+    if (p.loss >= 0) it->loss = p.loss;
+    if (p.accuracy >= 0) it->accuracy = p.accuracy;
+  } else {
+    m_points.insert(it, p);
+  }
+  update();
+}
+
+void TrainCurveView::setPlannedEpochs(int epochs) {
+  m_planned = epochs;
+  update();
+}
+
+void TrainCurveView::setBestEpoch(int epoch) {
+  m_best = epoch;
+  update();
+}
+
+int TrainCurveView::lossPoints() const {
+  return static_cast<int>(std::count_if(m_points.begin(), m_points.end(), [](const Point& p) { return p.loss >= 0; }));
+}
+
+int TrainCurveView::accuracyPoints() const {
+  return static_cast<int>(
+      std::count_if(m_points.begin(), m_points.end(), [](const Point& p) { return p.accuracy >= 0; }));
+}
+
+void TrainCurveView::paintEvent(QPaintEvent*) {
+  QPainter g(this);
+  g.setRenderHint(QPainter::Antialiasing);
+  g.fillRect(rect(), palette().base());
+  const QFontMetrics fm(font());
+  const int left = fm.horizontalAdvance(QStringLiteral("0.000")) + 14;
+  const int right = fm.horizontalAdvance(QStringLiteral("0.875")) + 14;
+  const int top = fm.height() + 12, bottom = 2 * fm.height() + 8;
+  const QRectF plot(left, top, std::max(10, width() - left - right), std::max(10, height() - top - bottom));
+
+  int maxEpoch = std::max(1, m_planned);
+  double maxLoss = 0;
+  for (const auto& p : m_points) {
+    maxEpoch = std::max(maxEpoch, p.epoch);
+    maxLoss = std::max(maxLoss, p.loss);
+  }
+  if (m_runningEpoch > 0) {
+    maxEpoch = std::max(maxEpoch, m_runningEpoch);
+    maxLoss = std::max(maxLoss, m_runningLoss);
+  }
+  // The loss axis: 0 to a round value above the largest loss, in four steps of 1, 2, 2.5 or 5 x 10^k.
+  {
+    const double raw = (maxLoss > 0 ? maxLoss : 1.0) / 4.0;
+    const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+    double nice = 10 * mag;
+    for (double f : {1.0, 2.0, 2.5, 5.0})
+      if (f * mag >= raw) {
+        nice = f * mag;
+        break;
+      }
+    maxLoss = 4 * nice;
+  }
+  auto xOf = [&](double e) { return plot.left() + plot.width() * e / maxEpoch; };
+  auto yLoss = [&](double l) { return plot.bottom() - plot.height() * l / maxLoss; };
+  // The accuracy axis: 0.5 (chance for a triplet) to 1, or 0 to 1 when an accuracy is below chance.
+  double accLow = 0.5;
+  for (const auto& p : m_points)
+    if (p.accuracy >= 0 && p.accuracy < 0.5) accLow = 0;
+  auto yAcc = [&](double a) { return plot.bottom() - plot.height() * (a - accLow) / (1 - accLow); };
+
+  // Grid and axes.
+  g.setPen(QPen(palette().mid().color(), 1, Qt::DotLine));
+  for (int k = 0; k <= 4; ++k) {
+    const double y = plot.bottom() - plot.height() * k / 4.0;
+    g.drawLine(QPointF(plot.left(), y), QPointF(plot.right(), y));
+  }
+  g.setPen(palette().text().color());
+  g.drawRect(plot);
+  for (int k = 0; k <= 4; ++k) {
+    const double y = plot.bottom() - plot.height() * k / 4.0;
+    g.setPen(kLossColour);
+    g.drawText(QRectF(0, y - fm.height() / 2.0, left - 6, fm.height()), Qt::AlignRight | Qt::AlignVCenter,
+               QString::number(maxLoss * k / 4.0, 'f', maxLoss < 0.2 ? 3 : 2));
+    g.setPen(kAccuracyColour);
+    g.drawText(QRectF(plot.right() + 6, y - fm.height() / 2.0, right - 6, fm.height()), Qt::AlignLeft | Qt::AlignVCenter,
+               QString::number(accLow + (1 - accLow) * k / 4.0, 'f', accLow > 0 ? 3 : 2));
+  }
+  g.setPen(palette().text().color());
+  const int step = std::max(1, static_cast<int>(std::ceil(maxEpoch / 10.0)));
+  for (int e = 0; e <= maxEpoch; e += step) {
+    const double x = xOf(e);
+    g.drawLine(QPointF(x, plot.bottom()), QPointF(x, plot.bottom() + 4));
+    g.drawText(QRectF(x - 20, plot.bottom() + 4, 40, fm.height()), Qt::AlignHCenter | Qt::AlignTop, QString::number(e));
+  }
+  g.drawText(QRectF(plot.left(), plot.bottom() + 4 + fm.height(), plot.width(), fm.height()), Qt::AlignHCenter,
+             tr("epoch"));
+  // Legend.
+  int lx = static_cast<int>(plot.left());
+  auto legend = [&](const QColor& c, const QString& text) {
+    const int y = top / 2 + 1;
+    g.setPen(QPen(c, 2));
+    g.drawLine(lx, y, lx + 18, y);
+    g.setPen(palette().text().color());
+    const QString shown = fm.elidedText(text, Qt::ElideRight, std::max(20, width() - lx - 24));
+    g.drawText(lx + 22, y + fm.ascent() / 2 - 1, shown);
+    lx += 22 + fm.horizontalAdvance(shown) + 14;
+  };
+  legend(kLossColour, tr("training loss"));
+  legend(kAccuracyColour, tr("validation triplet accuracy"));
+
+  if (m_best >= 0) {
+    g.setPen(QPen(kBestColour, 1, Qt::DashLine));
+    g.drawLine(QPointF(xOf(m_best), plot.top()), QPointF(xOf(m_best), plot.bottom()));
+    g.drawText(QPointF(xOf(m_best) + 4, plot.bottom() - 4), tr("best epoch %1").arg(m_best));
+  }
+  if (m_points.isEmpty()) {
+    g.setPen(palette().placeholderText().color());
+    g.drawText(plot, Qt::AlignCenter, tr("The curves appear as the epochs finish"));
+    return;
+  }
+  auto series = [&](const QColor& c, bool loss) {
+    QPainterPath path;
+    bool first = true;
+    QVector<QPointF> dots;
+    for (const auto& p : m_points) {
+      const double v = loss ? p.loss : p.accuracy;
+      if (v < 0) continue;
+      const QPointF q(xOf(p.epoch), loss ? yLoss(v) : yAcc(v));
+      if (first) path.moveTo(q);
+      else path.lineTo(q);
+      first = false;
+      dots.push_back(q);
+    }
+    g.setPen(QPen(c, 2));
+    g.setBrush(Qt::NoBrush);
+    g.drawPath(path);
+    g.setBrush(c);
+    for (const auto& q : dots) g.drawEllipse(q, 3, 3);
+  };
+  series(kLossColour, true);
+  series(kAccuracyColour, false);
+  if (m_runningEpoch > 0) {  // the epoch in progress: its running loss, hollow
+    g.setPen(QPen(kLossColour, 1.5, Qt::DashLine));
+    g.setBrush(palette().base());
+    const QPointF q(xOf(m_runningEpoch), yLoss(std::min(m_runningLoss, maxLoss)));
+    for (auto it = m_points.rbegin(); it != m_points.rend(); ++it)
+      if (it->loss >= 0 && it->epoch < m_runningEpoch) {
+        g.drawLine(QPointF(xOf(it->epoch), yLoss(it->loss)), q);
+        break;
+      }
+    g.setPen(QPen(kLossColour, 1.5));
+    g.drawEllipse(q, 3.5, 3.5);
+  }
+}
+
+void TrainCurveView::setRunningLoss(int epoch, double loss) {
+  m_runningEpoch = epoch;
+  m_runningLoss = loss;
+  update();
+}
+
+// ---------------------------------------------------------------------------------------------
+// TrainDialog
+
+TrainDialog::TrainDialog(JobRunner* runner, const QString& projectPath, QWidget* parent)
+    : QDialog(parent), m_runner(runner), m_projectPath(projectPath) {
+  setObjectName(QStringLiteral("trainDialog"));
+  setWindowTitle(tr("Train a descriptor (triplet fine-tuning)"));
+  buildUi();
+  connect(m_runner, &JobRunner::progress, this, &TrainDialog::onProgress);
+  connect(m_runner, &JobRunner::noted, this, &TrainDialog::onNote);
+  connect(m_runner, &JobRunner::finished, this, &TrainDialog::onFinished);
+  connect(m_runner, &JobRunner::started, this, [this] { updateButtons(); });
+  reload();
+  updateButtons();
+}
+
+TrainDialog::~TrainDialog() = default;
+
+void TrainDialog::buildUi() {
+  const TrainOptions d;
+  auto* settings = new QVBoxLayout;
+
+  auto* dataBox = new QGroupBox(tr("Data"), this);
+  auto* dataForm = new QFormLayout(dataBox);
+  m_mode = new QComboBox(dataBox);
+  m_mode->setObjectName(QStringLiteral("mode"));
+  m_mode->addItem(tr("weak: your classes (anchor and positive from one class)"), QStringLiteral("weak"));
+  m_mode->addItem(tr("clusters: the automatic over-clusters, before any merge"), QStringLiteral("clusters"));
+  m_mode->addItem(tr("sequences: tracked sequences (uncurated)"), QStringLiteral("sequences"));
+  dataForm->addRow(tr("Mode:"), m_mode);
+  m_dataLabel = new QLabel(tr("Checked when you start: the split keeps the last sequences of every source for "
+                              "validation."), dataBox);
+  m_dataLabel->setWordWrap(true);
+  dataForm->addRow(m_dataLabel);
+  settings->addWidget(dataBox);
+
+  auto* netBox = new QGroupBox(tr("Network"), this);
+  auto* netForm = new QFormLayout(netBox);
+  m_trainable = new QComboBox(netBox);
+  m_trainable->setObjectName(QStringLiteral("trainable"));
+  m_trainable->addItem(tr("last: ResNet18 layer3 + layer4"), QStringLiteral("last"));
+  m_trainable->addItem(tr("all: the whole ResNet18 trunk"), QStringLiteral("all"));
+  m_trainable->addItem(tr("head: a per-cell linear head on the classic descriptor"), QStringLiteral("head"));
+  netForm->addRow(tr("Trainable:"), m_trainable);
+  m_backend = new QLabel(netBox);
+  netForm->addRow(tr("Backend:"), m_backend);
+  m_start = new QComboBox(netBox);
+  m_start->setObjectName(QStringLiteral("start"));
+  netForm->addRow(tr("Start from:"), m_start);
+  auto* fileRow = new QHBoxLayout;
+  m_weightsPath = new QLineEdit(netBox);
+  m_weightsPath->setPlaceholderText(tr("ResNet18 .pth or .safetensors"));
+  m_browse = new QPushButton(tr("Browse..."), netBox);
+  fileRow->addWidget(m_weightsPath, 1);
+  fileRow->addWidget(m_browse);
+  netForm->addRow(tr("Weights file:"), fileRow);
+  settings->addWidget(netBox);
+
+  auto* runBox = new QGroupBox(tr("Run"), this);
+  auto* runForm = new QFormLayout(runBox);
+  auto spin = [&](int lo, int hi, int value, const char* name) {
+    auto* s = new QSpinBox(runBox);
+    s->setRange(lo, hi);
+    s->setValue(value);
+    s->setObjectName(QLatin1String(name));
+    return s;
+  };
+  m_epochs = spin(1, 10000, d.epochs, "epochs");
+  m_triplets = spin(1, 10000000, d.tripletsPerEpoch, "triplets");
+  m_triplets->setSingleStep(100);
+  m_batch = spin(2, 1024, d.batch, "batch");
+  m_seed = spin(0, 2147483647, static_cast<int>(d.seed), "seed");
+  m_patience = spin(1, 10000, d.patience, "patience");
+  m_size = spin(32, 512, d.inputSize, "size");
+  m_size->setSingleStep(32);
+  m_threads = spin(0, 256, d.threads, "threads");
+  m_threads->setSpecialValueText(tr("all cores"));
+  auto pair = [&](QWidget* a, const QString& label, QWidget* b) {
+    auto* row = new QHBoxLayout;
+    row->addWidget(a, 1);
+    row->addWidget(new QLabel(label, runBox));
+    row->addWidget(b, 1);
+    return row;
+  };
+  runForm->addRow(tr("Epochs:"), pair(m_epochs, tr("Patience:"), m_patience));
+  runForm->addRow(tr("Triplets / epoch:"), pair(m_triplets, tr("Batch:"), m_batch));
+  runForm->addRow(tr("Seed:"), pair(m_seed, tr("Threads:"), m_threads));
+  m_lr = new QDoubleSpinBox(runBox);
+  m_lr->setDecimals(6);
+  m_lr->setRange(0.000001, 0.999999);
+  m_lr->setSingleStep(0.0001);
+  m_lr->setValue(d.lr);
+  m_margin = new QDoubleSpinBox(runBox);
+  m_margin->setDecimals(2);
+  m_margin->setRange(0.01, 2.0);
+  m_margin->setSingleStep(0.05);
+  m_margin->setValue(d.margin);
+  runForm->addRow(tr("Learning rate:"), pair(m_lr, tr("Margin:"), m_margin));
+  m_valFraction = new QDoubleSpinBox(runBox);
+  m_valFraction->setDecimals(2);
+  m_valFraction->setRange(0.05, 0.95);
+  m_valFraction->setSingleStep(0.05);
+  m_valFraction->setValue(d.valFraction);
+  runForm->addRow(tr("Validation share:"), pair(m_valFraction, tr("Patch size:"), m_size));
+  m_name = new QLineEdit(runBox);
+  m_name->setObjectName(QStringLiteral("modelName"));
+  m_name->setPlaceholderText(tr("default: <mode>-<trainable>-run<id>"));
+  runForm->addRow(tr("Model name:"), m_name);
+  m_evalFolder = new QLineEdit(runBox);
+  m_evalFolder->setObjectName(QStringLiteral("evalFolder"));
+  m_evalFolder->setPlaceholderText(tr("optional: DIR/<class>/<image> for few-shot before / after"));
+  runForm->addRow(tr("Eval folder:"), m_evalFolder);
+  m_augment = new QCheckBox(tr("Augment (flips, rotation, colour, blur)"), runBox);
+  m_augment->setChecked(d.augment);
+  m_reembed = new QCheckBox(tr("Afterwards re-embed every sequence and re-cluster"), runBox);
+  m_reembed->setObjectName(QStringLiteral("reembed"));
+  m_restart = new QCheckBox(tr("Start over (discard an unfinished run with these options)"), runBox);
+  runForm->addRow(m_augment);
+  runForm->addRow(m_reembed);
+  runForm->addRow(m_restart);
+  settings->addWidget(runBox);
+
+  auto* resumeRow = new QHBoxLayout;
+  m_unfinishedLabel = new QLabel(this);
+  m_unfinishedLabel->setWordWrap(true);
+  m_resumeButton = new QPushButton(tr("&Resume"), this);
+  m_resumeButton->setObjectName(QStringLiteral("resume"));
+  m_resumeButton->setToolTip(tr("Continue the newest unfinished run from its last checkpoint"));
+  resumeRow->addWidget(m_unfinishedLabel, 1);
+  resumeRow->addWidget(m_resumeButton);
+  settings->addLayout(resumeRow);
+  settings->addStretch(1);
+
+  auto* results = new QVBoxLayout;
+  m_progress = new QProgressBar(this);
+  m_progress->setRange(0, 1);
+  m_progress->setValue(0);
+  m_status = new QLabel(tr("Set the options and press Train."), this);
+  m_status->setObjectName(QStringLiteral("trainStatus"));
+  m_status->setWordWrap(true);
+  m_status->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  m_curve = new TrainCurveView(this);
+  m_result = new QLabel(this);
+  m_result->setObjectName(QStringLiteral("trainResult"));
+  m_result->setTextFormat(Qt::RichText);
+  m_result->setWordWrap(true);
+  m_result->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  m_result->setAlignment(Qt::AlignLeft | Qt::AlignTop);
+  m_result->setMinimumHeight(m_result->fontMetrics().height() * 8 + 8);
+  m_result->setText(tr("<i>The new model and its before / after figures appear here when the run ends.</i>"));
+  m_log = new QPlainTextEdit(this);
+  m_log->setReadOnly(true);
+  m_log->setMaximumBlockCount(2000);
+  m_log->setFixedHeight(m_log->fontMetrics().height() * 4 + 12);
+  results->addWidget(m_progress);
+  results->addWidget(m_status);
+  results->addWidget(m_curve, 1);
+  results->addWidget(m_result);
+  results->addWidget(m_log);
+
+  auto* columns = new QHBoxLayout;
+  columns->addLayout(settings, 0);
+  columns->addLayout(results, 1);
+  auto* buttons = new QHBoxLayout;
+  m_startButton = new QPushButton(tr("&Train"), this);
+  m_startButton->setObjectName(QStringLiteral("train"));
+  m_startButton->setDefault(true);
+  m_cancelButton = new QPushButton(tr("&Cancel training"), this);
+  m_cancelButton->setObjectName(QStringLiteral("cancelTraining"));
+  m_closeButton = new QPushButton(tr("Close"), this);
+  buttons->addStretch(1);
+  buttons->addWidget(m_startButton);
+  buttons->addWidget(m_cancelButton);
+  buttons->addWidget(m_closeButton);
+  auto* layout = new QVBoxLayout(this);
+  layout->addLayout(columns, 1);
+  layout->addLayout(buttons);
+  resize(1120, 720);
+
+  connect(m_trainable, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { updateStartChoices(); });
+  connect(m_start, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { updateStartChoices(); });
+  connect(m_browse, &QPushButton::clicked, this, [this] {
+    const QString f = QFileDialog::getOpenFileName(this, tr("ResNet18 weights"), QString(),
+                                                   tr("Weights (*.pth *.safetensors)"));
+    if (f.isEmpty()) return;
+    m_weightsPath->setText(f);
+    const int i = m_start->findData(QLatin1String(kStartFile), kKindRole);
+    if (i >= 0) m_start->setCurrentIndex(i);
+  });
+  connect(m_startButton, &QPushButton::clicked, this, [this] { start(); });
+  connect(m_cancelButton, &QPushButton::clicked, this, [this] { cancel(); });
+  connect(m_resumeButton, &QPushButton::clicked, this, [this] { resumeUnfinished(); });
+  connect(m_closeButton, &QPushButton::clicked, this, &QDialog::close);
+}
+
+void TrainDialog::reload() {
+  const QString previousKind = m_start->currentData(kKindRole).toString();
+  const QString previousValue = m_start->currentData(kValueRole).toString();
+  QSignalBlocker block(m_start);
+  m_start->clear();
+  m_start->addItem(QString(), QLatin1String(kStartDefault));  // labelled by updateStartChoices
+  m_start->addItem(tr("Random initialisation (from the seed)"), QLatin1String(kStartRandom));
+  m_start->addItem(tr("A ResNet18 weights file"), QLatin1String(kStartFile));
+  m_unfinished = 0;
+  QString unfinished;
+  try {
+    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    Database& db = project->db();
+    auto& models = db.prepare("SELECT id, name, backend, parent_id FROM models ORDER BY id");
+    while (models.step()) {
+      const QString name = QString::fromStdString(models.text(1));
+      const QString backend = QString::fromStdString(models.text(2));
+      m_start->addItem(tr("Model %1 (%2%3)").arg(name, backend, models.isNull(3) ? QString() : tr(", trained")),
+                       QLatin1String(kStartModel));
+      const int i = m_start->count() - 1;
+      m_start->setItemData(i, name, kValueRole);
+      m_start->setItemData(i, backend, kBackendRole);
+    }
+    models.reset();
+    auto& runs = db.prepare("SELECT id, epoch, params FROM train_runs WHERE state = 'unfinished' ORDER BY id DESC");
+    while (runs.step()) {
+      ++m_unfinished;
+      if (m_unfinished > 1) continue;
+      const Json params = Json::parse(runs.text(2), "train_runs.params");
+      const Json& o = params["options"];
+      unfinished = tr("Unfinished run %1: %2 mode, trainable %3, stopped after epoch %4 of %5.")
+                       .arg(runs.int64(0))
+                       .arg(QString::fromStdString(o["mode"].asString()), QString::fromStdString(o["trainable"].asString()))
+                       .arg(runs.int64(1))
+                       .arg(o["epochs"].asInt());
+    }
+    runs.reset();
+    if (m_unfinished > 1) unfinished += tr(" (%1 unfinished runs in all; Resume continues the newest.)").arg(m_unfinished);
+  } catch (const std::exception& e) {
+    setStatus(QString::fromUtf8(e.what()), true);
+  }
+  m_unfinishedLabel->setText(unfinished);
+  m_unfinishedLabel->setVisible(m_unfinished > 0);
+  int keep = 0;
+  for (int i = 0; i < m_start->count(); ++i)
+    if (m_start->itemData(i, kKindRole).toString() == previousKind &&
+        m_start->itemData(i, kValueRole).toString() == previousValue)
+      keep = i;
+  m_start->setCurrentIndex(keep);
+  updateStartChoices();
+  updateButtons();
+}
+
+void TrainDialog::updateStartChoices() {
+  const bool head = m_trainable->currentData().toString() == QLatin1String("head");
+  m_backend->setText(head ? tr("classic (colour and texture cells; the head starts as the identity)")
+                          : tr("resnet18 (conv5 descriptor)"));
+  m_start->setItemText(0, head ? tr("Default: the classic descriptor (identity head)")
+                               : tr("Default: ImageNet weights if fetched, else random init"));
+  // A start of the other backend is refused by the training code: offer only matching ones.
+  auto* model = qobject_cast<QStandardItemModel*>(m_start->model());
+  int firstEnabled = -1;
+  for (int i = 0; i < m_start->count(); ++i) {
+    const QString kind = m_start->itemData(i, kKindRole).toString();
+    bool ok = true;
+    if (kind == QLatin1String(kStartRandom) || kind == QLatin1String(kStartFile)) ok = !head;
+    if (kind == QLatin1String(kStartModel))
+      ok = (m_start->itemData(i, kBackendRole).toString() == QLatin1String("classic")) == head;
+    if (model && model->item(i)) model->item(i)->setEnabled(ok);
+    if (ok && firstEnabled < 0) firstEnabled = i;
+  }
+  if (model && model->item(m_start->currentIndex()) && !model->item(m_start->currentIndex())->isEnabled()) {
+    QSignalBlocker block(m_start);
+    m_start->setCurrentIndex(std::max(0, firstEnabled));
+  }
+  const bool file = m_start->currentData(kKindRole).toString() == QLatin1String(kStartFile);
+  m_weightsPath->setEnabled(file && !m_running);
+  m_browse->setEnabled(file && !m_running);
+}
+
+TrainOptions TrainDialog::options() const {
+  TrainOptions o;
+  o.mode = m_mode->currentData().toString().toStdString();
+  o.trainable = m_trainable->currentData().toString().toStdString();
+  const QString kind = m_start->currentData(kKindRole).toString();
+  if (kind == QLatin1String(kStartRandom)) o.weights = "random";
+  else if (kind == QLatin1String(kStartFile)) o.weights = m_weightsPath->text().trimmed().toStdString();
+  else if (kind == QLatin1String(kStartModel)) o.from = m_start->currentData(kValueRole).toString().toStdString();
+  o.seed = static_cast<std::uint64_t>(m_seed->value());
+  o.epochs = m_epochs->value();
+  o.tripletsPerEpoch = m_triplets->value();
+  o.batch = m_batch->value();
+  o.lr = m_lr->value();
+  o.margin = m_margin->value();
+  o.valFraction = m_valFraction->value();
+  o.patience = m_patience->value();
+  o.inputSize = m_size->value();
+  o.threads = m_threads->value();
+  o.augment = m_augment->isChecked();
+  o.restart = m_restart->isChecked();
+  o.reembed = m_reembed->isChecked();
+  o.evalFolder = m_evalFolder->text().trimmed().toStdString();
+  o.name = m_name->text().trimmed().toStdString();
+  return o;
+}
+
+void TrainDialog::setOptions(const TrainOptions& o) {
+  auto select = [](QComboBox* box, const std::string& value) {
+    const int i = box->findData(QString::fromStdString(value));
+    if (i >= 0) box->setCurrentIndex(i);
+  };
+  select(m_mode, o.mode);
+  select(m_trainable, o.trainable);
+  int start = 0;
+  for (int i = 0; i < m_start->count(); ++i) {
+    const QString kind = m_start->itemData(i, kKindRole).toString();
+    if (!o.from.empty() && kind == QLatin1String(kStartModel) &&
+        m_start->itemData(i, kValueRole).toString() == QString::fromStdString(o.from))
+      start = i;
+    if (o.from.empty() && o.weights == "random" && kind == QLatin1String(kStartRandom)) start = i;
+    if (o.from.empty() && !o.weights.empty() && o.weights != "random" && kind == QLatin1String(kStartFile)) start = i;
+  }
+  m_start->setCurrentIndex(start);
+  if (!o.weights.empty() && o.weights != "random") m_weightsPath->setText(QString::fromStdString(o.weights));
+  m_seed->setValue(static_cast<int>(o.seed));
+  m_epochs->setValue(o.epochs);
+  m_triplets->setValue(o.tripletsPerEpoch);
+  m_batch->setValue(o.batch);
+  m_lr->setValue(o.lr);
+  m_margin->setValue(o.margin);
+  m_valFraction->setValue(o.valFraction);
+  m_patience->setValue(o.patience);
+  m_size->setValue(o.inputSize);
+  m_threads->setValue(o.threads);
+  m_augment->setChecked(o.augment);
+  m_restart->setChecked(o.restart);
+  m_reembed->setChecked(o.reembed);
+  m_evalFolder->setText(QString::fromStdString(o.evalFolder));
+  m_name->setText(QString::fromStdString(o.name));
+  updateStartChoices();
+}
+
+QString TrainDialog::validate() { return check(options()); }
+
+QString TrainDialog::check(const TrainOptions& o) {
+  // Reading the data (loadTrainData reads every patch that takes part) takes a moment on a large project.
+  QApplication::setOverrideCursor(Qt::WaitCursor);
+  struct Restore {
+    ~Restore() { QApplication::restoreOverrideCursor(); }
+  } restore;
+  try {
+    if (m_start->currentData(kKindRole).toString() == QLatin1String(kStartFile) && o.weights.empty())
+      throw Error("choose the ResNet18 weights file to start from (or another starting point)");
+    o.check();
+    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    Database& db = project->db();
+    if (!o.from.empty()) resolveModel(db, o.from);
+    // trainModel refuses a taken name only when it stores the model, after the training: ask now.
+    if (!o.name.empty() && findModel(db, o.name) != 0)
+      throw Error(project->path() + ": a model named '" + o.name + "' exists already; choose another name");
+    if (!o.evalFolder.empty()) listImageFolder(o.evalFolder, o.evalPerClass);
+    // The training code's own data checks (no clustering, no classes, one class, a class with one
+    // sequence, too few sequences for the split): what trainModel refuses before any work.
+    const TrainData data = loadTrainData(db, o.mode, o.valFraction);
+    const Json s = data.summary();
+    const QString unit = o.mode == "weak" ? tr("classes") : o.mode == "clusters" ? tr("clusters") : tr("sequences");
+    m_dataLabel->setText(tr("%1 %2 train, %3 validate; %4 training and %5 validation sequences (%6 dropped at "
+                            "the split), %7 patches.")
+                             .arg(s["train_groups"].asInt())
+                             .arg(unit)
+                             .arg(s["val_groups"].asInt())
+                             .arg(s["train_sequences"].asInt())
+                             .arg(s["val_sequences"].asInt())
+                             .arg(s["dropped_at_split"].asInt())
+                             .arg(s["patches"].asInt()));
+  } catch (const std::exception& e) {
+    const QString message = QString::fromUtf8(e.what());
+    setStatus(message, true);
+    return message;
+  }
+  return QString();
+}
+
+bool TrainDialog::start() { return startWith(options()); }
+
+bool TrainDialog::startWith(const TrainOptions& o) {
+  if (m_running || m_runner->isRunning()) {
+    setStatus(tr("Another job is running; wait for it or cancel it first."), true);
+    return false;
+  }
+  if (!check(o).isEmpty()) return false;
+  const std::string path = m_projectPath.toStdString();
+  auto pending = std::make_shared<TrainReport>();
+  const QString title = tr("Training (%1 mode, %2, %3 epochs)")
+                            .arg(QString::fromStdString(o.mode), QString::fromStdString(o.trainable))
+                            .arg(o.epochs);
+  const bool started = m_runner->start(title, [path, o, pending](JobContext& ctx) {
+    auto p = Project::open(path, OpenMode::ReadWrite);
+    runRecordedJob(*p, "train", o.toJson(), [&] { *pending = trainModel(*p, o, ctx); });
+  });
+  if (!started) {
+    setStatus(tr("Another job is running; wait for it or cancel it first."), true);
+    return false;
+  }
+  m_pending = pending;
+  m_report.reset();
+  m_running = true;
+  m_lastEpochSeen = 0;
+  m_curve->clear();
+  m_curve->setPlannedEpochs(o.epochs);
+  m_result->setText(tr("<i>Training...</i>"));
+  m_log->clear();
+  m_progress->setRange(0, 0);
+  setStatus(tr("Reading the data and the starting model..."));
+  m_restart->setChecked(false);  // a later Train resumes this run unless asked again
+  updateStartChoices();
+  updateButtons();
+  return true;
+}
+
+void TrainDialog::cancel() {
+  if (!m_running) return;
+  m_runner->cancel();
+  setStatus(tr("Cancelling: the job stops at its next batch; the last checkpoint stays in the project."));
+}
+
+bool TrainDialog::resumeUnfinished() {
+  if (m_running) return false;
+  TrainOptions o = options();
+  try {
+    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    auto& s = project->db().prepare(
+        "SELECT params FROM train_runs WHERE state = 'unfinished' ORDER BY id DESC LIMIT 1");
+    if (!s.step()) {
+      s.reset();
+      setStatus(tr("The project has no unfinished training run."), true);
+      return false;
+    }
+    const Json params = Json::parse(s.text(0), "train_runs.params");
+    s.reset();
+    // The options that identify the run (TrainOptions::toJson); the rest keeps the form's values.
+    const Json& j = params["options"];
+    o.mode = j["mode"].asString();
+    o.trainable = j["trainable"].asString();
+    o.from = j["from"].asString();
+    o.weights = j["weights"].asString();
+    o.seed = static_cast<std::uint64_t>(j["seed"].asInt());
+    o.epochs = static_cast<int>(j["epochs"].asInt());
+    o.tripletsPerEpoch = static_cast<int>(j["triplets_per_epoch"].asInt());
+    o.batch = static_cast<int>(j["batch"].asInt());
+    o.lr = j["lr"].asDouble();
+    o.margin = j["margin"].asDouble();
+    o.valFraction = j["val_fraction"].asDouble();
+    if (const Json* v = j.find("val_triplets")) o.valTriplets = static_cast<int>(v->asInt());
+    o.patience = static_cast<int>(j["patience"].asInt());
+    o.inputSize = static_cast<int>(j["input_size"].asInt());
+    o.augment = j["augment"].asBool();
+    o.restart = false;
+    setOptions(o);  // shown; the exact values (beyond the boxes' precision) start the run
+  } catch (const std::exception& e) {
+    setStatus(QString::fromUtf8(e.what()), true);
+    return false;
+  }
+  return startWith(o);
+}
+
+void TrainDialog::updateButtons() {
+  const bool busy = m_runner->isRunning();
+  m_startButton->setEnabled(!busy);
+  m_cancelButton->setEnabled(m_running);
+  m_resumeButton->setVisible(m_unfinished > 0);
+  m_resumeButton->setEnabled(!busy && m_unfinished > 0);
+  for (QWidget* w : std::initializer_list<QWidget*>{m_mode, m_trainable, m_start, m_epochs, m_triplets, m_batch, m_seed,
+                                                    m_patience, m_size, m_threads, m_lr, m_margin, m_valFraction,
+                                                    m_augment, m_reembed, m_restart, m_name, m_evalFolder})
+    w->setEnabled(!m_running);
+}
+
+void TrainDialog::setStatus(const QString& text, bool error) {
+  m_status->setStyleSheet(error ? QStringLiteral("color: #b00020;") : QString());
+  m_status->setText(text);
+}
+
+QString TrainDialog::statusText() const { return m_status->text(); }
+
+QString TrainDialog::resultText() const { return m_result->text(); }
+
+void TrainDialog::onProgress(qint64 done, qint64 total, const QString& text) {
+  if (!m_running) return;
+  if (total > 0) {
+    m_progress->setRange(0, 1000);
+    m_progress->setValue(static_cast<int>(1000.0 * static_cast<double>(done) / static_cast<double>(total)));
+  } else {
+    m_progress->setRange(0, 0);
+  }
+  setStatus(text);
+  // "epoch E/N: loss L, val triplet accuracy A": A is the latest validation accuracy, i.e. that
+  // of epoch E-1 (epoch 0 = the starting model, evaluated before training).
+  static const QRegularExpression re(
+      QStringLiteral("^epoch (\\d+)/(\\d+): loss ([-+0-9.eE]+), val triplet accuracy ([-+0-9.eE]+)"));
+  const auto m = re.match(text);
+  if (!m.hasMatch()) return;
+  const int epoch = m.captured(1).toInt();
+  m_lastEpochSeen = epoch;
+  m_curve->setRunningLoss(epoch, m.captured(3).toDouble());
+  const bool known = std::any_of(m_curve->points().begin(), m_curve->points().end(),
+                                 [&](const TrainCurveView::Point& p) { return p.epoch == epoch - 1 && p.accuracy >= 0; });
+  if (!known) m_curve->setPoint({epoch - 1, -1, m.captured(4).toDouble()});
+}
+
+void TrainDialog::onNote(const QString& text) {
+  if (!m_running) return;
+  m_log->appendPlainText(text);
+  // After every checkpoint: "epoch E: loss L, val triplet accuracy A (best B at epoch K); checkpoint stored".
+  static const QRegularExpression checkpoint(QStringLiteral(
+      "^epoch (\\d+): loss ([-+0-9.eE]+), val triplet accuracy ([-+0-9.eE]+) \\(best [-+0-9.eE]+ at epoch (\\d+)\\)"));
+  static const QRegularExpression resuming(QStringLiteral("^resuming training run (\\d+) after epoch (\\d+)"));
+  auto m = checkpoint.match(text);
+  if (m.hasMatch()) {
+    m_curve->setPoint({m.captured(1).toInt(), m.captured(2).toDouble(), m.captured(3).toDouble()});
+    m_curve->setBestEpoch(m.captured(4).toInt());
+    return;
+  }
+  m = resuming.match(text);
+  if (m.hasMatch()) loadRunCurve(m.captured(1).toLongLong());
+}
+
+void TrainDialog::loadRunCurve(qint64 runId) {
+  // A resumed run: its epochs so far are in its checkpoint (train_runs.curve).
+  try {
+    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    auto& s = project->db().prepare("SELECT curve, best_epoch FROM train_runs WHERE id = ?");
+    s.bind(1, static_cast<std::int64_t>(runId));
+    if (s.step()) {
+      const Json curve = Json::parse(s.text(0), "train_runs.curve");
+      const int best = static_cast<int>(s.int64(1));
+      for (const auto& c : curve.items()) {
+        const Json* loss = c.find("loss");
+        m_curve->setPoint({static_cast<int>(c["epoch"].asInt()), loss ? loss->asDouble() : -1.0,
+                           c["val_triplet_accuracy"].asDouble()});
+      }
+      m_curve->setBestEpoch(best);
+    }
+    s.reset();
+  } catch (const std::exception& e) {
+    m_log->appendPlainText(tr("cannot read the run's curve: %1").arg(QString::fromUtf8(e.what())));
+  }
+}
+
+void TrainDialog::onFinished(bool ok, bool cancelled, const QString& message) {
+  if (!m_running) {  // another job of the shared runner ended: the runner is free again
+    updateButtons();
+    return;
+  }
+  m_running = false;
+  m_curve->setRunningLoss(0, 0);  // an interrupted epoch has no point
+  m_progress->setRange(0, 1000);
+  if (ok) {
+    m_report = std::make_unique<TrainReport>(*m_pending);
+    m_progress->setValue(1000);
+    showReport();
+  } else if (cancelled) {
+    int stored = 0;
+    for (const auto& p : m_curve->points()) stored = std::max(stored, p.loss >= 0 ? p.epoch : 0);
+    setStatus(stored > 0 ? tr("Cancelled. No model was stored; the checkpoint after epoch %1 is kept in the project: "
+                              "Resume (or Train with the same options) continues from it.").arg(stored)
+                         : tr("Cancelled before the first epoch ended. No model was stored; Resume (or Train with "
+                              "the same options) starts the run from its beginning."));
+  } else {
+    setStatus(message.isEmpty() ? tr("The training failed.") : message, true);
+  }
+  m_pending.reset();
+  reload();
+  updateStartChoices();
+  updateButtons();
+  Q_EMIT trainingFinished(ok, cancelled);
+}
+
+void TrainDialog::showReport() {
+  const TrainReport& r = *m_report;
+  m_curve->clear();
+  m_curve->setPlannedEpochs(std::max(r.epochsRun, m_epochs->value()));
+  for (const auto& c : r.curve.items()) {
+    const Json* loss = c.find("loss");
+    m_curve->setPoint({static_cast<int>(c["epoch"].asInt()), loss ? loss->asDouble() : -1.0,
+                       c["val_triplet_accuracy"].asDouble()});
+  }
+  m_curve->setBestEpoch(r.bestEpoch);
+  setStatus(tr("Done: model %1 stored%2.").arg(QString::fromStdString(r.modelName),
+                                              r.resumed ? tr(" (resumed after epoch %1)").arg(r.resumedFromEpoch)
+                                                        : QString()));
+  QString fewShot;
+  for (const char* where : {"val_sequences", "folder"}) {
+    if (!r.fewShotBefore.find(where) && !r.fewShotAfter.find(where)) continue;
+    fewShot += tr("<tr><td>few-shot 1-shot, %1</td><td align='right'>%2</td><td align='right'>%3</td></tr>"
+                  "<tr><td>few-shot 5-shot, %1</td><td align='right'>%4</td><td align='right'>%5</td></tr>")
+                   .arg(QLatin1String(where) == QLatin1String("folder") ? tr("eval folder") : tr("val. sequences"))
+                   .arg(fewShotCell(r.fewShotBefore, where, "1-shot"), fewShotCell(r.fewShotAfter, where, "1-shot"),
+                        fewShotCell(r.fewShotBefore, where, "5-shot"), fewShotCell(r.fewShotAfter, where, "5-shot"));
+  }
+  QString reembed;
+  if (!r.reembed.isNull())
+    reembed = tr("<br>Re-embedded %1 sequences and re-clustered them into %2 clusters (a new clustering, no classes "
+                 "yet).")
+                  .arg(r.reembed["embed"]["embedded"].asInt())
+                  .arg(r.reembed["cluster"]["clusters"].asInt());
+  m_result->setText(
+      tr("<b>Model %1</b> (id %2) from %3, on %4. Best epoch %5 of %6%7. %8 trainable parameters, %9 triplets/s."
+         "<table cellspacing='0' cellpadding='2'><tr><th align='left'></th><th align='right' width='70'>before</th>"
+         "<th align='right' width='70'>after</th></tr>"
+         "<tr><td>val. triplet accuracy</td><td align='right'>%10</td><td align='right'>%11</td></tr>%12</table>%13")
+          .arg(QString::fromStdString(r.modelName).toHtmlEscaped())
+          .arg(r.modelId)
+          .arg(QString::fromStdString(r.startModel).toHtmlEscaped(), QString::fromStdString(r.device))
+          .arg(r.bestEpoch)
+          .arg(r.epochsRun)
+          .arg((r.stoppedEarly ? tr(" (stopped early)") : QString()) +
+               (r.bestEpoch == 0 ? tr(" (none beat the start: the model keeps the starting weights)")
+                                 : QString()))
+          .arg(r.trainableParameters)
+          .arg(r.tripletsPerSecond, 0, 'f', 1)
+          .arg(r.valAccuracyBefore, 0, 'f', 3)
+          .arg(r.valAccuracyAfter, 0, 'f', 3)
+          .arg(fewShot, reembed));
+  m_result->setMinimumHeight(std::max(m_result->fontMetrics().height() * 8 + 8,
+                                      m_result->heightForWidth(std::max(300, m_result->width()))));
+}
+
+}  // namespace reef::ui

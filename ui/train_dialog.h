@@ -1,0 +1,175 @@
+#pragma once
+// Training dialog: owned by the GUI helper; the training engine is core/train.
+//
+// Pipeline > Train...: the options of `reefsearch train` (mode, what trains, starting point, epochs,
+// triplets per epoch, seed, re-embed and re-cluster afterwards, advanced hyperparameters), checked
+// with the training code's own validation before any work (TrainOptions::check and loadTrainData:
+// no clustering, no classes in weak mode, a single class, a class with one sequence, too few
+// sequences for the split), then core/train's trainModel as a recorded job on the shared JobRunner.
+// While it runs: the progress bar, the running loss, and the loss and validation triplet accuracy
+// curves drawn live (TrainCurveView, QPainter) from the job's documented progress and checkpoint
+// notes ("epoch E/N: loss L, val triplet accuracy A", "epoch E: loss L, val triplet accuracy A ...;
+// checkpoint stored"). Afterwards: the new model, validation accuracy and few-shot accuracy before
+// and after. Cancel keeps the last checkpoint in the project (no model is stored); Resume, or the
+// unfinished runs listed from train_runs, start the same run again and trainModel continues it.
+
+#include <QDialog>
+#include <QString>
+#include <QVector>
+#include <QWidget>
+
+#include <memory>
+
+class QCheckBox;
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QLineEdit;
+class QPlainTextEdit;
+class QProgressBar;
+class QPushButton;
+class QSpinBox;
+
+namespace reef {
+struct TrainOptions;
+struct TrainReport;
+}  // namespace reef
+
+namespace reef::ui {
+
+class JobRunner;
+
+// The loss (left axis) and validation triplet accuracy (right axis, 0..1) per epoch.
+class TrainCurveView : public QWidget {
+  Q_OBJECT
+ public:
+  struct Point {
+    int epoch = 0;
+    double loss = -1;      // training loss of the epoch; < 0 = none (epoch 0, the start)
+    double accuracy = -1;  // validation triplet accuracy after the epoch; < 0 = none
+  };
+  explicit TrainCurveView(QWidget* parent = nullptr);
+  void clear();
+  // Adds or replaces the point of `p.epoch` (keeps the points ordered by epoch).
+  void setPoint(const Point& p);
+  void setPlannedEpochs(int epochs);
+  void setBestEpoch(int epoch);
+  // The epoch in progress and its running loss (drawn hollow until its point is set; 0 = none).
+  void setRunningLoss(int epoch, double loss);
+  const QVector<Point>& points() const { return m_points; }
+  int lossPoints() const;      // epochs with a training loss
+  int accuracyPoints() const;  // epochs with a validation accuracy (the start included)
+  QSize sizeHint() const override { return {460, 240}; }
+  QSize minimumSizeHint() const override { return {260, 160}; }
+
+ protected:
+  void paintEvent(QPaintEvent* event) override;
+
+ private:
+  QVector<Point> m_points;
+  int m_planned = 0, m_best = -1, m_runningEpoch = 0;
+  double m_runningLoss = 0;
+};
+
+class TrainDialog : public QDialog {
+  Q_OBJECT
+ public:
+  TrainDialog(JobRunner* runner, const QString& projectPath, QWidget* parent = nullptr);
+  ~TrainDialog() override;
+
+  // Re-reads the project: its models (starting points) and its unfinished training runs.
+  void reload();
+  // The options as set in the form.
+  TrainOptions options() const;
+  // Fills the form from options (e.g. an unfinished run's).
+  void setOptions(const TrainOptions& o);
+  // Checks the form with the training code's validation; the message ("" when fine) is also shown.
+  QString validate();
+  // Validates and starts the job. False (with the reason shown) on bad input or a busy runner.
+  bool start();
+  // Asks the running training job to stop (its last checkpoint stays in the project).
+  void cancel();
+  // Fills the form with the newest unfinished run's options and starts it (trainModel resumes it).
+  bool resumeUnfinished();
+
+  bool isRunning() const { return m_running; }
+  const TrainReport* report() const { return m_report.get(); }
+  TrainCurveView* curve() const { return m_curve; }
+  QString statusText() const;
+  QString resultText() const;
+  int unfinishedRuns() const { return m_unfinished; }
+
+  // Widgets, for tests.
+  QComboBox* modeBox() const { return m_mode; }
+  QComboBox* trainableBox() const { return m_trainable; }
+  QComboBox* startBox() const { return m_start; }
+  QSpinBox* epochsBox() const { return m_epochs; }
+  QSpinBox* tripletsBox() const { return m_triplets; }
+  QSpinBox* batchBox() const { return m_batch; }
+  QSpinBox* seedBox() const { return m_seed; }
+  QSpinBox* patienceBox() const { return m_patience; }
+  QSpinBox* threadsBox() const { return m_threads; }
+  QCheckBox* reembedBox() const { return m_reembed; }
+  QPushButton* startButton() const { return m_startButton; }
+  QPushButton* cancelButton() const { return m_cancelButton; }
+
+ Q_SIGNALS:
+  // The job ended (ok: a model was stored; cancelled: stopped by the user).
+  void trainingFinished(bool ok, bool cancelled);
+
+ private:
+  void buildUi();
+  QString check(const TrainOptions& o);
+  bool startWith(const TrainOptions& o);
+  void updateStartChoices();
+  void updateButtons();
+  void setStatus(const QString& text, bool error = false);
+  void onProgress(qint64 done, qint64 total, const QString& text);
+  void onNote(const QString& text);
+  void onFinished(bool ok, bool cancelled, const QString& message);
+  void loadRunCurve(qint64 runId);
+  void showReport();
+
+  JobRunner* m_runner;
+  QString m_projectPath;
+  std::shared_ptr<TrainReport> m_pending;  // written by the worker, read after it ended
+  std::unique_ptr<TrainReport> m_report;
+  bool m_running = false;
+  int m_unfinished = 0;
+  int m_lastEpochSeen = 0;
+
+  QComboBox* m_mode = nullptr;
+  QComboBox* m_trainable = nullptr;
+  QLabel* m_backend = nullptr;
+  QComboBox* m_start = nullptr;
+  QLineEdit* m_weightsPath = nullptr;
+  QPushButton* m_browse = nullptr;
+  QSpinBox* m_epochs = nullptr;
+  QSpinBox* m_triplets = nullptr;
+  QSpinBox* m_batch = nullptr;
+  QSpinBox* m_seed = nullptr;
+  QSpinBox* m_patience = nullptr;
+  QSpinBox* m_size = nullptr;
+  QSpinBox* m_threads = nullptr;
+  QDoubleSpinBox* m_lr = nullptr;
+  QDoubleSpinBox* m_margin = nullptr;
+  QDoubleSpinBox* m_valFraction = nullptr;
+  QCheckBox* m_augment = nullptr;
+  QCheckBox* m_reembed = nullptr;
+  QCheckBox* m_restart = nullptr;
+  QLineEdit* m_name = nullptr;
+  QLineEdit* m_evalFolder = nullptr;
+  QLabel* m_dataLabel = nullptr;
+  QLabel* m_unfinishedLabel = nullptr;
+  QPushButton* m_resumeButton = nullptr;
+  QProgressBar* m_progress = nullptr;
+  QLabel* m_status = nullptr;
+  TrainCurveView* m_curve = nullptr;
+  QLabel* m_result = nullptr;
+  QPlainTextEdit* m_log = nullptr;
+  QPushButton* m_startButton = nullptr;
+  QPushButton* m_cancelButton = nullptr;
+  QPushButton* m_closeButton = nullptr;
+};
+
+}  // namespace reef::ui
