@@ -52,9 +52,11 @@ TEST(Cli, ExitCodesAndHelp) {
   CliRun help = run("--help");
   EXPECT_EQ(help.code, 0);
   for (const char* c : {"new", "info", "synth", "demo", "track", "describe", "embed", "weights", "linkage", "cluster",
-                        "export", "simulate", "synth-project"}) {
-    EXPECT_NE(help.out.find(c), std::string::npos) << c;
-    CliRun h = run(std::string(c) + " --help");
+                        "export", "simulate", "synth-project", "train", "eval", "eval classify", "eval segment",
+                        "exemplar", "exemplar add", "exemplar list", "heatmap", "pack", "steer"}) {
+    const std::string command(c);
+    EXPECT_NE(help.out.find("  " + command.substr(0, command.find(' ')) + " "), std::string::npos) << c;
+    CliRun h = run(command + " --help");
     EXPECT_EQ(h.code, 0) << c;
     EXPECT_NE(h.out.find("usage: reefsearch"), std::string::npos) << c;
   }
