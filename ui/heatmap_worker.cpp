@@ -42,8 +42,7 @@ class FrameCursor {
   explicit FrameCursor(PreviewSource source) : m_source(std::move(source)) {
     const std::string path = m_source.path.toStdString();
     if (m_source.kind == QLatin1String("video")) {
-      m_capture.open(path);
-      REEF_CHECK(m_capture.isOpened(), path, ": cannot open the video");
+      REEF_CHECK(openVideoFile(m_capture, path), path, ": cannot open the video");
       if (m_source.frameCount <= 0) m_source.frameCount = static_cast<qint64>(m_capture.get(cv::CAP_PROP_FRAME_COUNT));
       if (m_source.fps <= 0) m_source.fps = m_capture.get(cv::CAP_PROP_FPS);
       if (m_source.frameCount <= 0) m_source.frameCount = 1;  // unknown: grows as frames decode

@@ -99,7 +99,8 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
     m_searchTab->panel()->addSequences(seqs, negative, all);
   });
   // The search tab shares the workbench's project connection (see Workbench::connectionOpened).
-  connect(m_workbench, &Workbench::connectionClosing, m_searchTab, [this] { m_searchTab->closeProject(); });
+  // No `this` here: the workbench also closes its connection while the window is being destroyed.
+  connect(m_workbench, &Workbench::connectionClosing, m_searchTab, [tab = m_searchTab] { tab->closeProject(); });
   connect(m_workbench, &Workbench::connectionOpened, m_searchTab,
           [this] { m_searchTab->setProject(m_projectPath, m_workbench->project()); });
   connect(m_workbench, &Workbench::patchExemplarRequested, this,
@@ -132,7 +133,12 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   updateActions();
 }
 
-MainWindow::~MainWindow() = default;
+MainWindow::~MainWindow() {
+  // The children are deleted after this body (by ~QWidget), and the workbench's last signals (it
+  // closes its project) must not reach this window any more.
+  if (m_workbench) m_workbench->disconnect(this);
+  if (m_searchTab) m_searchTab->disconnect(this);
+}
 
 void MainWindow::buildActions() {
   m_newAction = new QAction(tr("&New Project..."), this);

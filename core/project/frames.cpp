@@ -55,8 +55,8 @@ cv::Mat readSourceFrame(const std::string& path, const std::string& kind, std::i
     REEF_CHECK(!img.empty(), file, ": cannot decode the image");
     return img;
   }
-  cv::VideoCapture cap(path);
-  REEF_CHECK(cap.isOpened(), path, ": cannot open the video");
+  cv::VideoCapture cap;
+  REEF_CHECK(openVideoFile(cap, path), path, ": cannot open the video");
   // Seeking is exact for intra-only codecs (MJPG) and usually for others; read forward from the
   // seek point when the container reports another position.
   cap.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(frameIndex));

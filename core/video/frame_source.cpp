@@ -141,9 +141,7 @@ void FrameSource::openVideo() {
     REEF_CHECK(probe.good(), "cannot read ", path, " (permission denied or I/O error)");
     REEF_CHECK(probe.read(&byte, 1).good(), path, ": empty file, not a video");
   }
-  const int api = cv::videoio_registry::hasBackend(cv::CAP_FFMPEG) ? cv::CAP_FFMPEG : cv::CAP_ANY;
-  m_capture.open(path, api);
-  REEF_CHECK(m_capture.isOpened(), path, ": not a video, or a format OpenCV/FFmpeg cannot open");
+  REEF_CHECK(openVideoFile(m_capture, path), path, ": not a video, or a format OpenCV/FFmpeg cannot open");
 
   double fps = m_options.fpsOverride > 0.0 ? m_options.fpsOverride : m_capture.get(cv::CAP_PROP_FPS);
   REEF_CHECK(validRate(fps), path, ": the video reports an invalid frame rate (", fps,
@@ -287,6 +285,11 @@ bool FrameSource::read(Frame& frame) {
   ++m_position;
   ++m_sampled;
   return true;
+}
+
+bool openVideoFile(cv::VideoCapture& capture, const std::string& path) {
+  const int api = cv::videoio_registry::hasBackend(cv::CAP_FFMPEG) ? cv::CAP_FFMPEG : cv::CAP_ANY;
+  return capture.open(path, api) && capture.isOpened();
 }
 
 }  // namespace reef

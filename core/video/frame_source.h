@@ -144,4 +144,9 @@ bool naturalLess(const std::string& a, const std::string& b);
 // (jpg, jpeg, png, tif, tiff, bmp; any case).
 bool isImageFileName(const std::string& name);
 
+// Opens a video file with FFmpeg when this OpenCV has it (else any backend). Every video open goes
+// through here: letting OpenCV try all backends probes cameras (gphoto2/libusb), which is slow and
+// leaks inside those libraries. False when the file cannot be opened.
+bool openVideoFile(cv::VideoCapture& capture, const std::string& path);
+
 }  // namespace reef
