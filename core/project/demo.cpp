@@ -88,7 +88,9 @@ DemoResult buildDemo(const std::string& dir, const DemoOptions& options, JobCont
   result.projectPath = dir + "/demo.reef";
   result.dataDir = dir + "/synth";
   if (!options.rebuild && pathExists(result.projectPath)) {
-    Project::open(result.projectPath, OpenMode::ReadOnly);  // checks that it is a usable project
+    // Checks that it is a usable project and upgrades one made by an older ReefSearch (the GUI and
+    // the walkthrough open the demo for writing anyway; read-only it would be refused as "older").
+    Project::open(result.projectPath, OpenMode::ReadWrite);
     result.reused = true;
     result.labelsPath = dir + "/demo.labels.csv";
     ctx.note("using the existing demo project " + result.projectPath + " (rebuild with --rebuild)");

@@ -186,6 +186,21 @@ TEST(Project, RecordedJobsKeepTheirOutcome) {
   EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM jobs WHERE kind='stop' AND status='cancelled'"), 1);
 }
 
+TEST(Demo, AnExistingDemoOfAnOlderVersionIsUpgradedNotRefused) {
+  std::string dir = tempDir();
+  {
+    Database db(dir + "/demo.reef", OpenMode::Create);
+    db.exec("PRAGMA application_id=" + std::to_string(kApplicationId));
+    migrateTo(db, 3);  // what an earlier release wrote
+  }
+  DemoOptions o;
+  SilentJobContext ctx;
+  DemoResult r = buildDemo(dir, o, ctx);
+  EXPECT_TRUE(r.reused);
+  Database db(r.projectPath, OpenMode::ReadOnly);
+  EXPECT_EQ(db.queryInt("PRAGMA user_version"), kSchemaVersion);
+}
+
 TEST(Demo, BuildsOnceAndReuses) {
   std::string dir = tempDir();
   DemoOptions o;
