@@ -7,6 +7,7 @@
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
 #include "core/project/import.h"
+#include "core/project/label_import.h"
 #include "core/project/project.h"
 
 namespace reef::cli {
@@ -86,6 +87,65 @@ int cmdTrack(int argc, char** argv) {
   }
   if (json) std::cout << Json::object().set("sources", results).set("info", project->info().toJson()).dump(2) << "\n";
   return failures ? 1 : 0;
+}
+
+int cmdImport(int argc, char** argv) {
+  LabelImportOptions d;
+  Args args("import",
+            "PROJECT.reef (--imagefolder DIR [--group-by REGEX] | --coralnet annotations.csv --images DIR "
+            "[--patch-size N] [--border skip|pad]) [--encoding jpg|png] [--json]",
+            "Imports labels you already have as labelled one-patch sequences, their classes and a new current\n"
+            "clustering (the previous one's clusters carried over, plus one reviewed cluster per class), so the\n"
+            "workbench shows them and 'train --mode weak' trains on them.\n"
+            "  --imagefolder DIR: every image of DIR/<class>/; --group-by REGEX (searched in the path below\n"
+            "    DIR, capture group 1 or the whole match) names the group, e.g. the quadrat image a patch was\n"
+            "    cut from; a group is kept whole on one side of the training split. Default: each image alone.\n"
+            "  --coralnet CSV --images DIR: CoralNet's annotation export (Name, Row = pixel y, Column =\n"
+            "    pixel x, Label or Label code; other columns ignored): a patch centred on every point.\n"
+            "Bad input (a missing column, a missing or unreadable image, a point outside its image, no labels)\n"
+            "is refused with nothing stored.");
+  args.positionals("PROJECT.reef", 1, 1, "the project");
+  args.option("imagefolder", "DIR", "an ImageFolder of labelled patches: DIR/<class>/<image>");
+  args.option("group-by", "REGEX", "group pattern for --imagefolder (as eval classify --group-by)");
+  args.option("coralnet", "CSV", "a CoralNet annotation export (Name, Row, Column, Label)");
+  args.option("images", "DIR", "the folder of the images the CoralNet CSV names");
+  args.option("patch-size", "N", "CoralNet: patch side in pixels, centred on each point", std::to_string(d.patchSize));
+  args.option("border", "B", "CoralNet: a point closer than half a patch to the border: skip or pad (reflect)", d.border);
+  args.option("encoding", "E", "stored patch encoding: jpg (quality 95) or png", d.encoding);
+  args.option("json", "", "print the report as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  LabelImportOptions o;
+  o.imageFolder = args.get("imagefolder");
+  o.groupBy = args.get("group-by");
+  o.coralnet = args.get("coralnet");
+  o.images = args.get("images");
+  o.patchSize = static_cast<int>(args.getInt("patch-size"));
+  o.border = args.get("border");
+  o.encoding = args.get("encoding");
+  try {
+    o.check();
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
+  LabelImportReport r;
+  {
+    TerminalProgress progress;
+    runRecordedJob(*project, "import", o.toJson(), [&] { r = importLabelledPatches(*project, o, progress); });
+  }
+  if (args.has("json")) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("imported %lld labelled patches (%lld groups) from %s into clustering %lld\n",
+              static_cast<long long>(r.patches), static_cast<long long>(r.groups), r.sourcePath.c_str(),
+              static_cast<long long>(r.clusteringId));
+  for (const auto& [name, n] : r.perClass) std::printf("  %-24s %lld\n", name.c_str(), static_cast<long long>(n));
+  if (r.skippedBorder) std::printf("  skipped %lld points too close to the border (--border pad keeps them)\n", static_cast<long long>(r.skippedBorder));
+  if (r.padded) std::printf("  padded %lld patches at the border\n", static_cast<long long>(r.padded));
+  std::printf("  classes: %zu new, %zu reused; %lld clusters carried over\n", r.newClasses.size(), r.reusedClasses.size(),
+              static_cast<long long>(r.keptClusters));
+  return 0;
 }
 
 }  // namespace reef::cli

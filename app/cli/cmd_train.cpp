@@ -1,6 +1,7 @@
 // train: triplet fine-tuning of a project's model (core/train).
 
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <string>
 
@@ -21,11 +22,13 @@ std::string fewShotLine(const Json& fs) {
   for (const char* where : {"val_sequences", "folder"}) {
     const Json* w = fs.find(where);
     if (!w) continue;
-    for (const char* k : {"1-shot", "5-shot"}) {
+    for (const char* k : {"1-shot", "5-shot", "10-shot"}) {
       const Json* s = w->find(k);
       if (!s) continue;
-      char buf[96];
-      std::snprintf(buf, sizeof buf, "%s%s %s %.3f", out.empty() ? "" : ", ", where, k, (*s)["accuracy"].asDouble());
+      char buf[128];
+      const Json* sd = s->find("std");
+      std::snprintf(buf, sizeof buf, "%s%s %s %.3f +- %.3f", out.empty() ? "" : ", ", where, k,
+                    (*s)["accuracy"].asDouble(), sd ? sd->asDouble() : 0.0);
       out += buf;
     }
   }
@@ -50,11 +53,18 @@ int cmdTrain(int argc, char** argv) {
             "an uninterrupted run; --restart starts it over.\n"
             "Starting point: --from an earlier model, --weights a resnet18 file ('random' = random init),\n"
             "default: the ImageNet file of 'reefsearch weights fetch' when present, else random init;\n"
-            "--trainable head trains a per-cell linear head on the classic backend instead.");
+            "--trainable head trains the classic backend's per-cell head instead: the 48 classic values\n"
+            "standardised with the training patches' statistics, then a 1x1-convolution MLP (--head-widths,\n"
+            "default 128,64). Without --trainable: the head for a classic start (and when no ImageNet\n"
+            "weights are there), last for a resnet18 one.\n"
+            "Before / after figures and the best epoch use eval classify's few-shot rule (mean cosine to\n"
+            "N exemplars per class, 1/5/10 shots, mean +- std over --repeats) on the validation side.");
   args.positionals("PROJECT.reef", 1, 1, "the project");
   args.option("mode", "M", "weak, clusters or sequences", d.mode);
-  args.option("trainable", "T", "all (whole resnet18 trunk), last (layer3 + layer4) or head (classic backend)",
-              d.trainable);
+  args.option("trainable", "T", "all (whole resnet18 trunk), last (layer3 + layer4) or head (classic backend); "
+              "default: what fits the start");
+  args.option("head-widths", "W[,W]", "layer widths of a new classic head (ReLU between)", "128,64");
+  args.option("repeats", "R", "few-shot repeats of the before / after evaluation", std::to_string(d.fewShotEpisodes));
   args.option("epochs", "N", "maximum epochs", std::to_string(d.epochs));
   args.option("triplets-per-epoch", "N", "triplets per epoch", std::to_string(d.tripletsPerEpoch));
   args.option("batch", "N", "triplets per optimisation step", std::to_string(d.batch));
@@ -79,6 +89,22 @@ int cmdTrain(int argc, char** argv) {
   TrainOptions o;
   o.mode = args.get("mode");
   o.trainable = args.get("trainable");
+  o.fewShotEpisodes = static_cast<int>(args.getInt("repeats"));
+  o.headWidths.clear();
+  {
+    const std::string w = args.get("head-widths");
+    std::size_t at = 0;
+    while (at <= w.size()) {
+      const std::size_t comma = std::min(w.find(',', at), w.size());
+      const std::string part = w.substr(at, comma - at);
+      char* end = nullptr;
+      const long v = std::strtol(part.c_str(), &end, 10);
+      if (part.empty() || *end != '\0' || v < 1 || v > 4096)
+        throw UsageError("--head-widths expects widths in [1, 4096] separated by commas, e.g. 128,64; got '" + w + "'");
+      o.headWidths.push_back(static_cast<int>(v));
+      at = comma + 1;
+    }
+  }
   o.epochs = static_cast<int>(args.getInt("epochs"));
   o.tripletsPerEpoch = static_cast<int>(args.getInt("triplets-per-epoch"));
   o.batch = static_cast<int>(args.getInt("batch"));
@@ -114,7 +140,7 @@ int cmdTrain(int argc, char** argv) {
     return 0;
   }
   std::printf("model %s (id %lld) from %s, %s mode, trainable %s, on %s%s\n", r.modelName.c_str(),
-              static_cast<long long>(r.modelId), r.startModel.c_str(), o.mode.c_str(), o.trainable.c_str(),
+              static_cast<long long>(r.modelId), r.startModel.c_str(), o.mode.c_str(), r.trainable.c_str(),
               r.device.c_str(), r.resumed ? (", resumed after epoch " + std::to_string(r.resumedFromEpoch)).c_str() : "");
   std::printf("  epochs %d (best %d%s), %.1f triplets/s, %.1f s per epoch\n", r.epochsRun, r.bestEpoch,
               r.stoppedEarly ? ", stopped early" : "", r.tripletsPerSecond, r.secondsPerEpoch);

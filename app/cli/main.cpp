@@ -23,6 +23,7 @@ const Command kCommands[] = {
     {"synth", reef::cli::cmdSynth, "write a synthetic reef video with ground truth"},
     {"demo", reef::cli::cmdDemo, "build the demo project (synthetic reef through every stage)"},
     {"track", reef::cli::cmdTrack, "extract ORB-tracked patch sequences from videos or image folders"},
+    {"import", reef::cli::cmdImport, "import labelled patches: an ImageFolder or a CoralNet point export"},
     {"describe", reef::cli::cmdDescribe, "raw descriptor grids of images (resnet18 or classic) as .npy"},
     {"embed", reef::cli::cmdEmbed, "embed every sequence that lacks an embedding for a model"},
     {"weights", reef::cli::cmdWeights, "fetch and check the official ResNet18 weights (needs internet)"},

@@ -2,7 +2,7 @@
 # LibTorch is confined to resnet18.cpp (one slow translation unit); without it (REEF_WITH_TORCH=OFF
 # or no LibTorch installed) resnet18_stub.cpp makes the resnet18 backend fail with a clear message.
 set(REEF_EMBED_SOURCES
-  descriptor.cpp classic.cpp sequence_embedding.cpp resnet18_spec.cpp
+  descriptor.cpp classic.cpp classic_head.cpp sequence_embedding.cpp resnet18_spec.cpp
   weights.cpp weights_pth.cpp sha256.cpp fetch.cpp model_blob.cpp)
 
 set(REEF_EMBED_TORCH OFF)

@@ -51,59 +51,28 @@ std::uint64_t randomSeedOf(const ModelBlob& blob) {
 
 }  // namespace
 
-void parseClassicProjection(const StateDict& tensors, const std::string& what, int* outChannels,
-                            std::vector<float>* projection, std::vector<float>* bias) {
-  const WeightTensor* p = tensors.find("projection");
-  REEF_CHECK(p, what, ": a classic head needs a tensor named 'projection' [Cout, ", kClassicChannels, "]");
-  REEF_CHECK(p->shape.size() == 2 && p->shape[1] == kClassicChannels && p->shape[0] >= 1 && p->shape[0] <= 4096,
-             what, ": 'projection' must be [Cout, ", kClassicChannels, "] with 1 <= Cout <= 4096, got ",
-             p->shapeString());
-  for (const auto& name : tensors.names())
-    REEF_CHECK(name == "projection" || name == "bias", what, ": unexpected tensor '", name,
-               "' in a classic head (only 'projection' and 'bias')");
-  const int out = static_cast<int>(p->shape[0]);
-  for (float v : p->data) REEF_CHECK(std::isfinite(v), what, ": 'projection' holds a NaN or infinite value");
-  std::vector<float> b;
-  if (const WeightTensor* bt = tensors.find("bias")) {
-    REEF_CHECK(bt->shape.size() == 1 && bt->shape[0] == out, what, ": 'bias' must be [", out, "], got ",
-               bt->shapeString());
-    for (float v : bt->data) REEF_CHECK(std::isfinite(v), what, ": 'bias' holds a NaN or infinite value");
-    b = bt->data;
-  }
-  *outChannels = out;
-  *projection = p->data;
-  *bias = std::move(b);
-}
-
-ProjectedClassicBackend::ProjectedClassicBackend(int outChannels, std::vector<float> projection,
-                                                 std::vector<float> bias, int threads, std::string name)
-    : m_out(outChannels), m_projection(std::move(projection)), m_bias(std::move(bias)), m_threads(threads),
-      m_name(std::move(name)) {
-  REEF_CHECK(m_out >= 1 && m_projection.size() == static_cast<std::size_t>(m_out) * kClassicChannels,
-             "classic head: projection must be ", m_out, " x ", kClassicChannels);
-  REEF_CHECK(m_bias.empty() || m_bias.size() == static_cast<std::size_t>(m_out), "classic head: bias must have ",
-             m_out, " values");
-  StateDict d;
-  d.set("projection", WeightTensor{{m_out, kClassicChannels}, m_projection, "F32"});
-  std::vector<std::string> names{"projection"};
-  if (!m_bias.empty()) {
-    d.set("bias", WeightTensor{{m_out}, m_bias, "F32"});
-    names.push_back("bias");
-  }
-  m_sha = tensorsSha256(d, names);
+ProjectedClassicBackend::ProjectedClassicBackend(ClassicHead head, int threads, std::string name)
+    : m_head(std::move(head)), m_out(m_head.outChannels()), m_threads(threads), m_name(std::move(name)) {
+  REEF_CHECK(m_out >= 1 && m_head.layers.front().in == kClassicChannels, "classic head: needs at least one layer from ",
+             kClassicChannels, " channels");
+  const StateDict d = m_head.toStateDict();
+  // Round 1's linear heads keep their identity (projection, then bias), so their embeddings are found.
+  m_sha = tensorsSha256(d, d.names());
   if (m_name.empty()) m_name = std::string(kClassicVersion) + "-head-" + m_sha.substr(0, 12);
 }
 
 Json ProjectedClassicBackend::params() const {
-  return Json::object()
-      .set("backend", "classic")
-      .set("version", kClassicVersion)
-      .set("channels", m_out)
-      .set("cell", kCellSize)
-      .set("head", "linear per cell")
-      .set("head_in", kClassicChannels)
-      .set("head_bias", !m_bias.empty())
-      .set("weights_sha256", m_sha);
+  Json j = Json::object()
+               .set("backend", "classic")
+               .set("version", kClassicVersion)
+               .set("channels", m_out)
+               .set("cell", kCellSize)
+               .set("head", m_head.legacyLinear ? std::string("linear per cell") : m_head.describeShape())
+               .set("head_in", kClassicChannels)
+               .set("weights_sha256", m_sha);
+  if (m_head.legacyLinear) j.set("head_bias", !m_head.layers[0].bias.empty());
+  else j.set("head_layers", m_head.toJson());
+  return j;
 }
 
 DescriptorBatch ProjectedClassicBackend::describe(const std::vector<cv::Mat>& images) {
@@ -118,21 +87,7 @@ DescriptorBatch ProjectedClassicBackend::describe(const std::vector<cv::Mat>& im
   out.cols = in.cols;
   out.data.assign(static_cast<std::size_t>(out.n) * out.imageSize(), 0.0f);
   const std::size_t cells = static_cast<std::size_t>(in.rows) * in.cols;
-  for (int i = 0; i < in.n; ++i) {
-    const float* src = in.image(i);
-    float* dst = out.image(i);
-    for (int o2 = 0; o2 < m_out; ++o2) {
-      const float* w = m_projection.data() + static_cast<std::size_t>(o2) * kClassicChannels;
-      const float b = m_bias.empty() ? 0.0f : m_bias[static_cast<std::size_t>(o2)];
-      float* d = dst + static_cast<std::size_t>(o2) * cells;
-      for (std::size_t c = 0; c < cells; ++c) {
-        // Double accumulation: the trainer's float matmul agrees to ~1e-6 (tested).
-        double acc = b;
-        for (int k = 0; k < kClassicChannels; ++k) acc += double(w[k]) * src[static_cast<std::size_t>(k) * cells + c];
-        d[c] = static_cast<float>(acc);
-      }
-    }
-  }
+  for (int i = 0; i < in.n; ++i) m_head.apply(in.image(i), cells, out.image(i));
   return out;
 }
 
@@ -151,10 +106,7 @@ std::unique_ptr<DescriptorBackend> createBackendFromBlob(const ModelBlob& blob, 
       return std::make_unique<NamedBackend>(std::make_unique<ClassicBackend>(o), blob.name.empty() ? kClassicVersion : blob.name);
     }
     StateDict d = parseSafetensors(blob.weights, what);
-    int out = 0;
-    std::vector<float> p, b;
-    parseClassicProjection(d, what, &out, &p, &b);
-    return std::make_unique<ProjectedClassicBackend>(out, std::move(p), std::move(b), rt.threads, blob.name);
+    return std::make_unique<ProjectedClassicBackend>(parseClassicHead(d, what), rt.threads, blob.name);
   }
   ResNet18Options o;
   o.threads = rt.threads;
@@ -260,9 +212,7 @@ ModelBlob parseModelBlob(const std::string& bytes, const std::string& what) {
     if (b.backend == "resnet18") {
       checkResNet18Weights(d, what + " weights");
     } else {
-      int out = 0;
-      std::vector<float> p, bias;
-      parseClassicProjection(d, what + " weights", &out, &p, &bias);
+      parseClassicHead(d, what + " weights");
     }
   } else if (b.backend == "resnet18") {
     randomSeedOf(b);

@@ -5,9 +5,9 @@
 //   backend "resnet18": weights = .safetensors bytes of the trunk (resnet18Spec() names), or ""
 //                       for torchvision's random initialisation from params["random_seed"].
 //   backend "classic":  weights = "" for the plain classic-v1 descriptors, or .safetensors bytes
-//                       holding "projection" [Cout, 48] (and optionally "bias" [Cout]): a learned
-//                       linear map applied to every 32x32 cell's 48 classic values (the trainable
-//                       head of core/train), giving Cout channels per cell.
+//                       of a classic head (core/embed/classic_head.h: the standardised per-cell MLP
+//                       that core/train builds, or round 1's linear "projection" [Cout, 48] + "bias"),
+//                       applied to every 32x32 cell's 48 classic values, giving Cout channels per cell.
 //
 // Serialised form (serializeModelBlob / parseModelBlob):
 //   "REEFMDL1" | u64 LE header length | header JSON {"name","backend","params"} |
@@ -21,6 +21,7 @@
 #include <memory>
 #include <string>
 
+#include "core/embed/classic_head.h"
 #include "core/embed/descriptor.h"
 #include "core/embed/weights.h"
 #include "core/util/json.h"
@@ -50,12 +51,10 @@ ModelBlob blobFromResNet18Weights(const std::string& name, const StateDict& trun
 std::string serializeModelBlob(const ModelBlob& blob);
 ModelBlob parseModelBlob(const std::string& bytes, const std::string& what = "model blob");
 
-// The classic backend followed by a learned per-cell linear projection (the "head" a classic model
-// trains). projection: Cout x 48 row-major, bias: Cout values or empty.
+// The classic backend followed by a learned per-cell head (what a classic model trains).
 class ProjectedClassicBackend : public DescriptorBackend {
  public:
-  ProjectedClassicBackend(int outChannels, std::vector<float> projection, std::vector<float> bias, int threads,
-                          std::string name);
+  ProjectedClassicBackend(ClassicHead head, int threads, std::string name);
   std::string backendName() const override { return "classic"; }
   std::string modelName() const override { return m_name; }
   Json params() const override;
@@ -63,14 +62,11 @@ class ProjectedClassicBackend : public DescriptorBackend {
   DescriptorBatch describe(const std::vector<cv::Mat>& images) override;
 
  private:
+  ClassicHead m_head;
   int m_out;
-  std::vector<float> m_projection, m_bias;
   int m_threads;
   std::string m_name, m_sha;
 };
 
-// Checks and unpacks a classic head's safetensors ("projection" [Cout, 48], optional "bias" [Cout]).
-void parseClassicProjection(const StateDict& tensors, const std::string& what, int* outChannels,
-                            std::vector<float>* projection, std::vector<float>* bias);
 
 }  // namespace reef

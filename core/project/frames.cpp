@@ -35,19 +35,27 @@ PatchLocation locatePatch(Project& project, std::int64_t patchId) {
   return l;
 }
 
-cv::Mat readSourceFrame(const std::string& path, const std::string& kind, std::int64_t frameIndex) {
+std::vector<std::string> listImageNames(const std::string& dir) {
+  std::vector<std::string> names;
+  DIR* d = ::opendir(dir.c_str());
+  REEF_CHECK(d, dir, ": cannot list the folder");
+  while (dirent* e = ::readdir(d)) {
+    std::string n = e->d_name;
+    if (isImageFileName(n)) names.push_back(n);
+  }
+  ::closedir(d);
+  std::sort(names.begin(), names.end(), naturalLess);
+  return names;
+}
+
+cv::Mat readSourceFrame(const std::string& sourcePath, const std::string& kind, std::int64_t frameIndex) {
+  // A labelled import's source is "FOLDER#what" (core/project/label_import.h): its frames are FOLDER's.
+  std::string path = sourcePath;
+  if (!pathExists(path) && path.find('#') != std::string::npos) path = path.substr(0, path.find('#'));
   REEF_CHECK(pathExists(path), path, ": the source is no longer there (moved or deleted?)");
   REEF_CHECK(frameIndex >= 0, path, ": bad frame index ", frameIndex);
   if (kind == "image_folder") {
-    std::vector<std::string> names;
-    DIR* dir = ::opendir(path.c_str());
-    REEF_CHECK(dir, path, ": cannot list the folder");
-    while (dirent* e = ::readdir(dir)) {
-      std::string n = e->d_name;
-      if (isImageFileName(n)) names.push_back(n);
-    }
-    ::closedir(dir);
-    std::sort(names.begin(), names.end(), naturalLess);
+    const std::vector<std::string> names = listImageNames(path);
     REEF_CHECK(frameIndex < static_cast<std::int64_t>(names.size()), path, ": has only ", names.size(),
                " images, no frame ", frameIndex);
     std::string file = path + "/" + names[static_cast<size_t>(frameIndex)];

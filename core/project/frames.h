@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace reef {
 
@@ -21,6 +22,9 @@ struct PatchLocation {
 
 // Throws reef::Error when the patch does not exist.
 PatchLocation locatePatch(Project& project, std::int64_t patchId);
+
+// The image files of a folder (not its sub-folders) in natural order: an image-folder source's frames.
+std::vector<std::string> listImageNames(const std::string& dir);
 
 // Reads frame `frameIndex` of a source at its original resolution (BGR). Throws reef::Error naming
 // the file when it has gone, cannot be decoded, or has fewer frames.

@@ -7,7 +7,10 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "core/embed/classic.h"
+#include "core/embed/classic_head.h"
 #include "core/embed/model_blob.h"
+#include "core/eval/classify.h"
 #include "core/embed/resnet18.h"
 #include "core/embed/sequence_embedding.h"
 #include "core/embed/sha256.h"
@@ -20,6 +23,7 @@
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "core/util/error.h"
+#include "core/util/fileio.h"
 #include "core/util/job.h"
 
 namespace reef {
@@ -27,7 +31,7 @@ namespace reef {
 void TrainOptions::check() const {
   REEF_CHECK(mode == "weak" || mode == "clusters" || mode == "sequences", "--mode must be weak, clusters or sequences, got '",
              mode, "'");
-  REEF_CHECK(trainable == "all" || trainable == "last" || trainable == "head",
+  REEF_CHECK(trainable.empty() || trainable == "all" || trainable == "last" || trainable == "head",
              "--trainable must be all, last or head, got '", trainable, "'");
   REEF_CHECK(from.empty() || weights.empty(), "--from and --weights exclude each other (one starting point)");
   REEF_CHECK(trainable != "head" || weights.empty(), "--trainable head trains the classic backend's head; --weights is "
@@ -45,6 +49,8 @@ void TrainOptions::check() const {
   REEF_CHECK(threads >= 0 && threads <= 256, "threads must be in [0, 256]");
   REEF_CHECK(fewShotEpisodes >= 1, "few-shot episodes must be >= 1");
   REEF_CHECK(evalPerClass >= 0, "eval images per class must be >= 0");
+  REEF_CHECK(!headWidths.empty() && headWidths.size() <= 4, "--head-widths takes 1 to 4 layer widths");
+  for (int w : headWidths) REEF_CHECK(w >= 1 && w <= 4096, "--head-widths: each width must be in [1, 4096], got ", w);
 }
 
 Json TrainOptions::toJson() const {
@@ -67,7 +73,15 @@ Json TrainOptions::toJson() const {
       .set("optimizer", "adam(0.9, 0.999, 1e-8)")
       .set("distance", "cosine on L2-normalised flattened descriptors")
       .set("mining", "semi-hard in batch")
-      .set("batchnorm", "eval mode: running statistics frozen, affine trained");
+      .set("batchnorm", "eval mode: running statistics frozen, affine trained")
+      .set("head_widths", headWidthsJson())
+      .set("selection", "best validation few-shot accuracy (eval classify's rule), else triplet accuracy");
+}
+
+Json TrainOptions::headWidthsJson() const {
+  Json w = Json::array();
+  for (int v : headWidths) w.push(v);
+  return w;
 }
 
 Json TrainReport::toJson() const {
@@ -77,6 +91,7 @@ Json TrainReport::toJson() const {
                .set("model", modelName)
                .set("parent_id", parentId)
                .set("start_model", startModel)
+               .set("trainable", trainable)
                .set("device", device)
                .set("resumed", resumed)
                .set("resumed_from_epoch", resumedFromEpoch)
@@ -156,7 +171,8 @@ struct Evaluator {
   std::vector<cv::Mat> folderImages;
   LabelledImages folder;
   std::vector<int> fewShotSeqs;       // val sequences with a class
-  std::vector<std::int64_t> fewShotLabels;
+  PatchSet fewShotSet;                // their classes and groups (paths are labels only)
+  PatchSet folderSet;
   SequenceEmbeddingOptions rule = SequenceEmbeddingOptions::parse(kDefaultSequenceRule);
 
   Evaluator(const TrainData& d, const TrainOptions& o) : data(d), opt(o) {
@@ -165,13 +181,36 @@ struct Evaluator {
     for (const auto& t : triplets)
       for (auto p : {t.anchor, t.positive, t.negative})
         if (seen.emplace(p, 0).second) patches.push_back(p);
+    std::map<std::int64_t, int> classIndex, groupIndex;
     for (int i : d.val)
-      if (d.sequences[static_cast<std::size_t>(i)].cls >= 0) {
-        fewShotSeqs.push_back(i);
-        fewShotLabels.push_back(d.sequences[static_cast<std::size_t>(i)].cls);
-      }
+      if (d.sequences[static_cast<std::size_t>(i)].cls >= 0) classIndex.emplace(d.sequences[static_cast<std::size_t>(i)].cls, 0);
+    for (auto& [cls, index] : classIndex) {
+      index = static_cast<int>(fewShotSet.classes.size());
+      auto it = d.classNames.find(cls);
+      fewShotSet.classes.push_back(it != d.classNames.end() ? it->second : std::to_string(cls));
+    }
+    for (int i : d.val) {
+      const auto& s = d.sequences[static_cast<std::size_t>(i)];
+      if (s.cls < 0) continue;
+      fewShotSeqs.push_back(i);
+      fewShotSet.paths.push_back("sequence " + std::to_string(s.id));
+      fewShotSet.labels.push_back(classIndex.at(s.cls));
+      // An imported patch's group is its import group (source, frame); a tracked sequence is its own.
+      const std::int64_t key = s.imported ? -(s.source * 1000003 + s.firstFrame) - 1 : s.id;
+      auto g = groupIndex.emplace(key, static_cast<int>(groupIndex.size())).first;
+      fewShotSet.groups.push_back(g->second);
+    }
+    fewShotSet.groupNames.resize(groupIndex.size());
     if (!o.evalFolder.empty()) {
       folder = listImageFolder(o.evalFolder, o.evalPerClass);
+      folderSet.root = o.evalFolder;
+      folderSet.classes = folder.classNames;
+      for (std::size_t i = 0; i < folder.paths.size(); ++i) {
+        folderSet.paths.push_back(folder.paths[i]);
+        folderSet.labels.push_back(static_cast<int>(folder.labels[i]));
+        folderSet.groups.push_back(static_cast<int>(i));
+        folderSet.groupNames.push_back(folder.paths[i]);
+      }
       for (const auto& path : folder.paths) {
         cv::Mat img;
         try {
@@ -218,18 +257,36 @@ struct Evaluator {
     return {static_cast<double>(right) / n, loss / n};
   }
 
-  // Few-shot accuracies (1 and 5 shots) on the validation sequences' classes and the folder.
+  // Few-shot classification with exactly the rule and exclusions of `eval classify`
+  // (core/eval/classify.h: mean cosine to N random exemplars per class, every other item a query,
+  // queries never share a group with an exemplar; mean and std over repeats), on the validation
+  // sequences' classes (sequence embeddings as `embed` makes them; an imported sequence's group is
+  // its import group, a tracked one is its own) and on the --eval-folder images.
   Json fewShot(TripletNet& net) const {
     Json j = Json::object();
-    auto both = [&](const std::vector<float>& e, int dim, const std::vector<std::int64_t>& labels) {
+    auto table = [&](const PatchSet& set, const PatchDescriptors& desc) {
       Json r = Json::object();
-      for (int shots : {1, 5}) {
-        FewShotResult f = fewShotAccuracy(e, dim, labels, shots, opt.fewShotEpisodes, opt.seed);
-        if (f.classes >= 2) r.set(std::to_string(shots) + "-shot", f.toJson());
+      for (int shots : {1, 5, 10}) {
+        ClassifyOptions co;
+        co.shots = {shots};
+        co.repeats = opt.fewShotEpisodes;
+        co.seed = opt.seed;
+        std::vector<int> skipped;
+        Split probe = drawSplit(set, shots, co.seed, 0, &skipped);
+        if (probe.keptClasses.size() < 2 || probe.queries.empty()) continue;
+        SilentJobContext quiet;
+        const ShotResult sr = classifyPatches(set, desc, co, quiet).at(0);
+        r.set(std::to_string(shots) + "-shot", Json::object()
+                                                   .set("shots", shots)
+                                                   .set("classes", static_cast<std::int64_t>(sr.keptClasses.size()))
+                                                   .set("queries", sr.queriesPerRepeat)
+                                                   .set("repeats", opt.fewShotEpisodes)
+                                                   .set("accuracy", sr.accuracy.mean)
+                                                   .set("std", sr.accuracy.std));
       }
       return r;
     };
-    if (!fewShotSeqs.empty()) {
+    if (!fewShotSet.paths.empty()) {
       std::vector<cv::Mat> imgs;
       std::vector<std::vector<int>> rows(fewShotSeqs.size());
       for (std::size_t k = 0; k < fewShotSeqs.size(); ++k) {
@@ -241,26 +298,85 @@ struct Evaluator {
       }
       const std::vector<float> e = net.embed(imgs);
       const std::size_t dim = e.size() / imgs.size();
-      std::vector<float> seq(fewShotSeqs.size() * dim, 0.0f);
+      PatchDescriptors desc;
+      desc.n = static_cast<int>(fewShotSeqs.size());
+      desc.dim = static_cast<int>(dim);
+      desc.data.assign(fewShotSeqs.size() * dim, 0.0f);
       for (std::size_t k = 0; k < fewShotSeqs.size(); ++k) {
         std::vector<const float*> ptrs;
         for (int r : rows[k]) ptrs.push_back(e.data() + static_cast<std::size_t>(r) * dim);
-        aggregateSequence(ptrs, dim, seq.data() + k * dim);
+        aggregateSequence(ptrs, dim, desc.data.data() + k * dim);
       }
-      Json r = both(seq, static_cast<int>(dim), fewShotLabels);
+      Json r = table(fewShotSet, desc);
       r.set("items", static_cast<std::int64_t>(fewShotSeqs.size())).set("on", "validation sequences, by class");
       j.set("val_sequences", r);
     }
     if (!folderImages.empty()) {
       const std::vector<float> e = net.embed(folderImages);
-      const std::size_t dim = e.size() / folderImages.size();
-      Json r = both(e, static_cast<int>(dim), folder.labels);
+      PatchDescriptors desc;
+      desc.n = static_cast<int>(folderImages.size());
+      desc.dim = static_cast<int>(e.size() / folderImages.size());
+      desc.data = e;
+      Json r = table(folderSet, desc);
       r.set("items", static_cast<std::int64_t>(folderImages.size())).set("on", opt.evalFolder);
       j.set("folder", r);
     }
     return j;
   }
+
+  // The figure that picks the best epoch: validation 5-shot accuracy (10-shot, 1-shot when 5 is
+  // not possible) by the classify rule; negative when the validation side has no two classes.
+  static double selectionScore(const Json& fewShot) {
+    const Json* v = fewShot.find("val_sequences");
+    if (!v) return -1;
+    for (const char* k : {"5-shot", "10-shot", "1-shot"})
+      if (const Json* r = v->find(k)) return (*r)["accuracy"].asDouble();
+    return -1;
+  }
 };
+
+// Channel statistics of the classic descriptors of the training side's patches (every cell, at most
+// kStatsPatches patches in a fixed order): a new head standardises its input with them.
+constexpr std::size_t kStatsPatches = 4000;
+void trainingStatistics(const TrainData& d, const TrainOptions& o, std::vector<float>* mean, std::vector<float>* invStd) {
+  std::vector<std::int64_t> ids;
+  for (int i : d.train)
+    for (auto p : d.sequences[static_cast<std::size_t>(i)].patches) ids.push_back(p);
+  if (ids.size() > kStatsPatches) {
+    std::vector<std::int64_t> pick;
+    for (std::size_t k = 0; k < kStatsPatches; ++k) pick.push_back(ids[k * ids.size() / kStatsPatches]);
+    ids.swap(pick);
+  }
+  ClassicOptions co;
+  co.threads = o.threads;
+  ClassicBackend classic(co);
+  std::vector<double> sum(kClassicChannels, 0.0), sq(kClassicChannels, 0.0);
+  double count = 0;
+  for (std::size_t b = 0; b < ids.size(); b += 256) {
+    std::vector<cv::Mat> imgs;
+    for (std::size_t k = b; k < std::min(ids.size(), b + 256); ++k) imgs.push_back(decodeTrainPatch(d, ids[k], o.inputSize));
+    const DescriptorBatch batch = classic.describe(imgs);
+    const std::size_t cells = static_cast<std::size_t>(batch.rows) * batch.cols;
+    for (int i = 0; i < batch.n; ++i)
+      for (int c = 0; c < kClassicChannels; ++c)
+        for (std::size_t k = 0; k < cells; ++k) {
+          const double v = batch.image(i)[static_cast<std::size_t>(c) * cells + k];
+          sum[static_cast<std::size_t>(c)] += v;
+          sq[static_cast<std::size_t>(c)] += v * v;
+        }
+    count += static_cast<double>(batch.n) * static_cast<double>(cells);
+  }
+  REEF_CHECK(count > 0, "training: no training patch to take the input statistics from");
+  mean->assign(kClassicChannels, 0.0f);
+  invStd->assign(kClassicChannels, 1.0f);
+  for (int c = 0; c < kClassicChannels; ++c) {
+    const double m = sum[static_cast<std::size_t>(c)] / count;
+    const double var = std::max(0.0, sq[static_cast<std::size_t>(c)] / count - m * m);
+    (*mean)[static_cast<std::size_t>(c)] = static_cast<float>(m);
+    // A constant channel (e.g. no hue in grey footage) is left unscaled rather than blown up.
+    (*invStd)[static_cast<std::size_t>(c)] = static_cast<float>(1.0 / std::max(std::sqrt(var), 1e-3));
+  }
+}
 
 std::string runKey(const TrainOptions& o, const Start& s, const TrainData& d) {
   Json k = o.toJson();
@@ -301,8 +417,22 @@ std::vector<cv::Mat> batchImages(const TrainData& d, const TrainOptions& o, cons
 
 }  // namespace
 
-TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx) {
-  o.check();
+// The trainable part that fits the start when none is given: the head for a classic start, the
+// last blocks for a resnet18 one; with no start named, resnet18 when ImageNet weights are there
+// (--weights, or the file of `reefsearch weights fetch`), else the classic head (the embedded
+// default: a random-initialised trunk learns little from a few thousand patches).
+std::string resolveTrainable(Database& db, const TrainOptions& o) {
+  if (!o.trainable.empty()) return o.trainable;
+  if (!o.from.empty()) return loadModelBlob(db, resolveModel(db, o.from)).backend == "classic" ? "head" : "last";
+  if (!o.weights.empty() && o.weights != "random") return "last";
+  if (o.weights == "random") return "last";
+  return pathExists(defaultWeightsPath()) ? "last" : "head";
+}
+
+TrainReport trainModel(Project& project, const TrainOptions& options, JobContext& ctx) {
+  options.check();
+  TrainOptions o = options;
+  o.trainable = resolveTrainable(project.db(), options);
   const auto t0 = std::chrono::steady_clock::now();
   REEF_CHECK(trainingAvailable(), "training needs LibTorch: this build has none (install libtorch-dev and configure "
              "with -DREEF_WITH_TORCH=ON)");
@@ -320,10 +450,16 @@ TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx)
   no.lr = o.lr;
   no.margin = o.margin;
   no.threads = o.threads;
+  if (start.blob.backend == "classic" && start.tensors.empty()) {
+    trainingStatistics(data, o, &no.inputMean, &no.inputInvStd);
+    no.headWidths = o.headWidths;
+    no.initSeed = o.seed;
+  }
   auto net = createTripletNet(no);
 
   TrainReport r;
   r.startModel = start.blob.name;
+  r.trainable = o.trainable;
   r.parentId = start.modelId;
   r.device = net->device();
   r.trainableParameters = net->trainableParameters();
@@ -365,8 +501,13 @@ TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx)
   if (!r.resumed) {
     ctx.report(0, 0, "evaluating the starting model " + start.blob.name);
     const auto [acc, loss] = eval.triplet(*net);
-    before = Json::object().set("val_triplet_accuracy", acc).set("val_loss", loss).set("few_shot", eval.fewShot(*net));
-    curve.push(Json::object().set("epoch", 0).set("val_triplet_accuracy", acc).set("val_loss", loss));
+    const Json fs = eval.fewShot(*net);
+    before = Json::object().set("val_triplet_accuracy", acc).set("val_loss", loss).set("few_shot", fs);
+    curve.push(Json::object()
+                   .set("epoch", 0)
+                   .set("val_triplet_accuracy", acc)
+                   .set("val_loss", loss)
+                   .set("val_few_shot", Evaluator::selectionScore(fs)));
     best = net->weights();
     Json params = Json::object()
                       .set("options", o.toJson())
@@ -390,8 +531,11 @@ TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx)
   };
   auto bestOf = [&](const char* field) {
     for (const auto& c : curve.items())
-      if (c["epoch"].asInt() == bestEpoch) return c[field].asDouble();
-    return 0.0;
+      if (c["epoch"].asInt() == bestEpoch) {
+        const Json* v = c.find(field);
+        return v ? v->asDouble() : -1.0;
+      }
+    return -1.0;
   };
   auto bestAcc = [&] { return bestOf("val_triplet_accuracy"); };
 
@@ -422,7 +566,8 @@ TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx)
     const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - te).count();
     ctx.checkCancelled();
     const auto [acc, vloss] = eval.triplet(*net);
-    const double prevBest = bestAcc(), prevBestLoss = bestOf("val_loss");
+    const double score = Evaluator::selectionScore(eval.fewShot(*net));
+    const double prevBest = bestAcc(), prevBestLoss = bestOf("val_loss"), prevBestScore = bestOf("val_few_shot");
     curve.push(Json::object()
                    .set("epoch", e)
                    .set("loss", steps ? lossSum / static_cast<double>(steps) : 0.0)
@@ -430,10 +575,14 @@ TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx)
                         steps ? static_cast<double>(semi) / static_cast<double>(pairs.size()) : 0.0)
                    .set("val_triplet_accuracy", acc)
                    .set("val_loss", vloss)
+                   .set("val_few_shot", score)
                    .set("seconds", epochSeconds));
-    // Better: a higher validation triplet accuracy, or the same with a lower validation loss (the
-    // accuracy saturates on easy validation sets, e.g. sequences mode).
-    if (acc > prevBest || (acc == prevBest && vloss < prevBestLoss)) {
+    // Better: a higher validation few-shot accuracy (what the operator is for) when the validation
+    // side has classes; else a higher validation triplet accuracy, or the same with a lower
+    // validation loss (the accuracy saturates on easy validation sets, e.g. sequences mode).
+    const bool better = score >= 0 ? score > prevBestScore || (score == prevBestScore && acc > prevBest)
+                                   : acc > prevBest || (acc == prevBest && vloss < prevBestLoss);
+    if (better) {
       bestEpoch = e;
       best = net->weights();
     }
@@ -447,9 +596,15 @@ TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx)
       up.bindBlob(5, bw.data(), bw.size()).bind(6, curve.dump()).bind(7, r.runId).run();
       tx.commit();
     }
-    char text[200];
-    std::snprintf(text, sizeof text, "epoch %d: loss %.4f, val triplet accuracy %.3f (best %.3f at epoch %d); checkpoint stored",
-                  e, steps ? lossSum / static_cast<double>(steps) : 0.0, acc, bestAcc(), bestEpoch);
+    char text[240];
+    if (score >= 0)
+      std::snprintf(text, sizeof text,
+                    "epoch %d: loss %.4f, val triplet accuracy %.3f, val few-shot %.3f (best %.3f at epoch %d); checkpoint "
+                    "stored",
+                    e, steps ? lossSum / static_cast<double>(steps) : 0.0, acc, score, bestOf("val_few_shot"), bestEpoch);
+    else
+      std::snprintf(text, sizeof text, "epoch %d: loss %.4f, val triplet accuracy %.3f (best %.3f at epoch %d); checkpoint stored",
+                    e, steps ? lossSum / static_cast<double>(steps) : 0.0, acc, bestAcc(), bestEpoch);
     ctx.note(text);
     epoch = e;
   }
@@ -483,10 +638,7 @@ TrainReport trainModel(Project& project, const TrainOptions& o, JobContext& ctx)
   if (blob.backend == "resnet18") {
     blob = blobFromResNet18Weights(name, best, Json::object());
   } else {
-    StateDict head;
-    head.set("projection", *best.find("projection"));
-    head.set("bias", *best.find("bias"));
-    blob.weights = serializeSafetensors(head);
+    blob.weights = serializeSafetensors(parseClassicHead(best, "the trained classic head").toStateDict());
   }
   BackendOptions rt;
   rt.threads = o.threads;

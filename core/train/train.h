@@ -17,6 +17,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/util/json.h"
 
@@ -27,7 +28,8 @@ class Project;
 
 struct TrainOptions {
   std::string mode = "weak";        // weak | clusters | sequences (train_data.h)
-  std::string trainable = "last";   // all | last (resnet18) | head (classic)
+  std::string trainable;            // all | last (resnet18) | head (classic); "" = what fits the start
+                                    // (train.cpp resolveTrainable)
   std::string from;                 // an earlier model of the project to start from (name)
   std::string weights;              // or a resnet18 weight file ("random" = random init); "" = default
   std::uint64_t seed = 0;           // sampling, augmentation, random init, few-shot episodes
@@ -46,16 +48,18 @@ struct TrainOptions {
   bool reembed = false;             // afterwards: embed every sequence with the model and re-cluster
   std::string evalFolder;           // optional DIR/<class>/<image> for few-shot before / after
   int evalPerClass = 0;             // at most this many images per class of evalFolder (0 = all)
-  int fewShotEpisodes = 20;
+  int fewShotEpisodes = 10;         // repeats of the few-shot classification (as eval classify)
+  std::vector<int> headWidths = {128, 64};  // a new classic head's layers (ReLU between)
   std::string name;                 // the new model's name; "" = "<mode>-<trainable>-run<id>"
 
   void check() const;  // reef::Error naming the bad field
   Json toJson() const;
+  Json headWidthsJson() const;
 };
 
 struct TrainReport {
   std::int64_t runId = 0, modelId = 0, parentId = 0;
-  std::string modelName, startModel, device;
+  std::string modelName, startModel, device, trainable;
   bool resumed = false;
   int resumedFromEpoch = 0;
   int epochsRun = 0, bestEpoch = 0;

@@ -98,7 +98,8 @@ Json TrainData::summary() const {
       .set("train_groups", static_cast<std::int64_t>(trainGroups.size()))
       .set("val_groups", static_cast<std::int64_t>(valGroups.size()))
       .set("train_negative_only", static_cast<std::int64_t>(trainNegatives.size()))
-      .set("split", "per source: the last sequences by first frame go to validation, straddling ones dropped");
+      .set("split", "per source: the last sequences by first frame go to validation, straddling ones dropped; "
+                    "imported labelled patches by whole group");
 }
 
 TrainData loadTrainData(Database& db, const std::string& mode, double valFraction) {
@@ -131,6 +132,12 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
       member[s.int64(0)] = Membership{s.int64(1), s.isNull(2) ? -1 : s.int64(2), s.int64(3) != 0};
     s.reset();
   }
+  std::set<std::int64_t> importSources;
+  {
+    auto& s = db.prepare("SELECT id FROM sources WHERE json_extract(params, '$.import') IS NOT NULL");
+    while (s.step()) importSources.insert(s.int64(0));
+    s.reset();
+  }
   // Sequences with their patches.
   {
     auto& s = db.prepare(
@@ -146,6 +153,7 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
         t.random = s.text(2) == "random";
         t.firstFrame = s.int64(3);
         t.lastFrame = s.int64(4);
+        t.imported = importSources.count(t.source) > 0;
         d.sequences.push_back(std::move(t));
         current = id;
       }
@@ -208,6 +216,19 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
   std::map<std::int64_t, std::vector<int>> bySource;
   for (int i = 0; i < static_cast<int>(d.sequences.size()); ++i) bySource[d.sequences[static_cast<std::size_t>(i)].source].push_back(i);
   for (auto& [source, idx] : bySource) {
+    if (importSources.count(source)) {
+      // Labelled imports: whole groups (frame indices) in a fixed pseudo-random order.
+      std::map<std::int64_t, std::vector<int>> groups;
+      for (int i : idx) groups[d.sequences[static_cast<std::size_t>(i)].firstFrame].push_back(i);
+      std::vector<std::pair<std::uint64_t, std::int64_t>> order;
+      for (const auto& g : groups) order.emplace_back(splitmix(static_cast<std::uint64_t>(g.first) ^ 0x5eed5011ull), g.first);
+      std::sort(order.begin(), order.end());
+      const std::size_t nValGroups =
+          groups.size() < 2 ? 0 : std::max<std::size_t>(1, static_cast<std::size_t>(valFraction * static_cast<double>(groups.size()) + 0.5));
+      for (std::size_t k = 0; k < order.size(); ++k)
+        for (int i : groups[order[k].second]) (k + nValGroups >= order.size() ? d.val : d.train).push_back(i);
+      continue;
+    }
     std::sort(idx.begin(), idx.end(), [&](int a, int b) {
       const auto& x = d.sequences[static_cast<std::size_t>(a)];
       const auto& y = d.sequences[static_cast<std::size_t>(b)];

@@ -17,6 +17,9 @@
 // frame and the last `valFraction` of them (by count) go to validation; a sequence whose frames
 // straddle the cut is dropped, so no frame of a source is seen by both sides (neighbouring tracked
 // sequences overlap heavily; a split per triplet or per sequence alone leaks the same reef into both).
+// Imported labelled patches (core/project/label_import.h) are split by their group instead (the
+// frame index of an import source: one quadrat image, one --group-by value): the groups in a fixed
+// pseudo-random order, the last `valFraction` of them to validation, so no group is on both sides.
 
 #include <cstdint>
 #include <map>
@@ -36,6 +39,7 @@ class Database;
 struct TrainSequence {
   std::int64_t id = 0, source = 0, firstFrame = 0, lastFrame = 0;
   bool random = false;
+  bool imported = false;              // from a labelled-patch import (core/project/label_import.h)
   std::vector<std::int64_t> patches;  // patch ids in ord order
   std::int64_t group = -1;            // training group (class / cluster / sequence id), -1 = negatives only
   std::int64_t cls = -1;              // the user's class (for few-shot evaluation), -1 = none

@@ -6,9 +6,11 @@
 //  - "resnet18": the trunk up to layer4 (conv5), input 128x128 BGR patches normalised like the
 //    resnet18 backend; trainable "all" (every conv and BatchNorm affine parameter) or "last"
 //    (layer3 + layer4). BatchNorm runs in eval mode: running statistics stay frozen (see README).
-//  - "classic": the classic-v1 descriptors (OpenCV, no gradient) followed by a learned linear map
-//    of each cell (Cout x 48 + bias, initialised to the identity so the start is plain classic);
-//    trainable "head".
+//  - "classic": the classic-v1 descriptors (OpenCV, no gradient) followed by a learned head applied
+//    to each cell on its own (core/embed/classic_head.h): by default the 48 values standardised
+//    with the training patches' channel statistics, then a 1x1-convolution MLP (48 -> 128 -> ReLU
+//    -> 64) from PyTorch's default initialisation; or an earlier head (either form) to continue
+//    from; trainable "head".
 // The embedding of an image is its C x H x W descriptor flattened (CHW) and L2-normalised; the
 // distance between two embeddings is the cosine distance 1 - <a, b>.
 //
@@ -31,8 +33,12 @@ namespace reef {
 struct TripletNetOptions {
   std::string backend = "resnet18";  // "resnet18" or "classic"
   std::string trainable = "last";    // resnet18: "all" | "last"; classic: "head"
-  StateDict start;                   // resnet18: the trunk (100 tensors); classic: empty (identity)
-                                     // or "projection" (+ "bias") of an earlier head
+  StateDict start;                   // resnet18: the trunk (100 tensors); classic: empty (a new head)
+                                     // or the tensors of an earlier head (classic_head.h)
+  // A new classic head: its input statistics (48 values each; required) and layer widths.
+  std::vector<float> inputMean, inputInvStd;
+  std::vector<int> headWidths = {128, 64};
+  std::uint64_t initSeed = 0;        // the new head's initialisation
   double lr = 6e-4;
   double margin = 0.5;
   int threads = 0;                   // 0 = all cores
@@ -57,7 +63,7 @@ class TripletNet {
   // the images with another label. Throws reef::Error for a malformed batch.
   virtual TripletStepStats step(const std::vector<cv::Mat>& images, const std::vector<std::int64_t>& labels,
                                 int pairs) = 0;
-  // Every tensor of the model (resnet18: the 100 trunk tensors; classic: projection, bias).
+  // Every tensor of the model (resnet18: the 100 trunk tensors; classic: the head's tensors).
   virtual StateDict weights() const = 0;
   // Adam state: exp_avg.<name>, exp_avg_sq.<name> per trainable tensor, and "step" (1 value).
   virtual StateDict optimizerState() const = 0;

@@ -13,6 +13,7 @@
 #include <unordered_map>
 
 #include "core/embed/classic.h"
+#include "core/embed/classic_head.h"
 #include "core/embed/descriptor.h"
 #include "core/embed/resnet18.h"
 #include "core/util/error.h"
@@ -312,25 +313,66 @@ class ResNetNet : public NetBase {
   bool m_last = true;
 };
 
+// A new head: PyTorch's default initialisation of Conv2d / Linear (weight and bias uniform in
+// +-1/sqrt(fan_in)), drawn from a portable generator so a seed gives the same head everywhere.
+ClassicHead newClassicHead(const TripletNetOptions& o) {
+  REEF_CHECK(o.inputMean.size() == static_cast<std::size_t>(kClassicChannels) &&
+                 o.inputInvStd.size() == static_cast<std::size_t>(kClassicChannels),
+             "training: a new classic head needs the ", kClassicChannels, " input statistics");
+  REEF_CHECK(!o.headWidths.empty() && o.headWidths.size() <= 4, "training: a classic head has 1 to 4 layers");
+  ClassicHead h;
+  h.mean = o.inputMean;
+  h.invStd = o.inputInvStd;
+  std::uint64_t state = o.initSeed ^ 0x6a09e667f3bcc909ULL;
+  auto next = [&] {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  };
+  int in = kClassicChannels;
+  for (int width : o.headWidths) {
+    REEF_CHECK(width >= 1 && width <= 4096, "training: head widths must be in [1, 4096], got ", width);
+    ClassicHeadLayer l;
+    l.out = width;
+    l.in = in;
+    const double bound = 1.0 / std::sqrt(static_cast<double>(in));
+    auto draw = [&] { return static_cast<float>((static_cast<double>(next() >> 11) * 0x1.0p-53 * 2.0 - 1.0) * bound); };
+    l.weight.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(in));
+    for (auto& v : l.weight) v = draw();
+    l.bias.resize(static_cast<std::size_t>(width));
+    for (auto& v : l.bias) v = draw();
+    h.layers.push_back(std::move(l));
+    in = width;
+  }
+  return h;
+}
+
+at::Tensor vecTensor(const std::vector<float>& v, std::vector<std::int64_t> shape) {
+  return at::from_blob(const_cast<float*>(v.data()), shape, at::kFloat).clone();
+}
+
 class HeadNet : public NetBase {
  public:
   explicit HeadNet(const TripletNetOptions& o) : NetBase(o) {
     REEF_CHECK(o.trainable == "head", "training: the classic backend trains its 'head' only, not '", o.trainable, "'");
-    at::Tensor w, b;
-    if (o.start.empty()) {
-      w = at::eye(kClassicChannels, at::kFloat);
-      b = at::zeros({kClassicChannels}, at::kFloat);
-    } else {
-      const WeightTensor* pw = o.start.find("projection");
-      REEF_CHECK(pw && pw->shape.size() == 2 && pw->shape[1] == kClassicChannels,
-                 "the starting classic head has no projection [Cout, 48]");
-      w = fromWeight(*pw, "projection", pw->shape);
-      const WeightTensor* pb = o.start.find("bias");
-      b = pb ? fromWeight(*pb, "bias", {pw->shape[0]}) : at::zeros({pw->shape[0]}, at::kFloat);
+    ClassicHead h = o.start.empty() ? newClassicHead(o) : parseClassicHead(o.start, "the starting classic head");
+    m_legacy = h.legacyLinear;
+    m_standardise = !h.mean.empty();
+    if (m_standardise) {
+      addParam("input_mean", vecTensor(h.mean, {kClassicChannels}), false);
+      addParam("input_inv_std", vecTensor(h.invStd, {kClassicChannels}), false);
     }
-    m_out = static_cast<int>(w.size(0));
-    addParam("projection", w, true);
-    addParam("bias", b, true);
+    for (std::size_t i = 0; i < h.layers.size(); ++i) {
+      auto& l = h.layers[i];
+      if (l.bias.empty()) l.bias.assign(static_cast<std::size_t>(l.out), 0.0f);
+      const std::string w = m_legacy ? "projection" : "layer" + std::to_string(i) + ".weight";
+      const std::string b = m_legacy ? "bias" : "layer" + std::to_string(i) + ".bias";
+      addParam(w, vecTensor(l.weight, {l.out, l.in}), true);
+      addParam(b, vecTensor(l.bias, {l.out}), true);
+      m_layers.emplace_back(w, b);
+    }
+    m_out = h.outChannels();
   }
   int dim(int imageSize) const override { return m_out * (imageSize / kCellSize) * (imageSize / kCellSize); }
 
@@ -342,11 +384,20 @@ class HeadNet : public NetBase {
     DescriptorBatch d = classic.describe(images);
     const std::int64_t cells = static_cast<std::int64_t>(d.rows) * d.cols;
     at::Tensor x = at::from_blob(d.data.data(), {d.n, kClassicChannels, cells}, at::kFloat).clone().to(m_device);
-    at::Tensor y = at::matmul(m_params.at("projection"), x) + m_params.at("bias").view({1, m_out, 1});
-    return y;  // N x Cout x cells (CHW order when flattened)
+    if (m_standardise)
+      x = (x - m_params.at("input_mean").view({1, kClassicChannels, 1})) *
+          m_params.at("input_inv_std").view({1, kClassicChannels, 1});
+    for (std::size_t i = 0; i < m_layers.size(); ++i) {
+      const at::Tensor& w = m_params.at(m_layers[i].first);
+      x = at::matmul(w, x) + m_params.at(m_layers[i].second).view({1, w.size(0), 1});
+      if (i + 1 < m_layers.size()) x = at::relu(x);
+    }
+    return x;  // N x Cout x cells (CHW order when flattened)
   }
 
  private:
+  bool m_legacy = false, m_standardise = false;
+  std::vector<std::pair<std::string, std::string>> m_layers;  // weight, bias names
   int m_out = kClassicChannels;
 };
 

@@ -6,7 +6,19 @@
 
 #include <cstdio>
 
+#include <dirent.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+#include "core/embed/classic_head.h"
 #include "core/embed/model_blob.h"
+#include "core/eval/classify.h"
+#include "core/project/label_import.h"
+#include "core/util/fileio.h"
 #include "core/embed/resnet18.h"
 #include "core/embed/weights.h"
 #include "core/project/embed_service.h"
@@ -53,14 +65,12 @@ double maxAbsDiff(const StateDict& a, const StateDict& b) {
   return m;
 }
 
-TEST_F(TrainTest, ClassicHeadWeakModeLowersValidationLoss) {
-  // The classic descriptors already separate the synthetic reef's classes (validation triplet
-  // accuracy ~0.96 before training), so the head is held to what it does improve there: the
-  // validation triplet loss (and the README reports its few-shot figures as they are).
+TEST_F(TrainTest, ClassicHeadWeakModeRaisesFewShotAccuracy) {
+  // The default head (standardised input, 48 -> 128 -> ReLU -> 64 per cell) on the synthetic
+  // reef's true classes: the validation few-shot accuracy by eval classify's rule must rise.
   auto p = Project::open(testing::labelledReefCopy(dir));
   TrainOptions o;
   o.mode = "weak";
-  o.trainable = "head";
   o.epochs = 4;
   o.tripletsPerEpoch = 480;
   o.batch = 24;
@@ -70,6 +80,7 @@ TEST_F(TrainTest, ClassicHeadWeakModeLowersValidationLoss) {
   o.fewShotEpisodes = 10;
   SilentJobContext ctx;
   TrainReport r = trainModel(*p, o, ctx);
+  EXPECT_EQ(r.trainable, "head") << "without ImageNet weights the default trains the classic head";
   const double lossBefore = r.curve[0]["val_loss"].asDouble();
   const double lossLast = r.curve[r.curve.size() - 1]["val_loss"].asDouble();
   std::printf("[classic head, weak] val triplet loss %.3f -> %.3f, accuracy %.3f -> %.3f; 1-shot %.3f -> %.3f; "
@@ -77,9 +88,12 @@ TEST_F(TrainTest, ClassicHeadWeakModeLowersValidationLoss) {
               lossBefore, lossLast, r.valAccuracyBefore, r.valAccuracyAfter, fewShot(r.fewShotBefore, "1-shot"),
               fewShot(r.fewShotAfter, "1-shot"), fewShot(r.fewShotBefore, "5-shot"), fewShot(r.fewShotAfter, "5-shot"),
               r.tripletsPerSecond);
-  EXPECT_LT(lossLast, 0.5 * lossBefore);
-  EXPECT_GE(r.valAccuracyAfter, r.valAccuracyBefore);
-  // The stored model: parent = classic-v1, its curve and key, and it rebuilds from the project.
+  EXPECT_GT(fewShot(r.fewShotAfter, "5-shot"), fewShot(r.fewShotBefore, "5-shot") + 0.02);
+  EXPECT_GE(fewShot(r.fewShotAfter, "1-shot"), fewShot(r.fewShotBefore, "1-shot"));
+  EXPECT_GT(r.bestEpoch, 0);
+  EXPECT_TRUE(r.fewShotAfter["val_sequences"]["5-shot"].find("std")) << "the spread over repeats is reported";
+  // The stored model: parent = classic-v1, its curve and key, and it rebuilds from the project as
+  // the standardised MLP head.
   Database& db = p->db();
   EXPECT_EQ(db.queryInt("SELECT parent_id FROM models WHERE id = ?1", r.modelId), findModel(db, "classic-v1"));
   const ModelBlob blob = loadModelBlob(db, r.modelId);
@@ -87,6 +101,82 @@ TEST_F(TrainTest, ClassicHeadWeakModeLowersValidationLoss) {
   EXPECT_EQ(blob.params["training"]["curve"].size(), static_cast<size_t>(r.epochsRun + 1));
   EXPECT_EQ(blob.params["training"]["options"]["mode"].asString(), "weak");
   EXPECT_EQ(db.queryInt("SELECT count(*) FROM train_runs WHERE state = 'done' AND model_id = ?1", r.modelId), 1);
+  auto backend = createBackendFromBlob(blob, BackendOptions{});
+  EXPECT_EQ(backend->channels(), 64);
+  const ClassicHead head = parseClassicHead(parseSafetensors(blob.weights, "head"), "head");
+  EXPECT_EQ(head.mean.size(), 48u);
+  ASSERT_EQ(head.layers.size(), 2u);
+  EXPECT_EQ(head.layers[0].out, 128);
+  // The trainer's float arithmetic and the backend's agree on a patch.
+  TripletNetOptions no;
+  no.backend = "classic";
+  no.trainable = "head";
+  no.start = parseSafetensors(blob.weights, "head");
+  no.threads = 1;
+  auto net = createTripletNet(no);
+  cv::Mat patch(128, 128, CV_8UC3);
+  cv::randu(patch, 0, 255);
+  const std::vector<float> e = net->embed({patch});
+  DescriptorBatch d = backend->describe({patch});
+  double norm = 0;
+  for (float v : d.data) norm += double(v) * v;
+  norm = std::sqrt(norm);
+  double diff = 0;
+  for (size_t i = 0; i < e.size(); ++i) diff = std::max(diff, std::fabs(e[i] - d.data[i] / norm));
+  EXPECT_LT(diff, 1e-5);
+}
+
+TEST_F(TrainTest, RealSeathruSampleWeakTrainingRaisesClassifyAccuracy) {
+  const char* shared = std::getenv("REEF_SHARED_DATA");
+  const std::string root = shared ? std::string(shared) + "/seathru_d3/patches" : "";
+  if (root.empty() || !pathExists(root + "/train")) GTEST_SKIP() << "REEF_SHARED_DATA/seathru_d3/patches is absent";
+  // A small real sample: 60 training and 40 test patches per class (symlinks), imported as an
+  // ImageFolder, trained in weak mode, evaluated with eval classify's rule on the test sample.
+  const std::string tmp = testing::makeTempDir("train-real");
+  auto sample = [&](const std::string& split, int perClass) {
+    const std::string out = tmp + "/" + split;
+    ::mkdir(out.c_str(), 0755);
+    for (const char* cls : {"Coral", "DVR", "NotCoral", "SclBar"}) {
+      const std::string from = root + "/" + split + "/" + cls, to = out + "/" + cls;
+      ::mkdir(to.c_str(), 0755);
+      std::vector<std::string> names;
+      DIR* d = ::opendir(from.c_str());
+      EXPECT_TRUE(d) << from;
+      if (!d) continue;
+      while (dirent* e = ::readdir(d))
+        if (e->d_name[0] != '.') names.push_back(e->d_name);
+      ::closedir(d);
+      std::sort(names.begin(), names.end());
+      for (int i = 0; i < perClass && i < static_cast<int>(names.size()); ++i)
+        EXPECT_EQ(::symlink((from + "/" + names[static_cast<size_t>(i)]).c_str(), (to + "/" + names[static_cast<size_t>(i)]).c_str()), 0);
+    }
+    return out;
+  };
+  const std::string train = sample("train", 60), test = sample("test", 40);
+  auto p = Project::create(tmp + "/real.reef");
+  SilentJobContext ctx;
+  LabelImportOptions io;
+  io.imageFolder = train;
+  const LabelImportReport ir = importLabelledPatches(*p, io, ctx);
+  EXPECT_EQ(ir.patches, 4 * 60);
+  TrainOptions o;
+  o.mode = "weak";
+  o.epochs = 4;
+  o.tripletsPerEpoch = 600;
+  o.threads = 2;
+  o.seed = 1;
+  const TrainReport r = trainModel(*p, o, ctx);
+  ClassifyOptions co;
+  co.shots = {5};
+  co.repeats = 10;
+  BackendOptions plain;
+  plain.backend = "classic";
+  auto untrained = createBackend(plain);
+  auto trained = openModelBackend(p->db(), r.modelId, BackendOptions{});
+  const double before = evaluateClassification(test, "", *untrained, co, ctx).results[0].accuracy.mean;
+  const double after = evaluateClassification(test, "", *trained, co, ctx).results[0].accuracy.mean;
+  std::printf("[real seathru sample, 240 train patches] 5-shot eval classify accuracy %.3f -> %.3f\n", before, after);
+  EXPECT_GT(after, before + 0.05);
 }
 
 TEST_F(TrainTest, ResNetLastBlocksImprovesOverRandomInitAndReembeds) {

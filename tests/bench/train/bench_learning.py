@@ -1,0 +1,248 @@
+#!/usr/bin/python3
+"""Does the operator learn from what the scientist teaches it? (issue 14's goals)
+
+For each real reef set, in one run:
+  untrained  the classic-v1 operator, `reefsearch eval classify` on the test side;
+  LDA        the bar to beat: scikit-learn StandardScaler + shrinkage LDA (solver 'eigen',
+             shrinkage 'auto') fitted on the classic descriptors of the training side, the test
+             descriptors projected, then the paper's rule (mean cosine to N random exemplars per
+             class, every other patch a query, 10 repeats) in numpy;
+  trained    `reefsearch import` of the training side, `reefsearch train --mode weak` (defaults:
+             the classic head), `reefsearch eval classify --model` on the test side.
+
+Sets (from ../shared/data, skipped when absent):
+  seathru    seathru_d3/patches/train -> patches/test (ImageFolders).
+  points     the 68 Sea-thru survey stills with their CoralNet point export: the CSV rows of the
+             first half of the images are imported with --coralnet (patches cut around the points);
+             the second half's points are cut into an ImageFolder (the same 128 px patches) and
+             evaluated with --group-by the image, so no query shares an image with an exemplar.
+             A held-out-quadrats reef: no image is on both sides.
+
+Usage: /usr/bin/python3 tests/bench/train/bench_learning.py [--build build] [--data ../shared/data]
+           [--sets seathru,points] [--out DIR] [--seed S]
+Prints the CPU, a markdown table (mean +- std over repeats) and writes OUT/learning.json.
+"""
+import argparse
+import csv
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def cpu():
+    model, flags = platform.processor(), ""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name") and not model.strip():
+                model = line.split(":", 1)[1].strip()
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+            if line.startswith("flags"):
+                flags = line.split(":", 1)[1].split()
+                break
+    except OSError:
+        pass
+    keep = [f for f in flags if f.startswith(("avx", "amx", "fma", "sse4"))]
+    return model, " ".join(keep), os.cpu_count()
+
+
+def run(cmd, **kw):
+    t = time.time()
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+    if p.returncode != 0:
+        sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
+    return p.stdout, time.time() - t
+
+
+def eval_classify(R, patches, extra, group_by=None):
+    cmd = [R, "eval", "classify", "--patches", patches, "--shots", "1,5,10", "--repeats", "10", "--json"] + extra
+    if group_by:
+        cmd += ["--group-by", group_by]
+    out, _ = run(cmd)
+    j = json.loads(out)
+    rows = j["results"][0]["results"] if "results" in j and isinstance(j["results"][0], dict) and "results" in j["results"][0] else j["results"]
+    res = {}
+    for r in rows:
+        res[r["shots"]] = (r["accuracy"]["mean"], r["accuracy"]["std"])
+    return res
+
+
+def list_folder(root):
+    classes = sorted(d for d in os.listdir(root) if os.path.isdir(os.path.join(root, d)))
+    paths, labels = [], []
+    for k, c in enumerate(classes):
+        for f in sorted(os.listdir(os.path.join(root, c))):
+            if f.lower().endswith((".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff")):
+                paths.append(os.path.join(root, c, f))
+                labels.append(k)
+    return paths, np.array(labels), classes
+
+
+def describe(R, paths, tmp):
+    arrs = []
+    for i in range(0, len(paths), 500):
+        out = os.path.join(tmp, "d.npy")
+        run([R, "describe", *paths[i:i + 500], "--out", out, "--size", "128", "--backend", "classic"])
+        arrs.append(np.load(out))
+    X = np.concatenate(arrs)
+    return X.reshape(len(X), -1)
+
+
+def fewshot(E, y, groups, shots, repeats=10, seed=0):
+    """The paper's rule with eval classify's exclusions (queries never share a group with an exemplar)."""
+    n = np.linalg.norm(E, axis=1, keepdims=True)
+    n[n == 0] = 1
+    E = E / n
+    rng = np.random.default_rng(seed)
+    accs = []
+    for _ in range(repeats):
+        kept, ex = [], []
+        for c in np.unique(y):
+            idx = np.where(y == c)[0]
+            if len(idx) < shots + 1 or len(np.unique(groups[idx])) < 2:
+                continue
+            kept.append(c)
+            ex.append(rng.choice(idx, shots, replace=False))
+        exg = set(groups[np.concatenate(ex)])
+        q = np.isin(y, kept) & ~np.isin(groups, list(exg))
+        P = np.stack([E[s].mean(0) for s in ex])
+        pred = np.array(kept)[np.argmax(E[q] @ P.T, 1)]
+        accs.append((pred == y[q]).mean())
+    return float(np.mean(accs)), float(np.std(accs))
+
+
+def lda_reference(R, train_dir, test_dir, tmp, test_groups=None):
+    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+    from sklearn.preprocessing import StandardScaler
+    ptr, ytr, ctr = list_folder(train_dir)
+    pte, yte, cte = list_folder(test_dir)
+    assert ctr == cte or set(cte) <= set(ctr), (ctr, cte)
+    yte = np.array([ctr.index(cte[k]) for k in yte])
+    Xtr, Xte = describe(R, ptr, tmp), describe(R, pte, tmp)
+    sc = StandardScaler().fit(Xtr)
+    lda = LinearDiscriminantAnalysis(solver="eigen", shrinkage="auto").fit(sc.transform(Xtr), ytr)
+    Ete = lda.transform(sc.transform(Xte))
+    g = np.arange(len(yte)) if test_groups is None else np.array([test_groups(p) for p in pte])
+    return {s: fewshot(Ete, yte, g, s) for s in (1, 5, 10)}
+
+
+def train_project(R, tmp, import_args, seed):
+    proj = os.path.join(tmp, "p.reef")
+    if os.path.exists(proj):
+        os.remove(proj)
+    run([R, "new", proj])
+    out, t_import = run([R, "import", proj, *import_args, "--json"])
+    imp = json.loads(out)
+    out, t_train = run([R, "train", proj, "--mode", "weak", "--seed", str(seed), "--json"])
+    tr = json.loads(out)
+    return proj, imp, tr, t_import, t_train
+
+
+def cut_points(rows, images_dir, out_dir, size=128):
+    import cv2
+    half = size // 2
+    n = 0
+    cache = {}
+    for i, r in enumerate(rows):
+        name = r["Name"]
+        if name not in cache:
+            cache = {name: cv2.imread(os.path.join(images_dir, name))}
+        im = cache[name]
+        y, x = int(r["Row"]), int(r["Column"])
+        if y < half or x < half or y + half > im.shape[0] or x + half > im.shape[1]:
+            continue
+        d = os.path.join(out_dir, r["Label"])
+        os.makedirs(d, exist_ok=True)
+        cv2.imwrite(os.path.join(d, f"{os.path.splitext(name)[0]}__{i}.png"), im[y - half:y + half, x - half:x + half])
+        n += 1
+    return n
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", default="build")
+    ap.add_argument("--data", default="../shared/data")
+    ap.add_argument("--sets", default="seathru,points")
+    ap.add_argument("--out", default="")
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args()
+    R = os.path.abspath(os.path.join(a.build, "app", "reefsearch"))
+    data = os.path.abspath(a.data)
+    model, flags, ncpu = cpu()
+    print(f"CPU: {model}, {ncpu} cores; flags: {flags}")
+    results = {"cpu": model, "flags": flags, "cores": ncpu, "sets": {}}
+    tmp_root = a.out or tempfile.mkdtemp(prefix="bench_learning_")
+    os.makedirs(tmp_root, exist_ok=True)
+    for name in a.sets.split(","):
+        tmp = os.path.join(tmp_root, name)
+        os.makedirs(tmp, exist_ok=True)
+        if name == "seathru":
+            base = os.path.join(data, "seathru_d3", "patches")
+            if not os.path.isdir(base):
+                print(f"{name}: {base} absent, skipped")
+                continue
+            train_dir, test_dir = os.path.join(base, "train"), os.path.join(base, "test")
+            import_args = ["--imagefolder", train_dir]
+            group_by, groups = None, None
+        elif name == "points":
+            seq = os.path.join(data, "seathru_d3", "sequence")
+            csv_path = os.path.join(data, "seathru_d3", "sequence_annotations_coralnet.csv")
+            if not os.path.isfile(csv_path):
+                print(f"{name}: {csv_path} absent, skipped")
+                continue
+            rows = list(csv.DictReader(open(csv_path)))
+            images = sorted(set(r["Name"] for r in rows))
+            first = set(images[: len(images) // 2])
+            train_csv = os.path.join(tmp, "train_points.csv")
+            with open(train_csv, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(["Name", "Row", "Column", "Label"])
+                for r in rows:
+                    if r["Name"] in first:
+                        w.writerow([r["Name"], r["Row"], r["Column"], r["Label"]])
+            train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
+            if not os.path.isdir(test_dir):
+                cut_points([r for r in rows if r["Name"] in first], seq, train_dir)
+                cut_points([r for r in rows if r["Name"] not in first], seq, test_dir)
+            import_args = ["--coralnet", train_csv, "--images", seq]
+            group_by = r"^[^/]+/(.+)__"
+            groups = lambda p: os.path.basename(p).split("__")[0]
+        else:
+            sys.exit(f"unknown set {name}")
+        t0 = time.time()
+        untrained = eval_classify(R, test_dir, [], group_by)
+        lda = lda_reference(R, train_dir, test_dir, tmp, groups)
+        proj, imp, tr, t_import, t_train = train_project(R, tmp, import_args, a.seed)
+        trained = eval_classify(R, test_dir, ["--model", proj + ":" + tr["model"]], group_by)
+        results["sets"][name] = {
+            "untrained": untrained, "lda": lda, "trained": trained,
+            "import": {"patches": imp["patches"], "groups": imp["groups"], "per_class": imp["per_class"],
+                       "skipped_border": imp["skipped_border"], "seconds": t_import},
+            "train": {"model": tr["model"], "trainable": tr.get("trainable"), "best_epoch": tr["best_epoch"],
+                      "epochs_run": tr["epochs_run"], "seconds": t_train,
+                      "triplets_per_second": tr["triplets_per_second"],
+                      "val_few_shot_before": tr["few_shot_before"], "val_few_shot_after": tr["few_shot_after"]},
+            "seconds": time.time() - t0,
+        }
+        print(f"\n## {name}: {imp['patches']} training patches ({imp['groups']} groups), "
+              f"trained {tr['model']} in {t_train:.0f} s (best epoch {tr['best_epoch']} of {tr['epochs_run']})")
+        print("| shots | untrained classic | LDA reference | trained | trained - untrained | trained - LDA |")
+        print("|---|---|---|---|---|---|")
+        for s in (1, 5, 10):
+            u, l, t = untrained[s], lda[s], trained[s]
+            print(f"| {s} | {u[0]:.3f} ± {u[1]:.3f} | {l[0]:.3f} ± {l[1]:.3f} | {t[0]:.3f} ± {t[1]:.3f} | "
+                  f"{t[0] - u[0]:+.3f} | {t[0] - l[0]:+.3f} |")
+        sys.stdout.flush()
+    with open(os.path.join(tmp_root, "learning.json"), "w") as f:
+        json.dump(results, f, indent=2)
+    print(f"\nwritten {os.path.join(tmp_root, 'learning.json')}")
+
+
+if __name__ == "__main__":
+    main()
