@@ -12,6 +12,7 @@ add_library(reef_ui STATIC
   search_panel.cpp search_panel.h
   eval_report.cpp eval_report.h
   train_dialog.cpp train_dialog.h
+  import_labels_dialog.cpp import_labels_dialog.h
   main_window.cpp main_window.h)
 set_target_properties(reef_ui PROPERTIES AUTOMOC ON)
 target_include_directories(reef_ui PUBLIC ${PROJECT_SOURCE_DIR})

@@ -26,9 +26,11 @@
 #include "core/project/embed_service.h"
 #include "core/project/export.h"
 #include "core/project/import.h"
+#include "core/project/label_import.h"
 #include "core/project/project.h"
 #include "core/util/job.h"
 #include "ui/eval_report.h"
+#include "ui/import_labels_dialog.h"
 #include "ui/job_panel.h"
 #include "ui/job_runner.h"
 #include "ui/search_panel.h"
@@ -162,6 +164,12 @@ void MainWindow::buildActions() {
                                                       tr("Videos (*.mp4 *.avi *.mov *.mkv *.MP4 *.AVI *.MOV *.MKV);;All files (*)"));
     if (!files.isEmpty()) importSources(files);
   });
+  m_importLabelsAction = new QAction(tr("Import &Labelled Patches..."), this);
+  m_importLabelsAction->setStatusTip(tr("Labels you already have: an ImageFolder or a CoralNet annotation export"));
+  connect(m_importLabelsAction, &QAction::triggered, this, [this] {
+    ImportLabelsDialog dialog(this);
+    if (dialog.exec() == QDialog::Accepted) importLabels(dialog.options());
+  });
   m_importFolderAction = new QAction(tr("Import Image &Folder..."), this);
   m_importFolderAction->setShortcut(QKeySequence(tr("Ctrl+Shift+I")));
   connect(m_importFolderAction, &QAction::triggered, this, [this] {
@@ -218,6 +226,7 @@ void MainWindow::buildMenus() {
   file->addSeparator();
   file->addAction(m_importVideoAction);
   file->addAction(m_importFolderAction);
+  file->addAction(m_importLabelsAction);
   file->addSeparator();
   file->addAction(m_exportAction);
   file->addSeparator();
@@ -394,6 +403,27 @@ void MainWindow::importSources(const QStringList& paths) {
   updateActions();
 }
 
+void MainWindow::importLabels(const LabelImportOptions& options) {
+  if (!m_project) {
+    showError(tr("No project"), tr("Open or create a project first."));
+    return;
+  }
+  const std::string project = m_projectPath.toStdString();
+  bool started = m_runner->start(tr("Importing labelled patches"), [project, options](JobContext& ctx) {
+    auto p = Project::open(project, OpenMode::ReadWrite);
+    runRecordedJob(*p, "import", options.toJson(), [&] {
+      const LabelImportReport r = importLabelledPatches(*p, options, ctx);
+      std::string classes;
+      for (const auto& [name, n] : r.perClass) classes += (classes.empty() ? "" : ", ") + name + " " + std::to_string(n);
+      ctx.note("imported " + std::to_string(r.patches) + " labelled patches (" + classes + ")" +
+               (r.skippedBorder ? "; skipped " + std::to_string(r.skippedBorder) + " points near the border" : std::string()) +
+               (r.padded ? "; padded " + std::to_string(r.padded) + " at the border" : std::string()));
+    });
+  });
+  if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
+  updateActions();
+}
+
 void MainWindow::embedSequences(const QString& backend, const QString& weights) {
   if (!m_project) {
     showError(tr("No project"), tr("Open or create a project first."));
@@ -506,6 +536,7 @@ void MainWindow::updateActions() {
   bool busy = m_runner->isRunning();
   m_importVideoAction->setEnabled(m_project && !busy);
   m_importFolderAction->setEnabled(m_project && !busy);
+  m_importLabelsAction->setEnabled(m_project && !busy);
   m_demoAction->setEnabled(!busy);
   m_embedAction->setEnabled(m_project && !busy);
   m_embedResnetAction->setEnabled(m_project && !busy);

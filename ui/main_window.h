@@ -16,6 +16,7 @@ class QStandardItemModel;
 
 namespace reef {
 class Project;
+struct LabelImportOptions;
 }
 
 namespace reef::ui {
@@ -39,6 +40,8 @@ class MainWindow : public QMainWindow {
   void buildDemo(const QString& dir, bool rebuild);
   // Imports sources (videos or image folders) on a worker thread.
   void importSources(const QStringList& paths);
+  // Imports labelled patches (an ImageFolder or a CoralNet export) on a worker thread.
+  void importLabels(const LabelImportOptions& options);
   // Embeds the sequences that lack an embedding ("classic" or "resnet18"), on a worker thread.
   void embedSequences(const QString& backend, const QString& weights = QString());
   // Ward over-clustering into k clusters (0 = the default count), on a worker thread.
@@ -98,6 +101,7 @@ class MainWindow : public QMainWindow {
   QAction* m_openAction = nullptr;
   QAction* m_importVideoAction = nullptr;
   QAction* m_importFolderAction = nullptr;
+  QAction* m_importLabelsAction = nullptr;
   QAction* m_demoAction = nullptr;
   QAction* m_embedAction = nullptr;
   QAction* m_embedResnetAction = nullptr;

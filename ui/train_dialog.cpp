@@ -1,5 +1,8 @@
 #include "ui/train_dialog.h"
 
+#include "core/embed/descriptor.h"
+#include "core/util/fileio.h"
+
 #include <QApplication>
 #include <QCheckBox>
 #include <QComboBox>
@@ -54,7 +57,10 @@ constexpr int kBackendRole = Qt::UserRole + 2;
 QString fewShotCell(const Json& fs, const char* where, const char* shots) {
   const Json* w = fs.find(where);
   const Json* s = w ? w->find(shots) : nullptr;
-  return s ? QString::number((*s)["accuracy"].asDouble(), 'f', 3) : QStringLiteral("–");
+  if (!s) return QStringLiteral("–");
+  const Json* sd = s->find("std");
+  return QString::number((*s)["accuracy"].asDouble(), 'f', 3) +
+         (sd ? QStringLiteral(" ± ") + QString::number(sd->asDouble(), 'f', 3) : QString());
 }
 
 }  // namespace
@@ -279,7 +285,9 @@ void TrainDialog::buildUi() {
   m_trainable->setObjectName(QStringLiteral("trainable"));
   m_trainable->addItem(tr("last: ResNet18 layer3 + layer4"), QStringLiteral("last"));
   m_trainable->addItem(tr("all: the whole ResNet18 trunk"), QStringLiteral("all"));
-  m_trainable->addItem(tr("head: a per-cell linear head on the classic descriptor"), QStringLiteral("head"));
+  m_trainable->addItem(tr("head: the classic descriptor's per-cell head (standardised MLP)"), QStringLiteral("head"));
+  // Without ImageNet weights the classic head is what learns (core/train/README.md).
+  if (!pathExists(defaultWeightsPath())) m_trainable->setCurrentIndex(m_trainable->findData(QStringLiteral("head")));
   netForm->addRow(tr("Trainable:"), m_trainable);
   m_backend = new QLabel(netBox);
   netForm->addRow(tr("Backend:"), m_backend);
@@ -826,11 +834,11 @@ void TrainDialog::showReport() {
   QString fewShot;
   for (const char* where : {"val_sequences", "folder"}) {
     if (!r.fewShotBefore.find(where) && !r.fewShotAfter.find(where)) continue;
-    fewShot += tr("<tr><td>few-shot 1-shot, %1</td><td align='right'>%2</td><td align='right'>%3</td></tr>"
-                  "<tr><td>few-shot 5-shot, %1</td><td align='right'>%4</td><td align='right'>%5</td></tr>")
-                   .arg(QLatin1String(where) == QLatin1String("folder") ? tr("eval folder") : tr("val. sequences"))
-                   .arg(fewShotCell(r.fewShotBefore, where, "1-shot"), fewShotCell(r.fewShotAfter, where, "1-shot"),
-                        fewShotCell(r.fewShotBefore, where, "5-shot"), fewShotCell(r.fewShotAfter, where, "5-shot"));
+    for (const char* shots : {"1-shot", "5-shot", "10-shot"})
+      fewShot += tr("<tr><td>few-shot %1, %2</td><td align='right'>%3</td><td align='right'>%4</td></tr>")
+                     .arg(QLatin1String(shots))
+                     .arg(QLatin1String(where) == QLatin1String("folder") ? tr("eval folder") : tr("val. sequences"))
+                     .arg(fewShotCell(r.fewShotBefore, where, shots), fewShotCell(r.fewShotAfter, where, shots));
   }
   QString reembed;
   if (!r.reembed.isNull())

@@ -63,9 +63,12 @@ int cmdCluster(int argc, char** argv) {
   args.option("pca", "N", "reduce to N principal components first: 0 = off, auto = 256 when the embeddings have more than 1024 dimensions", "auto");
   args.option("model", "NAME", "whose embeddings (default: the newest model with embeddings)");
   args.option("threads", "T", "threads (0 = all cores)", "0");
+  args.option("no-inherit", "", "do not carry the classes of the current clustering over (default: every labelled "
+              "sequence keeps its class, each new cluster gets its labelled members' majority class)");
   args.option("json", "", "print the result as JSON");
   if (!args.parse(argc, argv)) return 0;
   ClusterOptions o;
+  o.inherit = !args.has("no-inherit");
   if (args.has("clusters")) o.clusters = static_cast<int>(args.getInt("clusters"));
   if (args.has("height")) o.height = args.getDouble("height");
   o.pca = args.get("pca") == "auto" ? -1 : static_cast<int>(args.getInt("pca"));
@@ -89,6 +92,15 @@ int cmdCluster(int argc, char** argv) {
               static_cast<long long>(r.smallest), r.medianSize, static_cast<long long>(r.largest));
   for (auto& [lo, c] : r.sizeHistogram) std::printf(" %lld:%lld", static_cast<long long>(lo), static_cast<long long>(c));
   std::printf("\n");
+  if (!r.inherited.isNull())
+    std::printf("  carried over %lld labelled sequences (all kept: %lld): %lld clusters got a class, %lld of them to "
+                "review; %lld conflicting sequences split off; %lld without an embedding kept in class clusters\n",
+                static_cast<long long>(r.inherited["labelled_sequences"].asInt()),
+                static_cast<long long>(r.inherited["kept"].asInt()),
+                static_cast<long long>(r.inherited["clusters_assigned"].asInt()),
+                static_cast<long long>(r.inherited["clusters_to_review"].asInt()),
+                static_cast<long long>(r.inherited["conflicts_split_off"].asInt()),
+                static_cast<long long>(r.inherited["not_embedded"].asInt()));
   return 0;
 }
 

@@ -6,7 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <numeric>
+#include <set>
 #include <unordered_map>
 
 #include "core/cluster/cut.h"
@@ -46,7 +48,7 @@ void ClusterOptions::check() const {
 
 Json ClusterOptions::toJson() const {
   return Json::object().set("model", model).set("clusters", clusters).set("height", height).set("pca", pca)
-      .set("method", "ward");
+      .set("method", "ward").set("inherit", inherit);
 }
 
 int defaultClusterCount(std::int64_t n) {
@@ -72,7 +74,113 @@ Json ClusterReport::toJson() const {
       .set("median_size", medianSize)
       .set("size_histogram", hist)
       .set("seconds", seconds)
-      .set("seconds_linkage", secondsLinkage);
+      .set("seconds_linkage", secondsLinkage)
+      .set("inherited", inherited);
+}
+
+Json InheritReport::toJson() const {
+  return Json::object()
+      .set("from_clustering", fromClustering)
+      .set("labelled_sequences", labelledSequences)
+      .set("kept", kept)
+      .set("clusters_assigned", clustersAssigned)
+      .set("clusters_reviewed", clustersReviewed)
+      .set("clusters_to_review", clustersToReview)
+      .set("conflicts_split_off", conflictsSplitOff)
+      .set("not_embedded", notEmbedded);
+}
+
+InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to) {
+  Database& db = project.db();
+  InheritReport r;
+  r.fromClustering = from;
+  // The person's labels: sequence -> class (junk and unlabelled clusters give none).
+  std::map<std::int64_t, std::int64_t> classOf;
+  {
+    auto& q = db.prepare(
+        "SELECT m.sequence_id, c.class_id FROM cluster_members m JOIN clusters c ON c.id = m.cluster_id WHERE "
+        "m.clustering_id = ? AND c.class_id IS NOT NULL AND c.junk = 0");
+    q.bind(1, from);
+    while (q.step()) classOf[q.int64(0)] = q.int64(1);
+    q.reset();
+  }
+  r.labelledSequences = static_cast<std::int64_t>(classOf.size());
+  std::map<std::int64_t, std::vector<std::int64_t>> members;  // new cluster -> sequences
+  {
+    auto& q = db.prepare("SELECT cluster_id, sequence_id FROM cluster_members WHERE clustering_id = ? ORDER BY sequence_id");
+    q.bind(1, to);
+    while (q.step()) members[q.int64(0)].push_back(q.int64(1));
+    q.reset();
+  }
+  Transaction tx(db);
+  std::int64_t label = db.queryInt("SELECT COALESCE(MAX(label), -1) FROM clusters WHERE clustering_id = ?", to);
+  auto& setClass = db.prepare("UPDATE clusters SET class_id = ?, reviewed = ? WHERE id = ?");
+  auto& newCluster = db.prepare("INSERT INTO clusters(clustering_id, class_id, reviewed, label) VALUES (?, ?, 1, ?)");
+  auto& move = db.prepare("UPDATE cluster_members SET cluster_id = ? WHERE clustering_id = ? AND sequence_id = ?");
+  auto& add = db.prepare("INSERT INTO cluster_members(clustering_id, sequence_id, cluster_id) VALUES (?, ?, ?)");
+  std::set<std::int64_t> placed;
+  for (const auto& [cluster, seqs] : members) {
+    std::map<std::int64_t, std::int64_t> votes;
+    std::int64_t unlabelled = 0;
+    for (auto s : seqs) {
+      auto it = classOf.find(s);
+      if (it == classOf.end()) ++unlabelled;
+      else ++votes[it->second];
+      placed.insert(s);
+    }
+    if (votes.empty()) continue;
+    std::int64_t majority = votes.begin()->first, best = 0;
+    for (const auto& [cls, n] : votes)
+      if (n > best) {
+        best = n;
+        majority = cls;
+      }
+    // The majority class goes to the cluster when its sequences are at least half of the cluster;
+    // a few labelled sequences among unlabelled ones do not label them (they are split off).
+    if (2 * best >= static_cast<std::int64_t>(seqs.size())) {
+      const bool pure = votes.size() == 1 && unlabelled == 0;
+      setClass.bind(1, majority).bind(2, pure ? 1 : 0).bind(3, cluster).run();
+      ++r.clustersAssigned;
+      ++(pure ? r.clustersReviewed : r.clustersToReview);
+    } else {
+      majority = -1;
+    }
+    // Labelled members of another class keep it: a reviewed cluster of their class beside this one.
+    std::map<std::int64_t, std::int64_t> splitOff;
+    for (auto s : seqs) {
+      auto it = classOf.find(s);
+      if (it == classOf.end() || it->second == majority) continue;
+      auto c = splitOff.find(it->second);
+      if (c == splitOff.end()) {
+        newCluster.bind(1, to).bind(2, it->second).bind(3, ++label).run();
+        c = splitOff.emplace(it->second, db.lastInsertId()).first;
+      }
+      move.bind(1, c->second).bind(2, to).bind(3, s).run();
+      ++r.conflictsSplitOff;
+    }
+  }
+  // Labelled sequences the new clustering lacks (no embedding for its model): one cluster per class.
+  std::map<std::int64_t, std::int64_t> orphanCluster;
+  for (const auto& [s, cls] : classOf) {
+    if (placed.count(s)) continue;
+    auto c = orphanCluster.find(cls);
+    if (c == orphanCluster.end()) {
+      newCluster.bind(1, to).bind(2, cls).bind(3, ++label).run();
+      c = orphanCluster.emplace(cls, db.lastInsertId()).first;
+    }
+    add.bind(1, to).bind(2, s).bind(3, c->second).run();
+    ++r.notEmbedded;
+  }
+  tx.commit();
+  // Check what was promised: every labelled sequence has its class in the new clustering.
+  for (const auto& [s, cls] : classOf) {
+    const std::int64_t now = db.queryInt(
+        "SELECT c.class_id FROM cluster_members m JOIN clusters c ON c.id = m.cluster_id WHERE m.clustering_id = ? AND "
+        "m.sequence_id = ?",
+        to, s);
+    r.kept += now == cls;
+  }
+  return r;
 }
 
 ClusterReport clusterProject(Project& project, const ClusterOptions& options, JobContext& ctx) {
@@ -127,7 +235,13 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
 
   Json params = options.toJson().set("cut_clusters", options.height > 0 ? 0 : k).set("dimensions", d)
                     .set("sequences", n).set("model_id", report.modelId);
+  const std::int64_t previous = db.queryInt("SELECT id FROM clusterings WHERE is_current = 1 ORDER BY id DESC LIMIT 1");
   report.clusteringId = saveClustering(project, report.modelId, params, e.sequenceIds, labels, z.z);
+  if (options.inherit && previous &&
+      db.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ? AND class_id IS NOT NULL", previous) > 0) {
+    ctx.report(0, 0, "carrying the classes over");
+    report.inherited = inheritLabels(project, previous, report.clusteringId).toJson();
+  }
 
   std::vector<std::int64_t> sizes;
   {

@@ -32,9 +32,35 @@ struct ClusterOptions {
   // otherwise). Measured in docs/status.md.
   int pca = -1;
   int threads = 0;  // 0 = all cores
+  // Carry the person's work of the previous current clustering over (inheritLabels).
+  bool inherit = true;
   void check() const;
   Json toJson() const;
 };
+
+// What a new clustering took over from the previous current one (inheritLabels).
+struct InheritReport {
+  std::int64_t fromClustering = 0;
+  std::int64_t labelledSequences = 0;  // sequences with a class in the old clustering
+  std::int64_t kept = 0;               // of them, with the same class in the new one (all, by design)
+  std::int64_t clustersAssigned = 0;   // new clusters that got their members' majority class
+  std::int64_t clustersReviewed = 0;   // of them, every member labelled that class before: reviewed
+  std::int64_t clustersToReview = 0;   // of them, with unlabelled members: the class is a suggestion
+  std::int64_t conflictsSplitOff = 0;  // labelled sequences moved out of a cluster of another class
+  std::int64_t notEmbedded = 0;        // labelled sequences without an embedding, kept in a class cluster
+  Json toJson() const;
+};
+
+// The label-train-recluster loop: a new clustering `to` inherits the classes of clustering `from`.
+// Every sequence labelled in `from` keeps its class: a new cluster takes the majority class of its
+// labelled members (ties: the class with the lower id) when they are at least half of it; labelled
+// members of another class (or all of them, below half) are moved to a reviewed cluster of their
+// own class split off next to it (a conflict, counted); a
+// cluster whose members were all labelled with its class before is reviewed, one with unlabelled
+// members gets the class unreviewed, for the person to confirm; labelled sequences missing from
+// `to` (no embedding) join a reviewed cluster of their class. Junk clusters' sequences stay
+// unlabelled. One transaction. Returns what it did.
+InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to);
 
 // The default over-clustering size for n sequences (documented in docs/architecture.md with the
 // purity measurements behind it).
@@ -52,6 +78,7 @@ struct ClusterReport {
   std::int64_t largest = 0, smallest = 0;
   double medianSize = 0;
   double seconds = 0, secondsLinkage = 0;
+  Json inherited;  // InheritReport::toJson() when the previous clustering had classes
   Json toJson() const;
 };
 

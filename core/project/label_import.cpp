@@ -173,9 +173,13 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
       padded.release();
       current = p.name;
     }
-    REEF_CHECK(p.row >= 0 && p.col >= 0 && p.row < img.rows && p.col < img.cols, csv, ":", p.line, ": the point (row ",
+    REEF_CHECK(p.row >= 0 && p.col >= 0 && p.row <= img.rows && p.col <= img.cols, csv, ":", p.line, ": the point (row ",
                p.row, ", column ", p.col, ") is outside ", p.name, " (", img.cols, "x", img.rows, ")");
-    const int x0 = static_cast<int>(p.col) - half, y0 = static_cast<int>(p.row) - half;
+    // A point on the far edge (row == height, column == width: rounding in a downscaled export) is
+    // the last pixel.
+    const long long row = std::min<long long>(p.row, img.rows - 1), col = std::min<long long>(p.col, img.cols - 1);
+    if (row != p.row || col != p.col) ++r.onEdge;
+    const int x0 = static_cast<int>(col) - half, y0 = static_cast<int>(row) - half;
     cv::Rect box(x0, y0, o.patchSize, o.patchSize);
     cv::Mat patch;
     if (x0 >= 0 && y0 >= 0 && x0 + o.patchSize <= img.cols && y0 + o.patchSize <= img.rows) {
@@ -240,6 +244,7 @@ Json LabelImportReport::toJson() const {
       .set("rows_read", rowsRead)
       .set("skipped_border", skippedBorder)
       .set("padded", padded)
+      .set("on_far_edge", onEdge)
       .set("per_class", classes)
       .set("new_classes", created)
       .set("reused_classes", reused)

@@ -15,7 +15,8 @@
 //    columns Name, Row (pixel y), Column (pixel x) and Label or "Label code" (matched without case;
 //    other columns ignored). A patch of patch-size pixels is cut centred on every point; a point
 //    closer than half a patch to the border is skipped (counted) or, with --border pad, cut from
-//    the image reflected at its border (counted). Each image is a group; the frame index is the
+//    the image reflected at its border (counted). A point at row == height or column == width (the
+//    far edge, as rounding in a downscaled export gives) is the last pixel (counted). Each image is a group; the frame index is the
 //    image's place in DIR's natural-order listing, so the workbench's "show the frame" works.
 //
 // Everything is read and checked before anything is written; one transaction stores it all. Bad
@@ -53,6 +54,7 @@ struct LabelImportReport {
   std::int64_t sourceId = 0, clusteringId = 0;
   std::int64_t patches = 0, groups = 0, rowsRead = 0;
   std::int64_t skippedBorder = 0, padded = 0;
+  std::int64_t onEdge = 0;  // points at row == height or column == width, taken as the last pixel
   std::map<std::string, std::int64_t> perClass;
   std::vector<std::string> newClasses, reusedClasses;
   std::int64_t keptClusters = 0;  // clusters carried over from the previous current clustering

@@ -275,7 +275,15 @@ struct Evaluator {
         Split probe = drawSplit(set, shots, co.seed, 0, &skipped);
         if (probe.keptClasses.size() < 2 || probe.queries.empty()) continue;
         SilentJobContext quiet;
-        const ShotResult sr = classifyPatches(set, desc, co, quiet).at(0);
+        ShotResult sr;
+        try {
+          sr = classifyPatches(set, desc, co, quiet).at(0);
+        } catch (const Error& e) {
+          // E.g. a validation side of few groups (images): at this shot count some repeat's
+          // exemplars cover every group, which eval classify refuses as well.
+          r.set(std::to_string(shots) + "-shot-skipped", e.what());
+          continue;
+        }
         r.set(std::to_string(shots) + "-shot", Json::object()
                                                    .set("shots", shots)
                                                    .set("classes", static_cast<std::int64_t>(sr.keptClasses.size()))

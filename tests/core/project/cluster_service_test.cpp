@@ -144,3 +144,59 @@ TEST(ClusterService, SplitProposalSeparatesMixedMembers) {
   EXPECT_EQ(order.size(), 20u);
   EXPECT_THROW(proposeSplit(*p, c, c.clusters()[0].id, 50), Error);
 }
+
+TEST(ClusterService, ReclusteringInheritsEveryLabel) {
+  // 120 sequences in 4 true groups, clustered into 4, the person names groups 0 and 1 (and, by
+  // mistake, labels one sequence of group 2 as class A); a re-cluster into 8 must keep every label.
+  std::vector<int> truth;
+  auto p = makeProject(120, 4, 32, &truth);
+  SilentJobContext ctx;
+  ClusterOptions o;
+  o.clusters = 4;
+  const ClusterReport first = clusterProject(*p, o, ctx);
+  Database& db = p->db();
+  db.exec("INSERT INTO classes(id, name) VALUES (1, 'A'), (2, 'B')");
+  // Sequence ids are 1-based: group = (id - 1) % 4. Label the clusters holding sequences 1 and 2.
+  auto clusterOf = [&](std::int64_t clustering, std::int64_t seq) {
+    return db.queryInt("SELECT cluster_id FROM cluster_members WHERE clustering_id = ? AND sequence_id = ?", clustering, seq);
+  };
+  db.prepare("UPDATE clusters SET class_id = 1, reviewed = 1 WHERE id = ?").bind(1, clusterOf(first.clusteringId, 1)).run();
+  db.prepare("UPDATE clusters SET class_id = 2, reviewed = 1 WHERE id = ?").bind(1, clusterOf(first.clusteringId, 2)).run();
+  // A conflicting label: sequence 3 (group 2) moved into class A's cluster.
+  db.prepare("UPDATE cluster_members SET cluster_id = ? WHERE clustering_id = ? AND sequence_id = 3")
+      .bind(1, clusterOf(first.clusteringId, 1)).bind(2, first.clusteringId).run();
+  // And a labelled sequence without an embedding (e.g. an imported patch not yet embedded).
+  db.exec("INSERT INTO sequences(id, source_id, kind, first_frame, last_frame, length) VALUES (500, 1, 'tracked', 0, 0, 1)");
+  db.prepare("INSERT INTO cluster_members(clustering_id, sequence_id, cluster_id) VALUES (?, 500, ?)")
+      .bind(1, first.clusteringId).bind(2, clusterOf(first.clusteringId, 2)).run();
+  const std::int64_t labelled =
+      db.queryInt("SELECT count(*) FROM cluster_members m JOIN clusters c ON c.id = m.cluster_id WHERE m.clustering_id = ? "
+                  "AND c.class_id IS NOT NULL", first.clusteringId);
+  EXPECT_EQ(labelled, 30 + 30 + 1 + 1);
+  o.clusters = 8;
+  const ClusterReport second = clusterProject(*p, o, ctx);
+  ASSERT_FALSE(second.inherited.isNull());
+  EXPECT_EQ(second.inherited["labelled_sequences"].asInt(), labelled);
+  EXPECT_EQ(second.inherited["kept"].asInt(), labelled);
+  EXPECT_EQ(second.inherited["not_embedded"].asInt(), 1);
+  EXPECT_EQ(second.inherited["conflicts_split_off"].asInt(), 1);  // sequence 3 sits among group 2's, unlabelled
+  // Every labelled sequence has its class in the new clustering.
+  EXPECT_EQ(db.queryInt("SELECT count(*) FROM cluster_members a JOIN clusters ca ON ca.id = a.cluster_id JOIN "
+                        "cluster_members b ON b.sequence_id = a.sequence_id JOIN clusters cb ON cb.id = b.cluster_id WHERE "
+                        "a.clustering_id = ? AND b.clustering_id = ? AND ca.class_id IS NOT NULL AND cb.class_id IS "
+                        "ca.class_id",
+                        first.clusteringId, second.clusteringId),
+            labelled);
+  // Clusters made only of group-0 sequences (all labelled A before) come reviewed; the second pass
+  // has only the conflict's neighbourhood and unlabelled groups left to look at.
+  EXPECT_GT(second.inherited["clusters_reviewed"].asInt(), 0);
+  EXPECT_EQ(db.queryInt("SELECT count(*) FROM cluster_members m JOIN clusters c ON c.id = m.cluster_id WHERE "
+                        "m.clustering_id = ? AND c.class_id = 1 AND c.reviewed = 1 AND (m.sequence_id - 1) % 4 = 0",
+                        second.clusteringId),
+            30);
+  // --no-inherit: a plain clustering.
+  o.inherit = false;
+  const ClusterReport third = clusterProject(*p, o, ctx);
+  EXPECT_TRUE(third.inherited.isNull());
+  EXPECT_EQ(db.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ? AND class_id IS NOT NULL", third.clusteringId), 0);
+}

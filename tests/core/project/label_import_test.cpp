@@ -194,19 +194,22 @@ TEST_F(LabelImportTest, CoralNetCutsPatchesAtThePointsAndCountsTheBorder) {
       "img1.png,2020-01-01,100,80,Coral,\r\n"
       "img1.png,2020-01-01,60,40,Sand,x\r\n"
       "img2.png,2020-01-01,120,90,Coral,\r\n"
-      "img2.png,2020-01-01,5,5,Sand,near the corner\r\n");
+      "img2.png,2020-01-01,5,5,Sand,near the corner\r\n"
+      "img2.png,2020-01-01,200,160,Sand,on the far corner\r\n");
   LabelImportOptions o;
   o.coralnet = csv;
   o.images = images;
   o.patchSize = 64;
   o.encoding = "png";
   const LabelImportReport r = importLabelledPatches(*project, o, ctx);
-  EXPECT_EQ(r.rowsRead, 4);
+  EXPECT_EQ(r.rowsRead, 5);
   EXPECT_EQ(r.patches, 3);
-  EXPECT_EQ(r.skippedBorder, 1);
+  EXPECT_EQ(r.skippedBorder, 2);
+  EXPECT_EQ(r.onEdge, 1);
   EXPECT_EQ(r.groups, 2);
   EXPECT_EQ(r.perClass.at("Coral"), 2);
   EXPECT_EQ(r.perClass.at("Sand"), 1);
+
   Database& db = project->db();
   // The first point: a 64x64 patch centred on (row 80, column 100) of img1, pixels exact.
   const std::int64_t first = db.queryInt("SELECT id FROM patches WHERE x = 68 AND y = 48 AND frame_index = 0");
@@ -219,8 +222,10 @@ TEST_F(LabelImportTest, CoralNetCutsPatchesAtThePointsAndCountsTheBorder) {
   project = Project::create(dir + "/p.reef");
   o.border = "pad";
   const LabelImportReport rp = importLabelledPatches(*project, o, ctx);
-  EXPECT_EQ(rp.patches, 4);
-  EXPECT_EQ(rp.padded, 1);
+  EXPECT_EQ(rp.patches, 5);
+  EXPECT_EQ(rp.padded, 2);
+  // The far-corner point is centred on the last pixel (199, 159); its box is clipped to the image.
+  EXPECT_EQ(project->db().queryInt("SELECT count(*) FROM patches WHERE x = 167 AND y = 127 AND w = 33 AND h = 33"), 1);
   EXPECT_EQ(rp.skippedBorder, 0);
 }
 
@@ -242,6 +247,7 @@ TEST_F(LabelImportTest, BadInputIsRefusedWithNothingStored) {
   refused("", "empty");
   refused("Name,Row,Column,Label\nmissing.png,80,100,Coral\n", "'missing.png' is not in");
   refused("Name,Row,Column,Label\nimg1.png,80,100,Coral\nimg2.png,400,100,Coral\n", "is outside img2.png");
+  refused("Name,Row,Column,Label\nimg1.png,80,100,Coral\nimg2.png,161,100,Coral\n", "is outside img2.png");
   refused("Name,Row,Column,Label\nimg1.png,-1,100,Coral\n", "is outside img1.png");
   refused("Name,Row,Column,Label\nimg1.png,8x,100,Coral\n", "Row '8x' is not a whole number");
   refused("Name,Row,Column,Label\nimg1.png,80,100,\n", "empty label");

@@ -1,0 +1,83 @@
+// QtTest of File > Import labelled patches (offscreen): the dialog refuses what the core refuses
+// with the core's message, and the main window's job imports an ImageFolder made here into the
+// open project (classes, a reviewed cluster per class, the workbench's clustering).
+
+#include <QAction>
+#include <QDir>
+#include <QMenu>
+#include <QMenuBar>
+#include <QSignalSpy>
+#include <QTemporaryDir>
+#include <QtTest>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/project/project.h"
+#include "core/store/database.h"
+#include "ui/import_labels_dialog.h"
+#include "ui/job_runner.h"
+#include "ui/main_window.h"
+
+using namespace reef;
+using namespace reef::ui;
+
+class ImportLabelsDialogTest : public QObject {
+  Q_OBJECT
+ private Q_SLOTS:
+  void refusesWhatTheCoreRefuses() {
+    ImportLabelsDialog d;
+    QVERIFY(!d.problem().isEmpty());  // nothing chosen yet
+    d.setCoralNet(QStringLiteral("/tmp/a.csv"), QString());
+    QVERIFY2(d.problem().contains(QStringLiteral("--images")), qPrintable(d.problem()));
+    d.setCoralNet(QStringLiteral("/tmp/a.csv"), QStringLiteral("/tmp"), 128, true);
+    QVERIFY2(d.problem().isEmpty(), qPrintable(d.problem()));
+    const LabelImportOptions o = d.options();
+    QCOMPARE(QString::fromStdString(o.border), QStringLiteral("pad"));
+    QCOMPARE(o.patchSize, 128);
+    QVERIFY(o.imageFolder.empty());
+    d.setImageFolder(QStringLiteral("/tmp/folder"), QStringLiteral("^([a-z]+)_"));
+    QVERIFY(d.problem().isEmpty());
+    QCOMPARE(QString::fromStdString(d.options().groupBy), QStringLiteral("^([a-z]+)_"));
+    QVERIFY(d.options().coralnet.empty());
+  }
+
+  void mainWindowImportsAnImageFolder() {
+    QTemporaryDir tmp;
+    QVERIFY(tmp.isValid());
+    const QString root = tmp.path() + QStringLiteral("/labels");
+    for (const char* cls : {"coral", "sand"})
+      for (int i = 0; i < 4; ++i) {
+        QDir().mkpath(root + "/" + cls);
+        cv::Mat m(40, 40, CV_8UC3, cv::Scalar(cls[0] == 'c' ? 200 : 30, 10 * i, 90));
+        cv::imwrite((root + "/" + cls + "/p" + QString::number(i) + ".png").toStdString(), m);
+      }
+    const std::string path = (tmp.path() + QStringLiteral("/p.reef")).toStdString();
+    Project::create(path).reset();
+    MainWindow w;
+    QVERIFY(w.openProject(QString::fromStdString(path)));
+    QAction* action = nullptr;
+    for (QAction* a : w.menuBar()->actions())
+      if (a->menu())
+        for (QAction* b : a->menu()->actions())
+          if (b->text().contains(QStringLiteral("Labelled Patches"))) action = b;
+    QVERIFY2(action, "File > Import Labelled Patches... exists");
+    QVERIFY(action->isEnabled());
+    LabelImportOptions o;
+    o.imageFolder = root.toStdString();
+    JobRunner* runner = w.jobRunner();
+    QVERIFY(runner);
+    QSignalSpy done(runner, &JobRunner::finished);
+    w.importLabels(o);
+    QVERIFY(done.wait(30000));
+    QVERIFY(done.at(0).at(0).toBool());
+    auto p = Project::open(path, OpenMode::ReadOnly);
+    QCOMPARE(p->db().queryInt("SELECT count(*) FROM classes"), std::int64_t(2));
+    QCOMPARE(p->db().queryInt("SELECT count(*) FROM clusters c JOIN clusterings g ON g.id = c.clustering_id WHERE "
+                              "g.is_current = 1 AND c.reviewed = 1 AND c.class_id IS NOT NULL"),
+             std::int64_t(2));
+    QCOMPARE(p->db().queryInt("SELECT count(*) FROM patches"), std::int64_t(8));
+  }
+};
+
+QTEST_MAIN(ImportLabelsDialogTest)
+#include "import_labels_dialog_test.moc"
