@@ -312,12 +312,14 @@ void TrainDialog::buildUi() {
     s->setObjectName(QLatin1String(name));
     return s;
   };
-  m_epochs = spin(1, 10000, d.epochs, "epochs");
+  m_epochs = spin(0, 10000, d.epochs, "epochs");
+  m_epochs->setSpecialValueText(tr("auto (head 20, resnet18 10)"));
   m_triplets = spin(1, 10000000, d.tripletsPerEpoch, "triplets");
   m_triplets->setSingleStep(100);
   m_batch = spin(2, 1024, d.batch, "batch");
   m_seed = spin(0, 2147483647, static_cast<int>(d.seed), "seed");
-  m_patience = spin(1, 10000, d.patience, "patience");
+  m_patience = spin(0, 10000, d.patience, "patience");
+  m_patience->setSpecialValueText(tr("auto (head 5, resnet18 3)"));
   m_size = spin(32, 512, d.inputSize, "size");
   m_size->setSingleStep(32);
   m_threads = spin(0, 256, d.threads, "threads");
@@ -357,8 +359,10 @@ void TrainDialog::buildUi() {
   m_evalFolder->setObjectName(QStringLiteral("evalFolder"));
   m_evalFolder->setPlaceholderText(tr("optional: DIR/<class>/<image> for few-shot before / after"));
   runForm->addRow(tr("Eval folder:"), m_evalFolder);
-  m_augment = new QCheckBox(tr("Augment (flips, rotation, colour, blur)"), runBox);
-  m_augment->setChecked(d.augment);
+  m_augment = new QCheckBox(tr("Augment (flips, rotation, blur; colour jitter for resnet18)"), runBox);
+  m_augment->setTristate(true);
+  m_augment->setCheckState(Qt::PartiallyChecked);  // what fits: off for the head, on for resnet18
+  m_augment->setToolTip(tr("Partly checked: what fits the trainable part (off for the classic head, on for resnet18)"));
   m_reembed = new QCheckBox(tr("Afterwards re-embed every sequence and re-cluster"), runBox);
   m_reembed->setObjectName(QStringLiteral("reembed"));
   m_restart = new QCheckBox(tr("Start over (discard an unfinished run with these options)"), runBox);
@@ -538,7 +542,7 @@ TrainOptions TrainDialog::options() const {
   o.patience = m_patience->value();
   o.inputSize = m_size->value();
   o.threads = m_threads->value();
-  o.augment = m_augment->isChecked();
+  o.augment = m_augment->checkState() == Qt::PartiallyChecked ? -1 : m_augment->checkState() == Qt::Checked ? 1 : 0;
   o.restart = m_restart->isChecked();
   o.reembed = m_reembed->isChecked();
   o.evalFolder = m_evalFolder->text().trimmed().toStdString();
@@ -574,7 +578,7 @@ void TrainDialog::setOptions(const TrainOptions& o) {
   m_patience->setValue(o.patience);
   m_size->setValue(o.inputSize);
   m_threads->setValue(o.threads);
-  m_augment->setChecked(o.augment);
+  m_augment->setCheckState(o.augment < 0 ? Qt::PartiallyChecked : o.augment ? Qt::Checked : Qt::Unchecked);
   m_restart->setChecked(o.restart);
   m_reembed->setChecked(o.reembed);
   m_evalFolder->setText(QString::fromStdString(o.evalFolder));
@@ -696,7 +700,8 @@ bool TrainDialog::resumeUnfinished() {
     if (const Json* v = j.find("val_triplets")) o.valTriplets = static_cast<int>(v->asInt());
     o.patience = static_cast<int>(j["patience"].asInt());
     o.inputSize = static_cast<int>(j["input_size"].asInt());
-    o.augment = j["augment"].asBool();
+    o.augment = j["augment"].asBool() ? 1 : 0;
+    if (const Json* cj = j.find("colour_jitter")) o.colourJitter = static_cast<int>(cj->asInt());
     o.restart = false;
     setOptions(o);  // shown; the exact values (beyond the boxes' precision) start the run
   } catch (const std::exception& e) {
@@ -753,9 +758,11 @@ void TrainDialog::onProgress(qint64 done, qint64 total, const QString& text) {
 void TrainDialog::onNote(const QString& text) {
   if (!m_running) return;
   m_log->appendPlainText(text);
-  // After every checkpoint: "epoch E: loss L, val triplet accuracy A (best B at epoch K); checkpoint stored".
+  // After every checkpoint: "epoch E: loss L, val triplet accuracy A[, val few-shot F] (best B at
+  // epoch K); checkpoint stored" (the few-shot score picks the best epoch when there is one).
   static const QRegularExpression checkpoint(QStringLiteral(
-      "^epoch (\\d+): loss ([-+0-9.eE]+), val triplet accuracy ([-+0-9.eE]+) \\(best [-+0-9.eE]+ at epoch (\\d+)\\)"));
+      "^epoch (\\d+): loss ([-+0-9.eE]+), val triplet accuracy ([-+0-9.eE]+)(?:, val few-shot [-+0-9.eE]+)? "
+      "\\(best [-+0-9.eE]+ at epoch (\\d+)\\)"));
   static const QRegularExpression resuming(QStringLiteral("^resuming training run (\\d+) after epoch (\\d+)"));
   auto m = checkpoint.match(text);
   if (m.hasMatch()) {

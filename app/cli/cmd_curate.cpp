@@ -11,6 +11,7 @@
 #include "core/project/project.h"
 #include "core/project/simulate.h"
 #include "core/project/synth_project.h"
+#include "core/train/train.h"
 
 namespace reef::cli {
 
@@ -61,6 +62,10 @@ int cmdSimulate(int argc, char** argv) {
             "the UI actions until the target share of sequences sits in a cluster of their class:\n"
             "  paper      one view and one key per cluster (view, class digit, next)\n"
             "  workbench  merge queue, novel-cluster seeding, pages of suggested classes\n"
+            "Both then correct impure labelled clusters (the misplaced sequences moved out to their\n"
+            "class; the workbench by cohesion, most atypical first). With --loop C the workbench flow\n"
+            "is the label-train-recluster loop: pass 1 labels to coverage C, then 'train --mode weak\n"
+            "--reembed' on the copy (the new clustering inherits every label), then pass 2 to the target.\n"
             "The project itself is only read.");
   args.positionals("PROJECT.reef", 1, 1, "the project (with a current clustering and embeddings)");
   args.option("labels", "FILE", "ground truth CSV: sequence_id,class");
@@ -70,6 +75,11 @@ int cmdSimulate(int argc, char** argv) {
   args.option("seed-per-class", "N", "clusters per class labelled before trusting suggestions", std::to_string(d.seedPerClass));
   args.option("work-dir", "DIR", "folder for the two working copies (default: a new one under $TMPDIR)");
   args.option("keep", "", "keep the two working copies (their paths are printed)");
+  args.option("no-corrections", "", "no correction phase (labelling whole clusters only)");
+  args.option("loop", "C", "run the workbench flow as the loop: pass 1 to coverage C, train, re-cluster, pass 2");
+  args.option("loop-epochs", "N", "epochs of the loop's training (0 = what fits)", "0");
+  args.option("loop-seed", "S", "seed of the loop's training", "0");
+  args.option("threads", "T", "threads of the loop's training (0 = all cores)", "0");
   args.option("json", "", "print the results as JSON");
   if (!args.parse(argc, argv)) return 0;
   if (!args.has("labels") || args.get("labels").empty()) throw UsageError("--labels FILE is required");
@@ -80,10 +90,37 @@ int cmdSimulate(int argc, char** argv) {
   o.seedPerClass = static_cast<int>(args.getInt("seed-per-class"));
   o.workDir = args.get("work-dir");
   o.keepCopies = args.has("keep");
-  o.check();
+  o.corrections = !args.has("no-corrections");
+  if (args.has("loop")) o.loopPass1Coverage = args.getDouble("loop");
+  try {
+    o.check();
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  LoopStep step;
+  if (o.loopPass1Coverage > 0) {
+    TrainOptions to;
+    to.mode = "weak";
+    to.reembed = true;
+    to.epochs = static_cast<int>(args.getInt("loop-epochs"));
+    to.seed = static_cast<std::uint64_t>(args.getInt("loop-seed"));
+    to.threads = static_cast<int>(args.getInt("threads"));
+    to.check();
+    step = [to](Project& copy, JobContext& ctx) {
+      const TrainReport tr = trainModel(copy, to, ctx);
+      return Json::object()
+          .set("model", tr.modelName)
+          .set("trainable", tr.trainable)
+          .set("best_epoch", tr.bestEpoch)
+          .set("few_shot_before", tr.fewShotBefore)
+          .set("few_shot_after", tr.fewShotAfter)
+          .set("seconds", tr.seconds)
+          .set("reembed", tr.reembed);
+    };
+  }
   const bool json = args.has("json");
   TerminalProgress progress(json);  // also routes Ctrl-C to cancel
-  SimulationReport r = simulateAnnotator(args.positional()[0], args.get("labels"), o, progress);
+  SimulationReport r = simulateAnnotator(args.positional()[0], args.get("labels"), o, progress, step);
   progress.finish();
   if (json) {
     std::cout << r.toJson().dump(2) << "\n";
@@ -103,6 +140,14 @@ int cmdSimulate(int argc, char** argv) {
               static_cast<long long>(r.ours.mergesAccepted), static_cast<long long>(r.ours.mergesRejected),
               static_cast<long long>(r.ours.seeded), static_cast<long long>(r.ours.pages),
               static_cast<long long>(r.ours.tilesCorrect), static_cast<long long>(r.ours.tilesShown));
+  if (!r.loop.isNull())
+    std::printf("loop: pass 1 %lld actions to coverage %.3f; trained %s; re-clustered into %lld clusters at coverage "
+                "%.3f (labels inherited); pass 2 %lld actions to coverage %.3f\n",
+                static_cast<long long>(r.loop["pass1"]["actions"].asInt()), r.loop["pass1"]["coverage"].asDouble(),
+                r.loop["between"]["model"].asString().c_str(),
+                static_cast<long long>(r.loop["clusters_after_reclustering"].asInt()),
+                r.loop["coverage_after_reclustering"].asDouble(), static_cast<long long>(r.loop["pass2"]["actions"].asInt()),
+                r.loop["pass2"]["coverage"].asDouble());
   std::printf("ratio workbench/paper %.3f (goal <= 0.333), %.1f s\n", r.ratio, r.seconds);
   return 0;
 }

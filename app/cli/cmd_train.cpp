@@ -65,7 +65,7 @@ int cmdTrain(int argc, char** argv) {
               "default: what fits the start");
   args.option("head-widths", "W[,W]", "layer widths of a new classic head (ReLU between)", "128,64");
   args.option("repeats", "R", "few-shot repeats of the before / after evaluation", std::to_string(d.fewShotEpisodes));
-  args.option("epochs", "N", "maximum epochs", std::to_string(d.epochs));
+  args.option("epochs", "N", "maximum epochs (0 = what fits: 20 for the head, 10 for resnet18)", std::to_string(d.epochs));
   args.option("triplets-per-epoch", "N", "triplets per epoch", std::to_string(d.tripletsPerEpoch));
   args.option("batch", "N", "triplets per optimisation step", std::to_string(d.batch));
   args.option("from", "MODEL", "start from this model of the project");
@@ -73,7 +73,8 @@ int cmdTrain(int argc, char** argv) {
   args.option("seed", "S", "seed of sampling, augmentation and random init", "0");
   args.option("lr", "LR", "Adam learning rate (the paper's 6e-4)", "0.0006");
   args.option("margin", "M", "triplet margin on the cosine distance (the paper's 0.5)", "0.5");
-  args.option("patience", "N", "stop after N epochs without a better validation accuracy", std::to_string(d.patience));
+  args.option("patience", "N", "stop after N epochs without a better validation accuracy (0 = 5 for the head, 3 for "
+              "resnet18)", std::to_string(d.patience));
   args.option("val-fraction", "F", "fraction of each source's sequences (the last ones) for validation", "0.2");
   args.option("val-triplets", "N", "fixed validation triplets", std::to_string(d.valTriplets));
   args.option("size", "N", "patch input size in pixels", std::to_string(d.inputSize));
@@ -81,7 +82,10 @@ int cmdTrain(int argc, char** argv) {
   args.option("eval-folder", "DIR", "also report few-shot accuracy on labelled images DIR/<class>/<image>");
   args.option("eval-per-class", "N", "at most N images per class of --eval-folder (0 = all)", "0");
   args.option("name", "NAME", "name of the new model (default <mode>-<trainable>-run<id>)");
-  args.option("no-augment", "", "train without augmentation");
+  args.option("no-augment", "", "train without augmentation (the head's default)");
+  args.option("augment", "", "train with augmentation (flips, rotation, blur, colour jitter; resnet18's default)");
+  args.option("colour-jitter", "on|off|auto", "colour jitter in the augmentation (auto: off for the classic head, on "
+              "for resnet18)", "auto");
   args.option("restart", "", "discard an unfinished run with the same options instead of resuming it");
   args.option("reembed", "", "afterwards embed every sequence with the new model and re-cluster");
   args.option("json", "", "print the result as JSON");
@@ -121,7 +125,13 @@ int cmdTrain(int argc, char** argv) {
   o.evalFolder = args.get("eval-folder");
   o.evalPerClass = static_cast<int>(args.getInt("eval-per-class"));
   o.name = args.get("name");
-  o.augment = !args.has("no-augment");
+  if (args.has("augment") && args.has("no-augment")) throw UsageError("--augment and --no-augment exclude each other");
+  o.augment = args.has("augment") ? 1 : args.has("no-augment") ? 0 : -1;
+  {
+    const std::string cj = args.get("colour-jitter");
+    if (cj != "on" && cj != "off" && cj != "auto") throw UsageError("--colour-jitter must be on, off or auto, got '" + cj + "'");
+    o.colourJitter = cj == "auto" ? -1 : cj == "on" ? 1 : 0;
+  }
   o.restart = args.has("restart");
   o.reembed = args.has("reembed");
   try {

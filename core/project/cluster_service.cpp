@@ -116,6 +116,8 @@ InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to
   std::int64_t label = db.queryInt("SELECT COALESCE(MAX(label), -1) FROM clusters WHERE clustering_id = ?", to);
   auto& setClass = db.prepare("UPDATE clusters SET class_id = ?, reviewed = ? WHERE id = ?");
   auto& newCluster = db.prepare("INSERT INTO clusters(clustering_id, class_id, reviewed, label) VALUES (?, ?, 1, ?)");
+  auto& conflictCluster = db.prepare(
+      "INSERT INTO clusters(clustering_id, name, class_id, reviewed, label) VALUES (?, 'conflict: check the class', ?, 0, ?)");
   auto& move = db.prepare("UPDATE cluster_members SET cluster_id = ? WHERE clustering_id = ? AND sequence_id = ?");
   auto& add = db.prepare("INSERT INTO cluster_members(clustering_id, sequence_id, cluster_id) VALUES (?, ?, ?)");
   std::set<std::int64_t> placed;
@@ -152,7 +154,8 @@ InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to
       if (it == classOf.end() || it->second == majority) continue;
       auto c = splitOff.find(it->second);
       if (c == splitOff.end()) {
-        newCluster.bind(1, to).bind(2, it->second).bind(3, ++label).run();
+        // Flagged for review: the new descriptor puts these among sequences of another class.
+        conflictCluster.bind(1, to).bind(2, it->second).bind(3, ++label).run();
         c = splitOff.emplace(it->second, db.lastInsertId()).first;
       }
       move.bind(1, c->second).bind(2, to).bind(3, s).run();

@@ -54,8 +54,8 @@ struct InheritReport {
 // The label-train-recluster loop: a new clustering `to` inherits the classes of clustering `from`.
 // Every sequence labelled in `from` keeps its class: a new cluster takes the majority class of its
 // labelled members (ties: the class with the lower id) when they are at least half of it; labelled
-// members of another class (or all of them, below half) are moved to a reviewed cluster of their
-// own class split off next to it (a conflict, counted); a
+// members of another class (or all of them, below half) are moved to a cluster of their own class
+// split off next to it, named "conflict: check the class" and not reviewed (counted); a
 // cluster whose members were all labelled with its class before is reviewed, one with unlabelled
 // members gets the class unreviewed, for the person to confirm; labelled sequences missing from
 // `to` (no embedding) join a reviewed cluster of their class. Junk clusters' sequences stay

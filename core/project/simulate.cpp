@@ -9,10 +9,12 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <unordered_map>
 #include <vector>
 
 #include "core/project/assist.h"
+#include "core/project/cluster_service.h"
 #include "core/project/curation.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
@@ -30,6 +32,8 @@ void SimulationOptions::check() const {
   REEF_CHECK(paperMaxClasses >= 1, "simulate: the paper flow needs at least one class key");
   REEF_CHECK(pageSize >= 1, "simulate: page size must be at least 1");
   REEF_CHECK(seedPerClass >= 0, "simulate: seeds per class must be >= 0");
+  REEF_CHECK(loopPass1Coverage >= 0 && loopPass1Coverage < targetCoverage,
+             "simulate: the loop's first-pass coverage must be in [0, target)");
 }
 
 Json SimulationOptions::toJson() const {
@@ -40,7 +44,9 @@ Json SimulationOptions::toJson() const {
       .set("merge_review", mergeReview)
       .set("merge_min_similarity", mergeMinSimilarity)
       .set("seed_per_class", seedPerClass)
-      .set("seed_max", seedMax);
+      .set("seed_max", seedMax)
+      .set("corrections", corrections)
+      .set("loop_pass1_coverage", loopPass1Coverage);
 }
 
 Json FlowResult::toJson() const {
@@ -62,6 +68,10 @@ Json FlowResult::toJson() const {
                .set("tiles_correct", tilesCorrect)
                .set("suggestion_accuracy", tilesShown ? static_cast<double>(tilesCorrect) / static_cast<double>(tilesShown) : 0.0)
                .set("corrections", corrections)
+               .set("clusters_corrected", clustersCorrected)
+               .set("clusters_relabelled", clustersRelabelled)
+               .set("splits_accepted", splitsAccepted)
+               .set("sequences_moved", sequencesMoved)
                .set("edits", edits)
                .set("clusters_at_end", clustersAtEnd)
                .set("coverage", coverage)
@@ -81,6 +91,7 @@ Json SimulationReport::toJson() const {
       .set("options", options.toJson())
       .set("paper", paper.toJson())
       .set("workbench", ours.toJson())
+      .set("loop", loop)
       .set("actions_paper", paper.actions)
       .set("actions_workbench", ours.actions)
       .set("ratio", ratio)
@@ -216,6 +227,7 @@ class Mirror {
   void mapClass(std::int64_t classId, int index) { m_classIndex[classId] = index; }
   std::int64_t classId(std::int64_t cluster) const { return m_cl.at(cluster).classId; }
   std::int64_t size(std::int64_t cluster) const { return m_cl.at(cluster).size; }
+  bool reviewed(std::int64_t cluster) const { return m_cl.at(cluster).reviewed; }
   std::vector<std::int64_t> ids() const {
     std::vector<std::int64_t> v;
     for (const auto& [id, c] : m_cl) v.push_back(id);
@@ -227,7 +239,7 @@ class Mirror {
   struct Cluster {
     std::vector<std::int64_t> hist;
     std::int64_t classId = 0, size = 0;
-    bool junk = false;
+    bool junk = false, reviewed = false;
   };
   void load(const ClusterRow& row, const std::vector<std::int64_t>& members) {
     Cluster c;
@@ -238,6 +250,7 @@ class Mirror {
     }
     c.classId = row.classId;
     c.junk = row.junk;
+    c.reviewed = row.reviewed;
     c.size = static_cast<std::int64_t>(members.size());
     m_cl[row.id] = std::move(c);
   }
@@ -288,6 +301,156 @@ void progress(JobContext& ctx, const std::string& flow, double coverage, double 
   ctx.report(static_cast<std::int64_t>(std::min(coverage, target) * 1000), static_cast<std::int64_t>(target * 1000), text);
 }
 
+// e. corrections: a person who knows the truth fixes impure labelled clusters by moving the
+// misplaced sequences out (select them, N = a new cluster, its class digit). Assisted (the
+// workbench): clusters by increasing cohesion, each cluster's filmstrip most atypical first; plain
+// (the paper's tool): clusters in list order (largest first), members in stored order. Cost: a view
+// per cluster looked at, a key per further page of `pageSize` members scrolled to reach the last
+// misplaced one, to select them a click per lone misplaced sequence and two (click, Shift+click) per
+// run of consecutive ones of one class, two keys per class they go to.
+template <typename Apply>
+void correctClusters(Project& p, Curation& cur, Mirror& mirror, const Truth& t, const std::vector<std::int64_t>& classOf,
+                     const SimulationOptions& o, bool assisted, FlowResult& r, JobContext& ctx, Apply apply) {
+  std::vector<std::int64_t> order;
+  for (auto id : mirror.ids())
+    if (mirror.classId(id)) order.push_back(id);
+  if (assisted) {
+    // The "not reviewed" filter first (what a re-clustering flagged), each part by cohesion.
+    const std::map<std::int64_t, double> cohesion = clusterCohesion(p, cur);
+    auto of = [&](std::int64_t id) {
+      auto it = cohesion.find(id);
+      return it == cohesion.end() ? 2.0 : it->second;
+    };
+    std::stable_sort(order.begin(), order.end(), [&](std::int64_t a, std::int64_t b) {
+      if (mirror.reviewed(a) != mirror.reviewed(b)) return !mirror.reviewed(a);
+      return of(a) < of(b);
+    });
+  } else {
+    std::stable_sort(order.begin(), order.end(), [&](std::int64_t a, std::int64_t b) { return mirror.size(a) > mirror.size(b); });
+  }
+  std::unordered_map<std::int64_t, int> indexOf;  // class id -> truth index
+  for (size_t k = 0; k < classOf.size(); ++k)
+    if (classOf[k]) indexOf[classOf[k]] = static_cast<int>(k);
+  double coverage = mirror.coverage();
+  bool opened = false;
+  for (auto id : order) {
+    if (coverage >= o.targetCoverage) break;
+    auto ci = indexOf.find(mirror.classId(id));
+    if (ci == indexOf.end()) continue;
+    if (!opened) {
+      ++r.viewActions;  // sort the overview (by cohesion, or not at all) and start
+      opened = true;
+    }
+    ++r.viewActions;  // open the cluster
+    ++r.clustersViewed;
+    // A cluster most of whose members belong to another class gets that class (its digit) first.
+    int truthIndex = ci->second;
+    const int maj = mirror.majority(id);
+    if (maj >= 0 && maj != truthIndex && classOf[static_cast<size_t>(maj)]) {
+      ++r.keyActions;
+      apply(cur.assignClass({id}, classOf[static_cast<size_t>(maj)]));
+      truthIndex = maj;
+      ++r.clustersRelabelled;
+    }
+    // Misplaced members (known truth of another class that has a key) of a group, for a class.
+    auto misplaced = [&](const std::vector<std::int64_t>& group, int cls) {
+      std::int64_t n = 0;
+      for (auto s : group) {
+        auto it = t.of.find(s);
+        n += it != t.of.end() && it->second != cls && classOf[static_cast<size_t>(it->second)];
+      }
+      return n;
+    };
+    auto majorityOf = [&](const std::vector<std::int64_t>& group) {
+      std::map<int, std::int64_t> h;
+      for (auto s : group) {
+        auto it = t.of.find(s);
+        if (it != t.of.end() && classOf[static_cast<size_t>(it->second)]) ++h[it->second];
+      }
+      int best = -1;
+      std::int64_t n = 0;
+      for (const auto& [k, c] : h)
+        if (c > n) {
+          n = c;
+          best = k;
+        }
+      return best;
+    };
+    // The workbench's split (S: Ward on the members' embeddings, with a preview): accepted when it
+    // puts at least two misplaced sequences apart (S, accept, the new part's digit), else declined
+    // (S, Esc). Repeated while it pays; what is left is moved by hand below.
+    if (assisted) {
+      for (int tries = 0; tries < 4; ++tries) {
+        const std::vector<std::int64_t> all = cur.members(id);
+        const std::int64_t before = misplaced(all, truthIndex);
+        if (before < 6 || all.size() < 8) break;
+        std::vector<std::vector<std::int64_t>> parts;
+        try {
+          parts = proposeSplit(p, cur, id, 2);
+        } catch (const Error&) {
+          break;  // members without embeddings: nothing to split on
+        }
+        r.keyActions += 1;  // S: the preview
+        const int other = majorityOf(parts[1]);
+        const std::int64_t after =
+            misplaced(parts[0], truthIndex) + (other >= 0 ? misplaced(parts[1], other) : static_cast<std::int64_t>(parts[1].size()));
+        if (other < 0 || before - after < 2) {
+          r.keyActions += 1;  // Esc
+          break;
+        }
+        r.keyActions += 2;  // accept, the new part's class digit
+        EditResult split = cur.split(id, parts);
+        apply(split);
+        REEF_CHECK(!split.addedClusters.empty(), "simulate: a split made no new cluster");
+        apply(cur.assignClass({split.addedClusters[0]}, classOf[static_cast<size_t>(other)]));
+        ++r.splitsAccepted;
+      }
+    }
+    std::vector<std::int64_t> members = cur.members(id);
+    if (assisted) members = orderByAtypicality(p, cur, members);
+    std::map<int, std::vector<std::int64_t>> out;  // true class -> misplaced sequences
+    std::map<int, std::int64_t> clicks;           // selecting them: a click, or click + Shift+click a run
+    std::size_t last = 0;
+    int run = -1;  // the class of the run of misplaced sequences the previous member belongs to
+    std::size_t runLength = 0;
+    auto endRun = [&] {
+      if (run >= 0) clicks[run] += runLength > 1 ? 2 : 1;
+      run = -1;
+      runLength = 0;
+    };
+    for (std::size_t i = 0; i < members.size(); ++i) {
+      auto it = t.of.find(members[i]);
+      if (it == t.of.end() || it->second == truthIndex || !classOf[static_cast<size_t>(it->second)]) {
+        endRun();
+        continue;
+      }
+      if (it->second != run) endRun();
+      run = it->second;
+      ++runLength;
+      out[it->second].push_back(members[i]);
+      last = i;
+    }
+    endRun();
+    if (out.empty()) {
+      coverage = mirror.coverage();
+      continue;
+    }
+    r.keyActions += static_cast<std::int64_t>(last / static_cast<std::size_t>(o.pageSize));  // page down
+    for (const auto& [k, seqs] : out) {
+      r.clickActions += clicks[k];
+      r.keyActions += 2;  // N (a new cluster from the selection), its class digit
+      EditResult moved = cur.moveSequences(seqs, 0);
+      apply(moved);
+      REEF_CHECK(!moved.addedClusters.empty(), "simulate: moving sequences out made no new cluster");
+      apply(cur.assignClass({moved.addedClusters[0]}, classOf[static_cast<size_t>(k)]));
+      r.sequencesMoved += static_cast<std::int64_t>(seqs.size());
+    }
+    ++r.clustersCorrected;
+    coverage = mirror.coverage();
+    if (r.clustersCorrected % 8 == 0) progress(ctx, assisted ? "workbench: corrections" : "paper flow: corrections", coverage, o.targetCoverage);
+  }
+}
+
 FlowResult runPaper(Project& p, const Truth& t, const SimulationOptions& o, JobContext& ctx) {
   FlowResult r;
   r.flow = "paper";
@@ -319,13 +482,18 @@ FlowResult runPaper(Project& p, const Truth& t, const SimulationOptions& o, JobC
     ++r.keyActions;  // next
     if (r.clustersViewed % 16 == 0) progress(ctx, "paper flow", coverage, o.targetCoverage);
   }
+  if (o.corrections && coverage < o.targetCoverage)
+    correctClusters(p, cur, mirror, t, classOf, o, false, r, ctx, [&](const EditResult& e) { mirror.update(e); });
   finish(r, p, cur, t, o.targetCoverage);
   return r;
 }
 
-FlowResult runWorkbench(Project& p, const Truth& t, const SimulationOptions& o, JobContext& ctx) {
+FlowResult runWorkbench(Project& p, const Truth& t, const SimulationOptions& base, JobContext& ctx, double target,
+                        bool classesExist) {
   FlowResult r;
   r.flow = "workbench";
+  SimulationOptions o = base;
+  o.targetCoverage = target;
   Curation cur(p);
   Mirror mirror(p, cur, t);
   Assistant assistant(p, cur);
@@ -333,12 +501,20 @@ FlowResult runWorkbench(Project& p, const Truth& t, const SimulationOptions& o, 
     assistant.update(e);
     mirror.update(e);
   };
-  // a. classes
+  // a. classes (a second pass finds them by name)
   std::vector<std::int64_t> classOf(t.names.size(), 0);
+  std::map<std::string, std::int64_t> existing;
+  if (classesExist)
+    for (const auto& c : cur.classes()) existing[c.name] = c.id;
   for (size_t c = 0; c < t.names.size(); ++c) {
-    cur.createClass(t.names[c], kColours[c % 12]);
-    ++r.classActions;
-    classOf[c] = cur.lastCreatedClass();
+    auto it = existing.find(t.names[c]);
+    if (it != existing.end()) {
+      classOf[c] = it->second;
+    } else {
+      cur.createClass(t.names[c], kColours[c % 12]);
+      ++r.classActions;
+      classOf[c] = cur.lastCreatedClass();
+    }
     mirror.mapClass(classOf[c], static_cast<int>(c));
   }
   const std::int64_t clusters = static_cast<std::int64_t>(mirror.ids().size());
@@ -368,6 +544,14 @@ FlowResult runWorkbench(Project& p, const Truth& t, const SimulationOptions& o, 
   // c. seeding with the most novel clusters
   const int seedMax = o.seedMax >= 0 ? o.seedMax : 3 * static_cast<int>(t.names.size());
   std::vector<int> perClass(t.names.size(), 0);
+  {
+    std::unordered_map<std::int64_t, int> indexOf;
+    for (size_t k = 0; k < classOf.size(); ++k) indexOf[classOf[k]] = static_cast<int>(k);
+    for (auto id : mirror.ids()) {
+      auto it = indexOf.find(mirror.classId(id));
+      if (it != indexOf.end()) ++perClass[static_cast<size_t>(it->second)];
+    }
+  }
   auto needSeeds = [&] {
     for (int n : perClass)
       if (n < o.seedPerClass) return true;
@@ -436,6 +620,7 @@ FlowResult runWorkbench(Project& p, const Truth& t, const SimulationOptions& o, 
     coverage = mirror.coverage();
     progress(ctx, "workbench: suggestions", coverage, o.targetCoverage);
   }
+  if (o.corrections && coverage < o.targetCoverage) correctClusters(p, cur, mirror, t, classOf, o, true, r, ctx, apply);
   finish(r, p, cur, t, o.targetCoverage);
   return r;
 }
@@ -458,7 +643,7 @@ std::string makeWorkDir(const SimulationOptions& o, bool& created) {
 }  // namespace
 
 SimulationReport simulateAnnotator(const std::string& projectPath, const std::string& labelsCsv,
-                                   const SimulationOptions& options, JobContext& ctx) {
+                                   const SimulationOptions& options, JobContext& ctx, const LoopStep& between) {
   options.check();
   const auto t0 = std::chrono::steady_clock::now();
   SimulationReport report;
@@ -531,7 +716,37 @@ SimulationReport simulateAnnotator(const std::string& projectPath, const std::st
     }
     {
       auto p = Project::open(oursPath, OpenMode::ReadWrite);
-      report.ours = runWorkbench(*p, truth, options, ctx);
+      if (options.loopPass1Coverage > 0 && between) {
+        // The loop: label to the first-pass coverage, train and re-cluster (the caller's step; the
+        // new clustering inherits the labels), then label the rest on the new clustering.
+        const FlowResult pass1 = runWorkbench(*p, truth, options, ctx, options.loopPass1Coverage, false);
+        const std::int64_t before = Curation(*p).clusteringId();
+        ctx.report(0, 0, "loop: training and re-clustering between the passes");
+        const Json step = between(*p, ctx);
+        const std::int64_t after = Curation(*p).clusteringId();
+        REEF_CHECK(after != before, "simulate: the step between the passes made no new clustering");
+        const double inherited = measureCoverage(*p, after, truth);
+        FlowResult pass2 = runWorkbench(*p, truth, options, ctx, options.targetCoverage, true);
+        pass2.flow = "workbench pass 2";
+        report.ours = pass2;
+        report.ours.flow = "workbench (loop: pass 1 + pass 2)";
+        for (std::int64_t FlowResult::*f : {&FlowResult::actions, &FlowResult::classActions, &FlowResult::viewActions, &FlowResult::keyActions,
+                        &FlowResult::clickActions, &FlowResult::clustersViewed, &FlowResult::clustersLabelled,
+                        &FlowResult::clustersJunked, &FlowResult::mergesAccepted, &FlowResult::mergesRejected,
+                        &FlowResult::seeded, &FlowResult::pages, &FlowResult::tilesShown, &FlowResult::tilesCorrect,
+                        &FlowResult::corrections, &FlowResult::clustersCorrected, &FlowResult::clustersRelabelled, &FlowResult::sequencesMoved,
+                        &FlowResult::splitsAccepted})
+          report.ours.*f += pass1.*f;
+        report.ours.edits = editsMade(*p, before) + pass2.edits;
+        report.loop = Json::object()
+                          .set("pass1", pass1.toJson())
+                          .set("between", step)
+                          .set("coverage_after_reclustering", inherited)
+                          .set("clusters_after_reclustering", static_cast<std::int64_t>(Curation(*p).clusters().size()))
+                          .set("pass2", pass2.toJson());
+      } else {
+        report.ours = runWorkbench(*p, truth, options, ctx, options.targetCoverage, false);
+      }
     }
   } catch (...) {
     cleanup();

@@ -24,12 +24,26 @@
 //   d. suggestions: 1 action to open; pages of up to `pageSize` tiles, least confident first, each
 //      tile showing its suggested class. A wrong tile is corrected by 1 click + 1 digit (a cluster
 //      without a labelled member: 1 click + the junk key); confirming the rest of the page (and
-//      moving to the next) is 1 key. Repeats until the coverage is reached or nothing is left.
+//      moving to the next) is 1 key. Repeats until the coverage is reached or nothing is left;
+//   e. corrections (both flows, `corrections`): a labelled cluster most of whose members belong to
+//      another class gets that class (1 digit); the workbench tries its split (S, Ward on the
+//      members' embeddings with a preview, tried on clusters with six or more misplaced members: accepted when it separates at least two misplaced
+//      sequences, then the new part's digit; else Esc), repeatedly; then misplaced sequences are
+//      moved out to a new
+//      cluster of their class (a click each, or click + Shift+click for a run of consecutive ones of
+//      one class; N and a digit per class; a key per page scrolled). The
+//      workbench visits clusters not reviewed first (what a re-clustering flagged), each part by
+//      increasing cohesion, members most atypical first; the paper's tool in list order with
+//      members as stored.
+// The loop (`loopPass1Coverage` and a LoopStep): the workbench flow labels to that coverage, the
+// step trains and re-clusters (the new clustering inherits every label), and a second pass labels
+// to the target; its actions are the two passes' sum.
 //
 // The figures are time-independent: action counts by kind, edits written (journal entries),
 // suggestion accuracy, merges accepted/rejected, final coverage measured afresh from the copy.
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 
@@ -38,6 +52,7 @@
 namespace reef {
 
 class JobContext;
+class Project;
 
 struct SimulationOptions {
   double targetCoverage = 0.95;
@@ -49,6 +64,10 @@ struct SimulationOptions {
   int seedMax = -1;              // -1: 3 x classes
   std::string workDir;           // where the copies go ("" : a new folder under $TMPDIR or /tmp)
   bool keepCopies = false;       // leave the two copies behind (their paths are in the report)
+  bool corrections = true;       // phase e of both flows: move misplaced sequences out (see above)
+  // The loop (with a LoopStep): the workbench flow labels to this coverage, the step trains and
+  // re-clusters, a second pass labels to the target on the new clustering. 0 = no loop.
+  double loopPass1Coverage = 0;
   void check() const;
   Json toJson() const;
 };
@@ -63,6 +82,7 @@ struct FlowResult {
   std::int64_t clustersViewed = 0, clustersLabelled = 0, clustersJunked = 0;
   std::int64_t mergesAccepted = 0, mergesRejected = 0;
   std::int64_t seeded = 0, pages = 0, tilesShown = 0, tilesCorrect = 0, corrections = 0;
+  std::int64_t clustersCorrected = 0, clustersRelabelled = 0, sequencesMoved = 0, splitsAccepted = 0;  // phase e
   std::int64_t edits = 0;        // journal entries written
   std::int64_t clustersAtEnd = 0;
   double coverage = 0;           // measured from the copy at the end
@@ -80,15 +100,21 @@ struct SimulationReport {
   double ratio = 0;              // ours.actions / paper.actions
   double seconds = 0;
   SimulationOptions options;
+  Json loop;                     // with the loop: pass1, between, coverage after re-clustering, pass2
   Json toJson() const;
 };
+
+// The step between the loop's passes, run on the workbench copy (e.g. core/train's weak training
+// with --reembed, which re-clusters; the new clustering inherits the labels). Returns its report.
+using LoopStep = std::function<Json(Project& copy, JobContext& ctx)>;
 
 // Ground truth: a CSV with a header "sequence_id,class" (RFC 4180 quoting). Throws reef::Error
 // naming the file and line of a malformed row or a sequence listed twice.
 std::map<std::int64_t, std::string> readGroundTruth(const std::string& csvPath);
 
-// Runs both flows on copies of the project; the project itself is not changed.
+// Runs both flows on copies of the project; the project itself is not changed. With
+// options.loopPass1Coverage > 0 and a `between` step, the workbench flow runs as the loop.
 SimulationReport simulateAnnotator(const std::string& projectPath, const std::string& labelsCsv,
-                                   const SimulationOptions& options, JobContext& ctx);
+                                   const SimulationOptions& options, JobContext& ctx, const LoopStep& between = {});
 
 }  // namespace reef

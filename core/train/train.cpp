@@ -36,7 +36,7 @@ void TrainOptions::check() const {
   REEF_CHECK(from.empty() || weights.empty(), "--from and --weights exclude each other (one starting point)");
   REEF_CHECK(trainable != "head" || weights.empty(), "--trainable head trains the classic backend's head; --weights is "
              "for resnet18");
-  REEF_CHECK(epochs >= 1 && epochs <= 10000, "--epochs must be in [1, 10000], got ", epochs);
+  REEF_CHECK(epochs >= 0 && epochs <= 10000, "--epochs must be in [1, 10000] (0 = what fits), got ", epochs);
   REEF_CHECK(tripletsPerEpoch >= 1 && tripletsPerEpoch <= 10000000, "--triplets-per-epoch must be in [1, 1e7], got ",
              tripletsPerEpoch);
   REEF_CHECK(batch >= 2 && batch <= 1024, "batch must be in [2, 1024] triplets, got ", batch);
@@ -44,10 +44,12 @@ void TrainOptions::check() const {
   REEF_CHECK(margin > 0 && margin <= 2, "margin must be in (0, 2], got ", margin);
   REEF_CHECK(valFraction > 0 && valFraction < 1, "validation fraction must be in (0, 1), got ", valFraction);
   REEF_CHECK(valTriplets >= 10 && valTriplets <= 100000, "validation triplets must be in [10, 100000], got ", valTriplets);
-  REEF_CHECK(patience >= 1, "patience must be >= 1, got ", patience);
+  REEF_CHECK(patience >= 0, "patience must be >= 1 (0 = what fits), got ", patience);
+  REEF_CHECK(augment >= -1 && augment <= 1, "augment must be -1 (what fits), 0 or 1");
   REEF_CHECK(inputSize >= 32 && inputSize <= 512 && inputSize % 32 == 0, "input size must be a multiple of 32 in [32, 512]");
   REEF_CHECK(threads >= 0 && threads <= 256, "threads must be in [0, 256]");
   REEF_CHECK(fewShotEpisodes >= 1, "few-shot episodes must be >= 1");
+  REEF_CHECK(colourJitter >= -1 && colourJitter <= 1, "colour jitter must be -1 (auto), 0 or 1");
   REEF_CHECK(evalPerClass >= 0, "eval images per class must be >= 0");
   REEF_CHECK(!headWidths.empty() && headWidths.size() <= 4, "--head-widths takes 1 to 4 layer widths");
   for (int w : headWidths) REEF_CHECK(w >= 1 && w <= 4096, "--head-widths: each width must be in [1, 4096], got ", w);
@@ -69,7 +71,8 @@ Json TrainOptions::toJson() const {
       .set("val_triplets", valTriplets)
       .set("patience", patience)
       .set("input_size", inputSize)
-      .set("augment", augment)
+      .set("augment", augment != 0)
+      .set("colour_jitter", colourJitter)
       .set("optimizer", "adam(0.9, 0.999, 1e-8)")
       .set("distance", "cosine on L2-normalised flattened descriptors")
       .set("mining", "semi-hard in batch")
@@ -400,9 +403,9 @@ std::vector<cv::Mat> batchImages(const TrainData& d, const TrainOptions& o, cons
   for (std::size_t i = begin; i < end; ++i) {
     for (int k = 0; k < 2; ++k) {
       cv::Mat img = decodeTrainPatch(d, k == 0 ? pairs[i].anchor : pairs[i].positive, o.inputSize);
-      if (o.augment) {
+      if (o.augment > 0) {
         std::mt19937_64 rng = derivedRng(o.seed, 4, static_cast<std::uint64_t>(epoch), i * 2 + static_cast<std::size_t>(k));
-        img = augmentPatch(img, rng);
+        img = augmentPatch(img, rng, o.colourJitter != 0);
       }
       imgs.push_back(img);
       labels->push_back(pairs[i].group);
@@ -415,7 +418,7 @@ std::vector<cv::Mat> batchImages(const TrainData& d, const TrainOptions& o, cons
     for (std::size_t j = 0; j < n; ++j) {
       const auto& s = d.sequences[static_cast<std::size_t>(d.trainNegatives[uniformIndex(rng, d.trainNegatives.size())])];
       cv::Mat img = decodeTrainPatch(d, s.patches[uniformIndex(rng, s.patches.size())], o.inputSize);
-      if (o.augment) img = augmentPatch(img, rng);
+      if (o.augment > 0) img = augmentPatch(img, rng, o.colourJitter != 0);
       imgs.push_back(img);
       labels->push_back(-1 - s.id);
     }
@@ -441,6 +444,11 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
   options.check();
   TrainOptions o = options;
   o.trainable = resolveTrainable(project.db(), options);
+  const bool head = o.trainable == "head";
+  if (o.colourJitter < 0) o.colourJitter = head ? 0 : 1;
+  if (o.augment < 0) o.augment = head ? 0 : 1;
+  if (o.epochs == 0) o.epochs = head ? 20 : 10;
+  if (o.patience == 0) o.patience = head ? 5 : 3;
   const auto t0 = std::chrono::steady_clock::now();
   REEF_CHECK(trainingAvailable(), "training needs LibTorch: this build has none (install libtorch-dev and configure "
              "with -DREEF_WITH_TORCH=ON)");

@@ -33,17 +33,23 @@ struct TrainOptions {
   std::string from;                 // an earlier model of the project to start from (name)
   std::string weights;              // or a resnet18 weight file ("random" = random init); "" = default
   std::uint64_t seed = 0;           // sampling, augmentation, random init, few-shot episodes
-  int epochs = 10;
+  int epochs = 0;                   // 0 = what fits: 20 for the classic head, 10 for resnet18
   int tripletsPerEpoch = 2000;
   int batch = 16;                   // triplets (anchor/positive pairs) per step
   double lr = 6e-4;                 // Adam, as the paper
   double margin = 0.5;              // cosine-distance margin, as the paper
   double valFraction = 0.2;         // of each source's sequences (the last ones)
   int valTriplets = 300;            // fixed validation triplets
-  int patience = 3;                 // early stopping (epochs without a better val accuracy)
+  int patience = 0;                 // early stopping (epochs without a better val accuracy); 0 = 5 for
+                                    // the head, 3 for resnet18
   int inputSize = 128;              // patch size fed to the network
   int threads = 0;                  // 0 = all cores
-  bool augment = true;
+  // Augmentation: 1 on, 0 off, -1 = what fits (off for the classic head: its descriptor is colour
+  // and texture statistics that flips, rotation and jitter hardly change or blur; measured in
+  // core/train/README.md; on for resnet18).
+  int augment = -1;
+  // Colour jitter in the augmentation: 1 on, 0 off, -1 = what fits (off for the head, on for resnet18).
+  int colourJitter = -1;
   bool restart = false;             // discard an unfinished run with the same options
   bool reembed = false;             // afterwards: embed every sequence with the model and re-cluster
   std::string evalFolder;           // optional DIR/<class>/<image> for few-shot before / after

@@ -315,7 +315,7 @@ cv::Mat decodeTrainPatch(const TrainData& data, std::int64_t patchId, int size) 
   return img;
 }
 
-cv::Mat augmentPatch(const cv::Mat& bgr, std::mt19937_64& rng) {
+cv::Mat augmentPatch(const cv::Mat& bgr, std::mt19937_64& rng, bool colourJitter) {
   cv::Mat img = bgr.clone();
   if (uniform01(rng) < 0.5) cv::flip(img, img, 1);
   if (uniform01(rng) < 0.5) cv::flip(img, img, 0);
@@ -327,6 +327,16 @@ cv::Mat augmentPatch(const cv::Mat& bgr, std::mt19937_64& rng) {
   const double brightness = -20.0 + 40.0 * uniform01(rng);
   const double contrast = 0.8 + 0.4 * uniform01(rng);
   const double saturation = 0.8 + 0.4 * uniform01(rng);
+  cv::Mat out;
+  if (!colourJitter) {
+    // The draws above are made all the same, so the geometry and blur match the jittered stream.
+    out = warped;
+    if (uniform01(rng) < 0.3) {
+      const double sigma = 0.3 + 0.9 * uniform01(rng);
+      cv::GaussianBlur(out, out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REFLECT_101);
+    }
+    return out;
+  }
   cv::Mat f;
   warped.convertTo(f, CV_32FC3);
   const cv::Scalar mean = cv::mean(f);
@@ -343,7 +353,6 @@ cv::Mat augmentPatch(const cv::Mat& bgr, std::mt19937_64& rng) {
       }
     }
   }
-  cv::Mat out;
   f.convertTo(out, CV_8UC3);  // saturating
   if (uniform01(rng) < 0.3) {
     const double sigma = 0.3 + 0.9 * uniform01(rng);

@@ -71,8 +71,9 @@ std::size_t uniformIndex(std::mt19937_64& rng, std::size_t n);  // in [0, n)
 
 // Augmentation of a training patch: horizontal / vertical flips (p = 0.5 each), rotation in
 // [-15, 15] degrees with scale in [0.9, 1.1] (reflected border), colour jitter (brightness +-20,
-// contrast and saturation x [0.8, 1.2]) and, with p = 0.3, a Gaussian blur of sigma [0.3, 1.2].
-cv::Mat augmentPatch(const cv::Mat& bgr, std::mt19937_64& rng);
+// contrast and saturation x [0.8, 1.2]; skipped without colourJitter) and, with p = 0.3, a
+// Gaussian blur of sigma [0.3, 1.2].
+cv::Mat augmentPatch(const cv::Mat& bgr, std::mt19937_64& rng, bool colourJitter = true);
 
 struct TrainPair {
   std::int64_t anchor = 0, positive = 0;  // patch ids

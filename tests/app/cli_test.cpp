@@ -11,6 +11,8 @@
 #include <fstream>
 #include <string>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/util/json.h"
 #include "core/util/npy.h"
 
@@ -51,7 +53,7 @@ TEST(Cli, ExitCodesAndHelp) {
   EXPECT_EQ(run("no-such-command").code, 2);
   CliRun help = run("--help");
   EXPECT_EQ(help.code, 0);
-  for (const char* c : {"new", "info", "synth", "demo", "track", "describe", "embed", "weights", "linkage", "cluster",
+  for (const char* c : {"new", "info", "synth", "demo", "track", "import", "describe", "embed", "weights", "linkage", "cluster",
                         "export", "simulate", "synth-project", "train", "eval", "eval classify", "eval segment",
                         "exemplar", "exemplar add", "exemplar list", "heatmap", "pack", "steer"}) {
     const std::string command(c);
@@ -64,6 +66,32 @@ TEST(Cli, ExitCodesAndHelp) {
   EXPECT_EQ(usage.code, 2);
   EXPECT_NE(usage.err.find("missing PROJECT.reef"), std::string::npos) << usage.err;
   EXPECT_EQ(run("info --bogus x.reef").code, 2);
+}
+
+TEST(Cli, ImportLabelledPatchesAndRefuseBadInput) {
+  const std::string dir = tempDir();
+  ASSERT_EQ(run("new " + dir + "/p.reef").code, 0);
+  // A CoralNet CSV over an image made here.
+  {
+    cv::Mat img(120, 160, CV_8UC3, cv::Scalar(40, 90, 160));
+    cv::imwrite(dir + "/a.png", img);
+  }
+  std::ofstream(dir + "/bad.csv") << "Name,Row,Label\na.png,60,Coral\n";
+  CliRun bad = run("import " + dir + "/p.reef --coralnet " + dir + "/bad.csv --images " + dir);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("lacks the column Column"), std::string::npos) << bad.err;
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  EXPECT_EQ(run("import " + dir + "/p.reef --coralnet " + dir + "/bad.csv").code, 2);  // no --images
+  EXPECT_EQ(run("import " + dir + "/p.reef --imagefolder " + dir + " --coralnet " + dir + "/bad.csv").code, 2);
+  std::ofstream(dir + "/good.csv") << "Name,Row,Column,Label\na.png,60,80,Coral\na.png,50,50,Sand\na.png,2,2,Sand\n";
+  CliRun ok = run("import " + dir + "/p.reef --coralnet " + dir + "/good.csv --images " + dir + " --patch-size 64 --json");
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  const reef::Json j = reef::Json::parse(ok.out, "import --json");
+  EXPECT_EQ(j["patches"].asInt(), 2);
+  EXPECT_EQ(j["skipped_border"].asInt(), 1);
+  EXPECT_EQ(j["per_class"]["Coral"].asInt(), 1);
+  CliRun info = run("info " + dir + "/p.reef --json");
+  EXPECT_EQ(reef::Json::parse(info.out, "info")["classes"].asInt(), 2);
 }
 
 TEST(Cli, FailuresSayWhyOnOneLine) {

@@ -118,7 +118,7 @@ class TrainDialogTest : public QObject {
     o.seed = 42;
     o.patience = 5;
     o.inputSize = 96;
-    o.augment = false;
+    o.augment = 0;
     o.reembed = true;
     o.name = "mine";
     d->setOptions(o);

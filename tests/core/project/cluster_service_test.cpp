@@ -180,6 +180,12 @@ TEST(ClusterService, ReclusteringInheritsEveryLabel) {
   EXPECT_EQ(second.inherited["kept"].asInt(), labelled);
   EXPECT_EQ(second.inherited["not_embedded"].asInt(), 1);
   EXPECT_EQ(second.inherited["conflicts_split_off"].asInt(), 1);  // sequence 3 sits among group 2's, unlabelled
+  // It keeps class A in a cluster of its own, flagged for review.
+  EXPECT_EQ(db.queryInt("SELECT count(*) FROM clusters c JOIN cluster_members m ON m.cluster_id = c.id WHERE "
+                        "c.clustering_id = ? AND m.sequence_id = 3 AND c.class_id = 1 AND c.reviewed = 0 AND c.name = "
+                        "'conflict: check the class'",
+                        second.clusteringId),
+            1);
   // Every labelled sequence has its class in the new clustering.
   EXPECT_EQ(db.queryInt("SELECT count(*) FROM cluster_members a JOIN clusters ca ON ca.id = a.cluster_id JOIN "
                         "cluster_members b ON b.sequence_id = a.sequence_id JOIN clusters cb ON cb.id = b.cluster_id WHERE "

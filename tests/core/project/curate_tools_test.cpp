@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "core/project/assist.h"
+#include "core/project/cluster_service.h"
 #include "core/project/curation.h"
 #include "core/project/export.h"
 #include "core/project/project.h"
@@ -598,4 +599,64 @@ TEST(Simulate, WorkbenchNeedsAThirdOfThePaperActions) {
   EXPECT_GT(r.ours.corrections, 0);  // the suggestions are not all right: corrections are counted
   EXPECT_LE(r.ratio, 1.0 / 3.0);
   EXPECT_TRUE(r.toJson()["goal_met"].asBool());
+}
+
+TEST(Simulate, CorrectionsReachTheTargetOnImpureClustersAndTheLoopInheritsLabels) {
+  // 8% of the sequences sit in a cluster of another class: labelling whole clusters stops near
+  // 0.92 coverage; moving the misplaced sequences out reaches 0.95.
+  TempDir tmp;
+  const std::string& dir = tmp.path;
+  SilentJobContext ctx;
+  SynthProjectOptions so;
+  so.sequences = 2000;
+  so.clusters = 60;
+  so.impurity = 0.08;
+  so.seed = 4;
+  SynthProjectReport g = generateProject(dir + "/sim.reef", so, ctx);
+  SimulationOptions o;
+  o.workDir = dir;
+  o.corrections = false;
+  const SimulationReport plain = simulateAnnotator(dir + "/sim.reef", g.labelsPath, o, ctx);
+  EXPECT_FALSE(plain.paper.reached);
+  EXPECT_FALSE(plain.ours.reached);
+  EXPECT_EQ(plain.ours.sequencesMoved, 0);
+  o.corrections = true;
+  const SimulationReport fixed = simulateAnnotator(dir + "/sim.reef", g.labelsPath, o, ctx);
+  std::printf("impure 2000/60: paper %lld actions (moved %lld), workbench %lld actions (moved %lld, %lld splits)\n",
+              static_cast<long long>(fixed.paper.actions), static_cast<long long>(fixed.paper.sequencesMoved),
+              static_cast<long long>(fixed.ours.actions), static_cast<long long>(fixed.ours.sequencesMoved),
+              static_cast<long long>(fixed.ours.splitsAccepted));
+  EXPECT_TRUE(fixed.paper.reached);
+  EXPECT_TRUE(fixed.ours.reached);
+  EXPECT_GT(fixed.paper.sequencesMoved, 0);
+  EXPECT_GT(fixed.ours.clustersCorrected, 0);
+  EXPECT_EQ(fixed.ours.actions, fixed.ours.classActions + fixed.ours.viewActions + fixed.ours.keyActions + fixed.ours.clickActions);
+  // The loop with a re-clustering as the step between the passes (core/train's training is the
+  // CLI's step; here the re-cut alone): pass 2 starts from the inherited labels.
+  o.loopPass1Coverage = 0.6;
+  std::int64_t inheritedLabels = -1;
+  LoopStep recluster = [&](Project& copy, JobContext& c) {
+    ClusterOptions co;
+    co.clusters = 90;
+    const ClusterReport cr = clusterProject(copy, co, c);
+    inheritedLabels = cr.inherited["kept"].asInt();
+    EXPECT_EQ(cr.inherited["kept"].asInt(), cr.inherited["labelled_sequences"].asInt());
+    return cr.toJson();
+  };
+  const SimulationReport loop = simulateAnnotator(dir + "/sim.reef", g.labelsPath, o, ctx, recluster);
+  ASSERT_FALSE(loop.loop.isNull());
+  EXPECT_GT(inheritedLabels, 0);
+  const Json& p1 = loop.loop["pass1"];
+  const Json& p2 = loop.loop["pass2"];
+  EXPECT_GE(p1["coverage"].asDouble(), 0.6);
+  EXPECT_LT(p1["coverage"].asDouble(), 0.95);
+  // The labels survive the re-clustering: coverage right after it is the first pass's, or more.
+  EXPECT_GE(loop.loop["coverage_after_reclustering"].asDouble(), p1["coverage"].asDouble() - 1e-9);
+  EXPECT_EQ(loop.loop["clusters_after_reclustering"].asInt() >= 90, true);
+  EXPECT_TRUE(loop.ours.reached);
+  EXPECT_EQ(loop.ours.actions, p1["actions"].asInt() + p2["actions"].asInt());
+  EXPECT_EQ(p2["class_actions"].asInt(), 0) << "pass 2 finds the classes by name";
+  // The user's project is untouched.
+  auto p = Project::open(dir + "/sim.reef", OpenMode::ReadOnly);
+  EXPECT_EQ(p->info().classes, 0);
 }

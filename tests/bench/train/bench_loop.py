@@ -1,0 +1,140 @@
+#!/usr/bin/python3
+"""The label-train-recluster loop on real footage (issue 14's loop goal).
+
+The 68 Sea-thru survey stills (../shared/data/seathru_d3/sequence) are tracked into patch
+sequences, embedded with the classic backend and over-clustered, as a new user would:
+
+    reefsearch new / track / embed / cluster
+
+Each sequence's true class is the majority of the CoralNet point labels (sequence_points.csv,
+image,row,col,label) that fall inside its patches' boxes; sequences no point falls in have no
+truth and are left out. Then, in one run on the same project:
+
+    reefsearch simulate --labels truth.csv                 paper flow and workbench, one pass
+    reefsearch simulate --labels truth.csv --loop C        the workbench flow as the loop: pass 1
+                                                           to coverage C, train --mode weak
+                                                           --reembed, pass 2 to the target
+
+Usage: /usr/bin/python3 tests/bench/train/bench_loop.py [--build build] [--data ../shared/data]
+           [--out DIR] [--loop 0.6,0.75] [--epochs 10]
+Prints the CPU, a markdown table of actions and writes OUT/loop.json.
+"""
+import argparse
+import collections
+import csv
+import json
+import os
+import re
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def cpu():
+    model, flags = "", []
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("model name"):
+            model = line.split(":", 1)[1].strip()
+        if line.startswith("flags"):
+            flags = line.split(":", 1)[1].split()
+            break
+    return model, " ".join(f for f in flags if f.startswith(("avx", "amx", "fma"))), os.cpu_count()
+
+
+def run(cmd):
+    t = time.time()
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if p.returncode != 0:
+        sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-3000:]}")
+    return p.stdout, time.time() - t
+
+
+def natural_key(s):
+    return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", s)]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", default="build")
+    ap.add_argument("--data", default="../shared/data")
+    ap.add_argument("--out", default="")
+    ap.add_argument("--loop", default="0.6")
+    ap.add_argument("--epochs", default="10")
+    a = ap.parse_args()
+    R = os.path.abspath(os.path.join(a.build, "app", "reefsearch"))
+    seq_dir = os.path.join(os.path.abspath(a.data), "seathru_d3", "sequence")
+    points_csv = os.path.join(os.path.abspath(a.data), "seathru_d3", "sequence_points.csv")
+    if not os.path.isdir(seq_dir) or not os.path.isfile(points_csv):
+        print(f"{seq_dir} or {points_csv} absent: skipped")
+        return
+    out = a.out or tempfile.mkdtemp(prefix="bench_loop_")
+    os.makedirs(out, exist_ok=True)
+    model, flags, ncpu = cpu()
+    print(f"CPU: {model}, {ncpu} cores; flags: {flags}")
+    proj = os.path.join(out, "sea.reef")
+    for suffix in ("", "-wal", "-shm"):
+        if os.path.exists(proj + suffix):
+            os.remove(proj + suffix)
+    run([R, "new", proj])
+    _, t_track = run([R, "track", proj, seq_dir])
+    _, t_embed = run([R, "embed", proj])
+    _, t_cluster = run([R, "cluster", proj])
+
+    # Ground truth from the points.
+    images = sorted((f for f in os.listdir(seq_dir) if f.lower().endswith((".jpg", ".jpeg", ".png"))), key=natural_key)
+    points = collections.defaultdict(list)
+    for r in csv.DictReader(open(points_csv)):
+        points[r["image"]].append((int(r["col"]), int(r["row"]), r["label"]))
+    db = sqlite3.connect(proj)
+    votes = collections.defaultdict(collections.Counter)
+    for seq, frame, x, y, w, h in db.execute("SELECT sequence_id, frame_index, x, y, w, h FROM patches"):
+        if frame < 0 or frame >= len(images):
+            continue
+        for px, py, label in points[images[frame]]:
+            if x <= px < x + w and y <= py < y + h:
+                votes[seq][label] += 1
+    kinds = dict(db.execute("SELECT id, kind FROM sequences"))
+    db.close()
+    truth = os.path.join(out, "truth.csv")
+    with open(truth, "w", newline="") as f:
+        wr = csv.writer(f)
+        wr.writerow(["sequence_id", "class"])
+        for seq, c in sorted(votes.items()):
+            wr.writerow([seq, c.most_common(1)[0][0]])
+    classes = collections.Counter(c.most_common(1)[0][0] for c in votes.values())
+    print(f"{len(kinds)} sequences ({sum(1 for k in kinds.values() if k == 'tracked')} tracked), "
+          f"{len(votes)} with a point label: {dict(classes)}; track {t_track:.0f} s, embed {t_embed:.0f} s, "
+          f"cluster {t_cluster:.1f} s")
+
+    results = {"cpu": model, "flags": flags, "sequences": len(kinds), "with_truth": len(votes),
+               "classes": dict(classes), "runs": {}}
+    o, t = run([R, "simulate", proj, "--labels", truth, "--json"])
+    results["runs"]["one pass"] = json.loads(o)
+    results["runs"]["one pass"]["wall_seconds"] = t
+    for c in a.loop.split(","):
+        o, t = run([R, "simulate", proj, "--labels", truth, "--loop", c, "--loop-epochs", a.epochs, "--json"])
+        results["runs"][f"loop {c}"] = json.loads(o)
+        results["runs"][f"loop {c}"]["wall_seconds"] = t
+
+    print("\n| run | paper actions (coverage) | workbench actions (coverage) | pass 1 | pass 2 | ratio | clusters after re-clustering, coverage inherited |")
+    print("|---|---|---|---|---|---|---|")
+    for name, r in results["runs"].items():
+        p, w = r["paper"], r["workbench"]
+        loop = r.get("loop")
+        if loop:
+            p1 = f"{loop['pass1']['actions']} ({loop['pass1']['coverage']:.3f})"
+            p2 = f"{loop['pass2']['actions']} ({loop['pass2']['coverage']:.3f})"
+            re_ = f"{loop['clusters_after_reclustering']}, {loop['coverage_after_reclustering']:.3f}"
+        else:
+            p1 = p2 = re_ = "-"
+        print(f"| {name} | {p['actions']} ({p['coverage']:.3f}) | {w['actions']} ({w['coverage']:.3f}) | {p1} | {p2} | "
+              f"{r['ratio']:.3f} | {re_} |")
+    with open(os.path.join(out, "loop.json"), "w") as f:
+        json.dump(results, f, indent=2)
+    print(f"\nwritten {os.path.join(out, 'loop.json')}")
+
+
+if __name__ == "__main__":
+    main()
