@@ -143,6 +143,7 @@ QString ImportLabelsDialog::problem() const {
   const LabelImportOptions o = options();
   if (o.imageFolder.empty() && o.coralnet.empty())
     return m_kind->currentIndex() == 0 ? tr("Choose the ImageFolder.") : tr("Choose the CoralNet CSV.");
+  if (!o.coralnet.empty() && o.images.empty()) return tr("Choose the folder of the annotated images.");
   try {
     o.check();
   } catch (const Error& e) {

@@ -36,8 +36,9 @@ std::string ClassicHead::describeShape() const {
 }
 
 void ClassicHead::apply(const float* in, std::size_t cells, float* out) const {
-  std::vector<double> cur(static_cast<std::size_t>(kClassicChannels)), next;
+  std::vector<double> cur, next;
   for (std::size_t c = 0; c < cells; ++c) {
+    cur.assign(static_cast<std::size_t>(kClassicChannels), 0.0);  // the last cell left the output width
     for (int k = 0; k < kClassicChannels; ++k) {
       double v = in[static_cast<std::size_t>(k) * cells + c];
       if (!mean.empty()) v = (v - mean[static_cast<std::size_t>(k)]) * invStd[static_cast<std::size_t>(k)];

@@ -28,7 +28,7 @@ class ImportLabelsDialogTest : public QObject {
     ImportLabelsDialog d;
     QVERIFY(!d.problem().isEmpty());  // nothing chosen yet
     d.setCoralNet(QStringLiteral("/tmp/a.csv"), QString());
-    QVERIFY2(d.problem().contains(QStringLiteral("--images")), qPrintable(d.problem()));
+    QVERIFY2(d.problem().contains(QStringLiteral("images")), qPrintable(d.problem()));
     d.setCoralNet(QStringLiteral("/tmp/a.csv"), QStringLiteral("/tmp"), 128, true);
     QVERIFY2(d.problem().isEmpty(), qPrintable(d.problem()));
     const LabelImportOptions o = d.options();

@@ -114,6 +114,69 @@ TEST(ModelBlob, ClassicPlainAndWithProjection) {
   EXPECT_NE(errorOf([&] { createBackendFromBlob(blob, o); }).find("'projection' must be [Cout, 48]"), std::string::npos);
 }
 
+TEST(ModelBlob, ClassicStandardisedMlpHead) {
+  // The head core/train builds: standardise, 48 -> 7 -> ReLU -> 3 (narrower than its input: the
+  // per-cell buffers must be sized anew for every cell), against the arithmetic done here.
+  BackendOptions o;
+  o.threads = 1;
+  const auto imgs = images(2, 96);
+  ClassicBackend classic({1});
+  const DescriptorBatch base = classic.describe(imgs);
+  std::mt19937 rng(5);
+  auto uni = [&](float lo, float hi) { return std::uniform_real_distribution<float>(lo, hi)(rng); };
+  std::vector<float> mean(kClassicChannels), inv(kClassicChannels), w0(7 * kClassicChannels), b0(7), w1(3 * 7), b1(3);
+  for (auto& v : mean) v = uni(-0.2f, 0.5f);
+  for (auto& v : inv) v = uni(0.5f, 4.0f);
+  for (auto* t : {&w0, &b0, &w1, &b1})
+    for (auto& v : *t) v = uni(-1, 1);
+  StateDict head;
+  head.set("input_mean", WeightTensor{{kClassicChannels}, mean, "F32"});
+  head.set("input_inv_std", WeightTensor{{kClassicChannels}, inv, "F32"});
+  head.set("layer0.weight", WeightTensor{{7, kClassicChannels}, w0, "F32"});
+  head.set("layer0.bias", WeightTensor{{7}, b0, "F32"});
+  head.set("layer1.weight", WeightTensor{{3, 7}, w1, "F32"});
+  head.set("layer1.bias", WeightTensor{{3}, b1, "F32"});
+  ModelBlob blob;
+  blob.name = "mlp";
+  blob.backend = "classic";
+  blob.weights = serializeSafetensors(head);
+  auto backend = createBackendFromBlob(parseModelBlob(serializeModelBlob(blob)), o);
+  ASSERT_EQ(backend->channels(), 3);
+  const DescriptorBatch d = backend->describe(imgs);
+  const size_t cells = static_cast<size_t>(base.rows) * base.cols;
+  double m = 0;
+  for (int i = 0; i < d.n; ++i)
+    for (size_t k = 0; k < cells; ++k) {
+      double h[7];
+      for (int u = 0; u < 7; ++u) {
+        double a = b0[static_cast<size_t>(u)];
+        for (int j = 0; j < kClassicChannels; ++j)
+          a += double(w0[static_cast<size_t>(u * kClassicChannels + j)]) *
+               (base.image(i)[j * cells + k] - mean[static_cast<size_t>(j)]) * inv[static_cast<size_t>(j)];
+        h[u] = a > 0 ? a : 0;
+      }
+      for (int c = 0; c < 3; ++c) {
+        double a = b1[static_cast<size_t>(c)];
+        for (int u = 0; u < 7; ++u) a += double(w1[static_cast<size_t>(c * 7 + u)]) * h[u];
+        m = std::max(m, std::fabs(a - d.image(i)[c * cells + k]));
+      }
+    }
+  EXPECT_LT(m, 1e-4);
+  // Bad heads: a layer of the wrong width, a non-positive inverse std, a stray tensor.
+  StateDict wrong = head;
+  wrong.set("layer1.weight", WeightTensor{{3, 6}, std::vector<float>(18, 0.f), "F32"});
+  blob.weights = serializeSafetensors(wrong);
+  EXPECT_NE(errorOf([&] { createBackendFromBlob(blob, o); }).find("layer1.weight"), std::string::npos);
+  StateDict zero = head;
+  zero.set("input_inv_std", WeightTensor{{kClassicChannels}, std::vector<float>(kClassicChannels, 0.f), "F32"});
+  blob.weights = serializeSafetensors(zero);
+  EXPECT_NE(errorOf([&] { createBackendFromBlob(blob, o); }).find("positive"), std::string::npos);
+  StateDict stray = head;
+  stray.set("layer1.extra", WeightTensor{{1}, {0.f}, "F32"});
+  blob.weights = serializeSafetensors(stray);
+  EXPECT_NE(errorOf([&] { createBackendFromBlob(blob, o); }).find("unexpected tensor"), std::string::npos);
+}
+
 TEST(ModelBlob, ParseRefusesGarbage) {
   ModelBlob b;
   b.name = "classic-v1";
