@@ -701,6 +701,11 @@ bool TrainDialog::resumeUnfinished() {
     o.patience = static_cast<int>(j["patience"].asInt());
     o.inputSize = static_cast<int>(j["input_size"].asInt());
     o.augment = j["augment"].asBool() ? 1 : 0;
+    if (const Json* hw = j.find("head_widths")) {
+      o.headWidths.clear();
+      for (const auto& w : hw->items()) o.headWidths.push_back(static_cast<int>(w.asInt()));
+    }
+    if (const Json* fr = j.find("few_shot_repeats")) o.fewShotEpisodes = static_cast<int>(fr->asInt());
     if (const Json* cj = j.find("colour_jitter")) o.colourJitter = static_cast<int>(cj->asInt());
     o.restart = false;
     setOptions(o);  // shown; the exact values (beyond the boxes' precision) start the run

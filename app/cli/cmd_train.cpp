@@ -64,6 +64,8 @@ int cmdTrain(int argc, char** argv) {
   args.option("trainable", "T", "all (whole resnet18 trunk), last (layer3 + layer4) or head (classic backend); "
               "default: what fits the start");
   args.option("head-widths", "W[,W]", "layer widths of a new classic head (ReLU between)", "128,64");
+  args.option("select", "S", "what picks the best epoch: few-shot (validation few-shot accuracy), triplet "
+              "(validation triplet accuracy) or auto (few-shot when the validation side has classes)", "auto");
   args.option("repeats", "R", "few-shot repeats of the before / after evaluation", std::to_string(d.fewShotEpisodes));
   args.option("epochs", "N", "maximum epochs (0 = what fits: 20 for the head, 10 for resnet18)", std::to_string(d.epochs));
   args.option("triplets-per-epoch", "N", "triplets per epoch", std::to_string(d.tripletsPerEpoch));
@@ -94,6 +96,7 @@ int cmdTrain(int argc, char** argv) {
   o.mode = args.get("mode");
   o.trainable = args.get("trainable");
   o.fewShotEpisodes = static_cast<int>(args.getInt("repeats"));
+  o.select = args.get("select");
   o.headWidths.clear();
   {
     const std::string w = args.get("head-widths");

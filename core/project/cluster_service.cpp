@@ -87,21 +87,48 @@ Json InheritReport::toJson() const {
       .set("clusters_reviewed", clustersReviewed)
       .set("clusters_to_review", clustersToReview)
       .set("conflicts_split_off", conflictsSplitOff)
-      .set("not_embedded", notEmbedded);
+      .set("not_embedded", notEmbedded)
+      .set("suggestions_not_counted", suggestionsNotCounted);
 }
 
 InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to) {
+  Transaction tx(project.db());
+  InheritReport r = inheritLabelsInTransaction(project, from, to);
+  tx.commit();
+  return r;
+}
+
+InheritReport inheritLabelsInTransaction(Project& project, std::int64_t from, std::int64_t to) {
   Database& db = project.db();
   InheritReport r;
   r.fromClustering = from;
+  // Sequences whose class an earlier inheritance only suggested (unlabelled members of a cluster
+  // that took its labelled members' majority); they count as labels once their cluster is reviewed.
+  std::set<std::int64_t> suggested;
+  {
+    auto& q = db.prepare("SELECT params FROM clusterings WHERE id = ?");
+    q.bind(1, from);
+    const std::string text = q.step() ? q.text(0) : std::string("{}");
+    q.reset();
+    const Json params = Json::parse(text, "clusterings.params");
+    if (const Json* s = params.isObject() ? params.find("suggested_sequences") : nullptr)
+      for (const auto& v : s->items()) suggested.insert(v.asInt());
+  }
   // The person's labels: sequence -> class (junk and unlabelled clusters give none).
   std::map<std::int64_t, std::int64_t> classOf;
   {
     auto& q = db.prepare(
-        "SELECT m.sequence_id, c.class_id FROM cluster_members m JOIN clusters c ON c.id = m.cluster_id WHERE "
+        "SELECT m.sequence_id, c.class_id, c.reviewed FROM cluster_members m JOIN clusters c ON c.id = m.cluster_id WHERE "
         "m.clustering_id = ? AND c.class_id IS NOT NULL AND c.junk = 0");
     q.bind(1, from);
-    while (q.step()) classOf[q.int64(0)] = q.int64(1);
+    while (q.step()) {
+      const std::int64_t s = q.int64(0);
+      if (suggested.count(s) && q.int64(2) == 0) {
+        ++r.suggestionsNotCounted;
+        continue;
+      }
+      classOf[s] = q.int64(1);
+    }
     q.reset();
   }
   r.labelledSequences = static_cast<std::int64_t>(classOf.size());
@@ -112,8 +139,8 @@ InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to
     while (q.step()) members[q.int64(0)].push_back(q.int64(1));
     q.reset();
   }
-  Transaction tx(db);
   std::int64_t label = db.queryInt("SELECT COALESCE(MAX(label), -1) FROM clusters WHERE clustering_id = ?", to);
+  Json newlySuggested = Json::array();
   auto& setClass = db.prepare("UPDATE clusters SET class_id = ?, reviewed = ? WHERE id = ?");
   auto& newCluster = db.prepare("INSERT INTO clusters(clustering_id, class_id, reviewed, label) VALUES (?, ?, 1, ?)");
   auto& conflictCluster = db.prepare(
@@ -144,10 +171,12 @@ InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to
       setClass.bind(1, majority).bind(2, pure ? 1 : 0).bind(3, cluster).run();
       ++r.clustersAssigned;
       ++(pure ? r.clustersReviewed : r.clustersToReview);
+      for (auto s : seqs)
+        if (!classOf.count(s)) newlySuggested.push(s);
     } else {
       majority = -1;
     }
-    // Labelled members of another class keep it: a reviewed cluster of their class beside this one.
+    // Labelled members of another class keep it: a cluster of their class beside this one, flagged.
     std::map<std::int64_t, std::int64_t> splitOff;
     for (auto s : seqs) {
       auto it = classOf.find(s);
@@ -161,6 +190,9 @@ InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to
       move.bind(1, c->second).bind(2, to).bind(3, s).run();
       ++r.conflictsSplitOff;
     }
+    // A cluster whose members all went to conflict clusters is removed, as curation removes them.
+    if (db.queryInt("SELECT count(*) FROM cluster_members WHERE clustering_id = ? AND cluster_id = ?", to, cluster) == 0)
+      db.prepare("DELETE FROM clusters WHERE id = ?").bind(1, cluster).run();
   }
   // Labelled sequences the new clustering lacks (no embedding for its model): one cluster per class.
   std::map<std::int64_t, std::int64_t> orphanCluster;
@@ -174,7 +206,16 @@ InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to
     add.bind(1, to).bind(2, s).bind(3, c->second).run();
     ++r.notEmbedded;
   }
-  tx.commit();
+  {
+    auto& q = db.prepare("SELECT params FROM clusterings WHERE id = ?");
+    q.bind(1, to);
+    const std::string text = q.step() ? q.text(0) : std::string("{}");
+    q.reset();
+    Json params = Json::parse(text, "clusterings.params");
+    if (!params.isObject()) params = Json::object();
+    params.set("inherited_from", from).set("suggested_sequences", newlySuggested);
+    db.prepare("UPDATE clusterings SET params = ? WHERE id = ?").bind(1, params.dump()).bind(2, to).run();
+  }
   // Check what was promised: every labelled sequence has its class in the new clustering.
   for (const auto& [s, cls] : classOf) {
     const std::int64_t now = db.queryInt(
@@ -238,20 +279,27 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
 
   Json params = options.toJson().set("cut_clusters", options.height > 0 ? 0 : k).set("dimensions", d)
                     .set("sequences", n).set("model_id", report.modelId);
-  const std::int64_t previous = db.queryInt("SELECT id FROM clusterings WHERE is_current = 1 ORDER BY id DESC LIMIT 1");
-  report.clusteringId = saveClustering(project, report.modelId, params, e.sequenceIds, labels, z.z);
-  if (options.inherit && previous &&
-      db.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ? AND class_id IS NOT NULL", previous) > 0) {
-    ctx.report(0, 0, "carrying the classes over");
-    report.inherited = inheritLabels(project, previous, report.clusteringId).toJson();
+  {
+    // One transaction: the new clustering becomes current together with the labels it inherits,
+    // so no failure in between leaves a current clustering without the person's classes.
+    Transaction tx(db);
+    const std::int64_t previous = db.queryInt("SELECT id FROM clusterings WHERE is_current = 1 ORDER BY id DESC LIMIT 1");
+    report.clusteringId = saveClustering(project, report.modelId, params, e.sequenceIds, labels, z.z, false);
+    if (options.inherit && previous &&
+        db.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ? AND class_id IS NOT NULL", previous) > 0) {
+      ctx.report(0, 0, "carrying the classes over");
+      report.inherited = inheritLabelsInTransaction(project, previous, report.clusteringId).toJson();
+    }
+    tx.commit();
   }
 
   std::vector<std::int64_t> sizes;
   {
-    std::vector<std::int64_t> count(static_cast<size_t>(*std::max_element(labels.begin(), labels.end()) + 1), 0);
-    for (int l : labels) ++count[static_cast<size_t>(l)];
-    for (auto c : count)
-      if (c > 0) sizes.push_back(c);
+    // From the stored clustering: inheritance may have split conflicts off into clusters of their own.
+    auto& q = db.prepare("SELECT count(*) FROM cluster_members WHERE clustering_id = ? GROUP BY cluster_id");
+    q.bind(1, report.clusteringId);
+    while (q.step()) sizes.push_back(q.int64(0));
+    q.reset();
   }
   std::sort(sizes.begin(), sizes.end());
   report.clusters = static_cast<std::int64_t>(sizes.size());

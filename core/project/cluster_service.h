@@ -48,6 +48,7 @@ struct InheritReport {
   std::int64_t clustersToReview = 0;   // of them, with unlabelled members: the class is a suggestion
   std::int64_t conflictsSplitOff = 0;  // labelled sequences moved out of a cluster of another class
   std::int64_t notEmbedded = 0;        // labelled sequences without an embedding, kept in a class cluster
+  std::int64_t suggestionsNotCounted = 0;  // classes an earlier inheritance only suggested, unreviewed
   Json toJson() const;
 };
 
@@ -59,8 +60,13 @@ struct InheritReport {
 // cluster whose members were all labelled with its class before is reviewed, one with unlabelled
 // members gets the class unreviewed, for the person to confirm; labelled sequences missing from
 // `to` (no embedding) join a reviewed cluster of their class. Junk clusters' sequences stay
-// unlabelled. One transaction. Returns what it did.
+// unlabelled. The unlabelled members that got a class only by their cluster's majority are listed
+// in `to`'s params ("suggested_sequences"): a later inheritance counts them as labels only once their
+// cluster is reviewed, so an unconfirmed guess never becomes a reviewed label. A cluster all of whose
+// members were split off is removed. One transaction. Returns what it did.
 InheritReport inheritLabels(Project& project, std::int64_t from, std::int64_t to);
+// The same inside the caller's transaction (clusterProject: the clustering and its labels at once).
+InheritReport inheritLabelsInTransaction(Project& project, std::int64_t from, std::int64_t to);
 
 // The default over-clustering size for n sequences (documented in docs/architecture.md with the
 // purity measurements behind it).

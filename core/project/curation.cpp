@@ -1,6 +1,7 @@
 #include "core/project/curation.h"
 
 #include <algorithm>
+#include <optional>
 #include <cctype>
 #include <unordered_map>
 #include <set>
@@ -640,11 +641,12 @@ std::vector<JournalEntry> Curation::history() {
 
 std::int64_t saveClustering(Project& project, std::int64_t modelId, const Json& params,
                             const std::vector<std::int64_t>& sequences, const std::vector<int>& labels,
-                            const std::vector<double>& dendrogram) {
+                            const std::vector<double>& dendrogram, bool ownTransaction) {
   REEF_CHECK(sequences.size() == labels.size(), "clustering: ", sequences.size(), " sequences but ", labels.size(), " labels");
   REEF_CHECK(!sequences.empty(), "clustering: no sequences");
   Database& db = project.db();
-  Transaction tx(db);
+  std::optional<Transaction> tx;
+  if (ownTransaction) tx.emplace(db);
   db.exec("UPDATE clusterings SET is_current = 0");
   auto& ins = db.prepare("INSERT INTO clusterings(model_id, params, dendrogram, is_current) VALUES (?, ?, ?, 1)");
   if (modelId) ins.bind(1, modelId);
@@ -667,7 +669,7 @@ std::int64_t saveClustering(Project& project, std::int64_t modelId, const Json& 
   for (size_t i = 0; i < sequences.size(); ++i) {
     insMember.bind(1, clustering).bind(2, sequences[i]).bind(3, clusterOf[labels[i]]).run();
   }
-  tx.commit();
+  if (tx) tx->commit();
   return clustering;
 }
 

@@ -126,8 +126,9 @@ class Curation {
 // Stores an automatic clustering: one cluster per distinct label, every sequence a member, and
 // makes it the project's current clustering. `params` records how it was made; `dendrogram` is
 // the (n-1) x 4 scipy-format linkage as float64 (may be empty). Returns the clustering id.
+// With ownTransaction false the caller holds a Transaction (e.g. to inherit labels in the same one).
 std::int64_t saveClustering(Project& project, std::int64_t modelId, const Json& params,
                             const std::vector<std::int64_t>& sequences, const std::vector<int>& labels,
-                            const std::vector<double>& dendrogram);
+                            const std::vector<double>& dendrogram, bool ownTransaction = true);
 
 }  // namespace reef

@@ -49,9 +49,16 @@ std::vector<std::string> listImageNames(const std::string& dir) {
 }
 
 cv::Mat readSourceFrame(const std::string& sourcePath, const std::string& kind, std::int64_t frameIndex) {
-  // A labelled import's source is "FOLDER#what" (core/project/label_import.h): its frames are FOLDER's.
+  // A labelled import's source is "FOLDER#coralnet:CSV" (its frames are FOLDER's images) or
+  // "ROOT#imagefolder" (core/project/label_import.h: patches without a frame).
   std::string path = sourcePath;
-  if (!pathExists(path) && path.find('#') != std::string::npos) path = path.substr(0, path.find('#'));
+  const std::string imageFolderTag = "#imagefolder";
+  if (!pathExists(path) && path.size() > imageFolderTag.size() &&
+      path.compare(path.size() - imageFolderTag.size(), imageFolderTag.size(), imageFolderTag) == 0)
+    REEF_FAIL(path.substr(0, path.size() - imageFolderTag.size()),
+              ": an imported labelled patch is its own image; it has no source frame to show");
+  const std::size_t tag = path.rfind("#coralnet:");
+  if (!pathExists(path) && tag != std::string::npos) path = path.substr(0, tag);
   REEF_CHECK(pathExists(path), path, ": the source is no longer there (moved or deleted?)");
   REEF_CHECK(frameIndex >= 0, path, ": bad frame index ", frameIndex);
   if (kind == "image_folder") {

@@ -203,6 +203,7 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
     items.push_back(std::move(it));
   }
   r.groups = static_cast<std::int64_t>(groups.size());
+  r.frames = static_cast<std::int64_t>(listing.size());
   REEF_CHECK(!items.empty(), csv, ": every one of the ", points.size(), " points is closer than ", half,
              " pixels to its image's border; use --border pad or a smaller --patch-size");
   return items;
@@ -287,7 +288,10 @@ LabelImportReport importLabelledPatches(Project& project, const LabelImportOptio
     auto& s = db.prepare(
         "INSERT INTO sources(path, kind, width, height, fps, frame_count, frames_read, frames_sampled, params) VALUES "
         "(?, 'image_folder', ?, ?, 0, ?, ?, ?, ?)");
-    s.bind(1, r.sourcePath).bind(2, width).bind(3, height).bind(4, r.groups).bind(5, r.groups).bind(6, r.groups);
+    // CoralNet: the frames are the folder's images (frame index = place in its listing); an
+    // ImageFolder import: its groups.
+    const std::int64_t frames = r.frames > 0 ? r.frames : r.groups;
+    s.bind(1, r.sourcePath).bind(2, width).bind(3, height).bind(4, frames).bind(5, frames).bind(6, frames);
     s.bind(7, o.toJson().set("import", r.kind).dump()).run();
     r.sourceId = db.lastInsertId();
   }

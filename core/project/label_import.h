@@ -53,6 +53,7 @@ struct LabelImportReport {
   std::string sourcePath;
   std::int64_t sourceId = 0, clusteringId = 0;
   std::int64_t patches = 0, groups = 0, rowsRead = 0;
+  std::int64_t frames = 0;  // CoralNet: images in the folder (the source's frames)
   std::int64_t skippedBorder = 0, padded = 0;
   std::int64_t onEdge = 0;  // points at row == height or column == width, taken as the last pixel
   std::map<std::string, std::int64_t> perClass;

@@ -390,6 +390,7 @@ void correctClusters(Project& p, Curation& cur, Mirror& mirror, const Truth& t, 
         } catch (const Error&) {
           break;  // members without embeddings: nothing to split on
         }
+        if (parts.size() < 2) break;  // identical embeddings: no second part
         r.keyActions += 1;  // S: the preview
         const int other = majorityOf(parts[1]);
         const std::int64_t after =
@@ -723,7 +724,9 @@ SimulationReport simulateAnnotator(const std::string& projectPath, const std::st
         const std::int64_t before = Curation(*p).clusteringId();
         ctx.report(0, 0, "loop: training and re-clustering between the passes");
         const Json step = between(*p, ctx);
-        const std::int64_t after = Curation(*p).clusteringId();
+        Curation afterStep(*p);
+        const std::int64_t after = afterStep.clusteringId();
+        const std::int64_t clustersAfter = static_cast<std::int64_t>(afterStep.clusters().size());
         REEF_CHECK(after != before, "simulate: the step between the passes made no new clustering");
         const double inherited = measureCoverage(*p, after, truth);
         FlowResult pass2 = runWorkbench(*p, truth, options, ctx, options.targetCoverage, true);
@@ -742,7 +745,7 @@ SimulationReport simulateAnnotator(const std::string& projectPath, const std::st
                           .set("pass1", pass1.toJson())
                           .set("between", step)
                           .set("coverage_after_reclustering", inherited)
-                          .set("clusters_after_reclustering", static_cast<std::int64_t>(Curation(*p).clusters().size()))
+                          .set("clusters_after_reclustering", clustersAfter)
                           .set("pass2", pass2.toJson());
       } else {
         report.ours = runWorkbench(*p, truth, options, ctx, options.targetCoverage, false);

@@ -50,6 +50,8 @@ void TrainOptions::check() const {
   REEF_CHECK(threads >= 0 && threads <= 256, "threads must be in [0, 256]");
   REEF_CHECK(fewShotEpisodes >= 1, "few-shot episodes must be >= 1");
   REEF_CHECK(colourJitter >= -1 && colourJitter <= 1, "colour jitter must be -1 (auto), 0 or 1");
+  REEF_CHECK(select == "auto" || select == "few-shot" || select == "triplet",
+             "--select must be auto, few-shot or triplet, got '", select, "'");
   REEF_CHECK(evalPerClass >= 0, "eval images per class must be >= 0");
   REEF_CHECK(!headWidths.empty() && headWidths.size() <= 4, "--head-widths takes 1 to 4 layer widths");
   for (int w : headWidths) REEF_CHECK(w >= 1 && w <= 4096, "--head-widths: each width must be in [1, 4096], got ", w);
@@ -78,6 +80,8 @@ Json TrainOptions::toJson() const {
       .set("mining", "semi-hard in batch")
       .set("batchnorm", "eval mode: running statistics frozen, affine trained")
       .set("head_widths", headWidthsJson())
+      .set("few_shot_repeats", fewShotEpisodes)
+      .set("select", select)
       .set("selection", "best validation few-shot accuracy (eval classify's rule), else triplet accuracy");
 }
 
@@ -184,7 +188,8 @@ struct Evaluator {
     for (const auto& t : triplets)
       for (auto p : {t.anchor, t.positive, t.negative})
         if (seen.emplace(p, 0).second) patches.push_back(p);
-    std::map<std::int64_t, int> classIndex, groupIndex;
+    std::map<std::int64_t, int> classIndex;
+    std::map<std::pair<std::int64_t, std::int64_t>, int> groupIndex;
     for (int i : d.val)
       if (d.sequences[static_cast<std::size_t>(i)].cls >= 0) classIndex.emplace(d.sequences[static_cast<std::size_t>(i)].cls, 0);
     for (auto& [cls, index] : classIndex) {
@@ -199,7 +204,8 @@ struct Evaluator {
       fewShotSet.paths.push_back("sequence " + std::to_string(s.id));
       fewShotSet.labels.push_back(classIndex.at(s.cls));
       // An imported patch's group is its import group (source, frame); a tracked sequence is its own.
-      const std::int64_t key = s.imported ? -(s.source * 1000003 + s.firstFrame) - 1 : s.id;
+      const std::pair<std::int64_t, std::int64_t> key = s.imported ? std::make_pair(s.source, s.firstFrame)
+                                                                   : std::make_pair(std::int64_t(-1), s.id);
       auto g = groupIndex.emplace(key, static_cast<int>(groupIndex.size())).first;
       fewShotSet.groups.push_back(g->second);
     }
@@ -265,7 +271,7 @@ struct Evaluator {
   // queries never share a group with an exemplar; mean and std over repeats), on the validation
   // sequences' classes (sequence embeddings as `embed` makes them; an imported sequence's group is
   // its import group, a tracked one is its own) and on the --eval-folder images.
-  Json fewShot(TripletNet& net) const {
+  Json fewShot(TripletNet& net, bool withFolder = true) const {
     Json j = Json::object();
     auto table = [&](const PatchSet& set, const PatchDescriptors& desc) {
       Json r = Json::object();
@@ -322,7 +328,7 @@ struct Evaluator {
       r.set("items", static_cast<std::int64_t>(fewShotSeqs.size())).set("on", "validation sequences, by class");
       j.set("val_sequences", r);
     }
-    if (!folderImages.empty()) {
+    if (withFolder && !folderImages.empty()) {
       const std::vector<float> e = net.embed(folderImages);
       PatchDescriptors desc;
       desc.n = static_cast<int>(folderImages.size());
@@ -582,7 +588,9 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
     const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - te).count();
     ctx.checkCancelled();
     const auto [acc, vloss] = eval.triplet(*net);
-    const double score = Evaluator::selectionScore(eval.fewShot(*net));
+    const double score = o.select == "triplet" ? -1.0 : Evaluator::selectionScore(eval.fewShot(*net, false));
+    REEF_CHECK(o.select != "few-shot" || score >= 0, "--select few-shot: the validation side has no two classes to "
+               "classify; use --select triplet");
     const double prevBest = bestAcc(), prevBestLoss = bestOf("val_loss"), prevBestScore = bestOf("val_few_shot");
     curve.push(Json::object()
                    .set("epoch", e)

@@ -55,6 +55,9 @@ struct TrainOptions {
   std::string evalFolder;           // optional DIR/<class>/<image> for few-shot before / after
   int evalPerClass = 0;             // at most this many images per class of evalFolder (0 = all)
   int fewShotEpisodes = 10;         // repeats of the few-shot classification (as eval classify)
+  // What picks the best epoch: "few-shot" (validation few-shot accuracy by eval classify's rule),
+  // "triplet" (validation triplet accuracy), "auto" = few-shot when the validation side has classes.
+  std::string select = "auto";
   std::vector<int> headWidths = {128, 64};  // a new classic head's layers (ReLU between)
   std::string name;                 // the new model's name; "" = "<mode>-<trainable>-run<id>"
 

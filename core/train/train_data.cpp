@@ -224,7 +224,9 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
       for (const auto& g : groups) order.emplace_back(splitmix(static_cast<std::uint64_t>(g.first) ^ 0x5eed5011ull), g.first);
       std::sort(order.begin(), order.end());
       const std::size_t nValGroups =
-          groups.size() < 2 ? 0 : std::max<std::size_t>(1, static_cast<std::size_t>(valFraction * static_cast<double>(groups.size()) + 0.5));
+          groups.size() < 2 ? 0
+                            : std::min(groups.size() - 1,
+                                       std::max<std::size_t>(1, static_cast<std::size_t>(valFraction * static_cast<double>(groups.size()) + 0.5)));
       for (std::size_t k = 0; k < order.size(); ++k)
         for (int i : groups[order[k].second]) (k + nValGroups >= order.size() ? d.val : d.train).push_back(i);
       continue;

@@ -22,7 +22,9 @@ std::vector<std::pair<int, std::vector<std::string>>> csvRecords(const std::stri
     fields.clear();
     any = false;
   };
-  for (size_t i = 0; i < text.size(); ++i) {
+  // A UTF-8 byte-order mark (spreadsheets write one) is not part of the first field.
+  const size_t start = text.compare(0, 3, "\xef\xbb\xbf") == 0 ? 3 : 0;
+  for (size_t i = start; i < text.size(); ++i) {
     char c = text[i];
     if (quoted) {
       if (c == '"') {

@@ -224,6 +224,23 @@ TEST_F(LabelImportTest, CoralNetCutsPatchesAtThePointsAndCountsTheBorder) {
   const LabelImportReport rp = importLabelledPatches(*project, o, ctx);
   EXPECT_EQ(rp.patches, 5);
   EXPECT_EQ(rp.padded, 2);
+  // A spreadsheet's export: a byte-order mark before a quoted header.
+  project.reset();
+  ::unlink((dir + "/p.reef").c_str());
+  project = Project::create(dir + "/p.reef");
+  LabelImportOptions bom = o;
+  bom.coralnet = dir + "/bom.csv";
+  writeFileAtomic(bom.coralnet, "\xef\xbb\xbf\"Name\",\"Row\",\"Column\",\"Label\"\nimg2.png,90,120,Coral\n");
+  const LabelImportReport rb = importLabelledPatches(*project, bom, ctx);
+  EXPECT_EQ(rb.patches, 1);
+  EXPECT_EQ(rb.frames, 2) << "the source's frames are the folder's images";
+  EXPECT_EQ(project->db().queryInt("SELECT frame_count FROM sources"), 2);
+  EXPECT_EQ(project->db().queryInt("SELECT frame_index FROM patches"), 1);
+  project.reset();
+  ::unlink((dir + "/p.reef").c_str());
+  project = Project::create(dir + "/p.reef");
+  const LabelImportReport rp2 = importLabelledPatches(*project, o, ctx);
+  EXPECT_EQ(rp2.padded, 2);
   // The far-corner point is centred on the last pixel (199, 159); its box is clipped to the image.
   EXPECT_EQ(project->db().queryInt("SELECT count(*) FROM patches WHERE x = 167 AND y = 127 AND w = 33 AND h = 33"), 1);
   EXPECT_EQ(rp.skippedBorder, 0);
