@@ -448,6 +448,8 @@ std::string resolveTrainable(Database& db, const TrainOptions& o) {
 
 TrainReport trainModel(Project& project, const TrainOptions& options, JobContext& ctx) {
   options.check();
+  REEF_CHECK(trainingAvailable(), "training needs LibTorch: this build has none (install libtorch-dev and configure "
+             "with -DREEF_WITH_TORCH=ON)");
   TrainOptions o = options;
   o.trainable = resolveTrainable(project.db(), options);
   const bool head = o.trainable == "head";
@@ -456,8 +458,6 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
   if (o.epochs == 0) o.epochs = head ? 20 : 10;
   if (o.patience == 0) o.patience = head ? 5 : 3;
   const auto t0 = std::chrono::steady_clock::now();
-  REEF_CHECK(trainingAvailable(), "training needs LibTorch: this build has none (install libtorch-dev and configure "
-             "with -DREEF_WITH_TORCH=ON)");
   Database& db = project.db();
   // Everything that can be refused is checked before any work.
   Start start = resolveStart(db, o);
