@@ -58,10 +58,8 @@ cv::Mat readImage(const std::string& path, const std::string& what) {
 std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
-  std::size_t a = 0;
+  std::size_t a = 0;  // (a UTF-8 byte-order mark is already gone: csvRecords skips it)
   while (a < s.size() && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
-  // A UTF-8 byte-order mark before the first header.
-  if (s.compare(a, 3, "\xef\xbb\xbf") == 0) a += 3;
   return s.substr(a);
 }
 
