@@ -317,6 +317,13 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
   m_fit->addItem(tr("squash (the paper's)"), QStringLiteral("squash"));
   m_fit->setToolTip(tr("How a frame reaches the 512x512 square: letterbox keeps everything (padding), crop cuts the "
                        "long side, squash stretches it"));
+  m_centre = new QComboBox(this);
+  m_centre->setObjectName(QStringLiteral("searchCentre"));
+  m_centre->addItem(tr("against the frame's mean"), QStringLiteral("frame"));
+  m_centre->addItem(tr("raw cosine"), QStringLiteral("none"));
+  m_centre->setToolTip(tr("Heatmap contrast: subtract the frame's mean descriptor from the frame and the exemplars "
+                          "before comparing them (a place scores how it stands out the way the exemplar does), or "
+                          "compare the raw descriptors (high almost everywhere)"));
   m_hold = new QDoubleSpinBox(this);
   m_hold->setRange(0.1, 600.0);
   m_hold->setSuffix(tr(" s"));
@@ -338,6 +345,7 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
   form->addRow(tr("Rank weights:"), m_rankRule);
   form->addRow(tr("Negative gain:"), m_gain);
   form->addRow(tr("Frame fit:"), m_fit);
+  form->addRow(tr("Similarity:"), m_centre);
   form->addRow(tr("Roll hold:"), m_hold);
   form->addRow(m_modelLabel);
   auto* layout = new QVBoxLayout(this);
@@ -375,6 +383,7 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
   connect(m_gain, qOverload<double>(&QDoubleSpinBox::valueChanged), this, [this] { saveSettings(); });
   connect(m_fit, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { saveSettings(); });
   connect(m_hold, qOverload<double>(&QDoubleSpinBox::valueChanged), this, [this] { saveSettings(); });
+  connect(m_centre, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { saveSettings(); });
   setProject(nullptr);
 }
 
@@ -455,7 +464,8 @@ void SearchPanel::reload() {
 void SearchPanel::showSettings() {
   const bool was = m_filling;
   m_filling = true;
-  QSignalBlocker b1(m_rankRule), b2(m_gain), b3(m_fit), b4(m_hold);
+  QSignalBlocker b1(m_rankRule), b2(m_gain), b3(m_fit), b4(m_hold), b5(m_centre);
+  m_centre->setCurrentIndex(std::max(0, m_centre->findData(QString::fromLatin1(centreName(m_settings.centre)))));
   m_rankRule->setCurrentIndex(std::max(0, m_rankRule->findData(QString::fromStdString(m_settings.rankRule))));
   m_gain->setValue(m_settings.negativeGain);
   m_fit->setCurrentIndex(std::max(0, m_fit->findData(QString::fromLatin1(fitModeName(m_settings.fit)))));
@@ -482,6 +492,7 @@ void SearchPanel::saveSettings() {
   s.rankRule = m_rankRule->currentData().toString().toStdString();
   s.negativeGain = m_gain->value();
   s.fit = parseFitMode(m_fit->currentData().toString().toStdString());
+  s.centre = parseCentre(m_centre->currentData().toString().toStdString());
   const bool holdChanged = s.holdSeconds != m_hold->value();
   s.holdSeconds = m_hold->value();
   if (run(tr("Save the search settings"), [&] { setSearchSettings(*m_project, s); }) && holdChanged)

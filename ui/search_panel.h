@@ -137,6 +137,7 @@ class SearchPanel : public QWidget {
   QComboBox* m_rankRule;
   QDoubleSpinBox* m_gain;
   QComboBox* m_fit;
+  QComboBox* m_centre;
   QDoubleSpinBox* m_hold;
   QLabel* m_modelLabel;
   QLabel* m_summary;

@@ -241,6 +241,7 @@ int runSegment(int argc, char** argv) {
   args.option("train-masks", "DIR", "their masks");
   args.option("repeats", "R", "random draws of the exemplars per shot count", std::to_string(d.repeats));
   args.option("purity", "P", "share of one class in an exemplar window", "0.9");
+  args.option("centre", "C", "heatmap centring: frame (against the image's mean descriptor, as searches) or none", "frame");
   args.option("size", "N", "square the images are letterboxed to (multiple of 32)", std::to_string(d.frameSize));
   declareDescriptorOptions(args);
   if (!args.parse(argc, argv)) return 0;
@@ -252,6 +253,11 @@ int runSegment(int argc, char** argv) {
   o.repeats = static_cast<int>(args.getInt("repeats"));
   o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
   o.purity = args.getDouble("purity");
+  try {
+    o.centre = parseCentre(args.get("centre"));
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
   o.frameSize = static_cast<int>(args.getInt("size"));
   try {
     o.check();

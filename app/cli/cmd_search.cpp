@@ -160,9 +160,10 @@ int exemplarList(int argc, char** argv) {
       out.push(Json::object().set("settings", s.toJson()).set("exemplars", ex));
     } else {
       std::printf("search '%s': %zu exemplar(s); rank rule %s, negative gain %g, fit %s %d, exemplar size %d, model %s, "
-                  "hold %g s\n",
+                  "hold %g s, centre %s\n",
                   name.c_str(), list.size(), s.rankRule.c_str(), s.negativeGain, fitModeName(s.fit), s.size,
-                  s.exemplarSize, s.model.empty() ? "(current clustering's)" : s.model.c_str(), s.holdSeconds);
+                  s.exemplarSize, s.model.empty() ? "(current clustering's)" : s.model.c_str(), s.holdSeconds,
+                  centreName(s.centre));
       for (const auto& e : list) printExemplar(e);
     }
   }
@@ -212,7 +213,7 @@ int exemplarSettings(int argc, char** argv) {
   SearchSettings d;
   Args args("exemplar settings",
             "PROJECT.reef [--search NAME] [--rank-rule R] [--negative-gain G] [--fit F] [--size N] [--exemplar-size N] "
-            "[--model NAME] [--hold S] [--json]",
+            "[--model NAME] [--hold S] [--centre frame|none] [--json]",
             "Shows or sets a search's settings (stored in the project).");
   args.positionals("PROJECT.reef", 1, 1, "the project");
   args.option("search", "NAME", "the search", "default");
@@ -223,10 +224,11 @@ int exemplarSettings(int argc, char** argv) {
   args.option("exemplar-size", "N", "long side of box exemplars, multiple of 32");
   args.option("model", "NAME", "model name ('' = the current clustering's)");
   args.option("hold", "S", "steering hold time in seconds");
+  args.option("centre", "C", "heatmap centring: frame (subtract the frame's mean descriptor; new searches) or none (raw cosine)");
   args.option("json", "", "print as JSON");
   if (!args.parse(argc, argv)) return 0;
   const bool set = args.has("rank-rule") || args.has("negative-gain") || args.has("fit") || args.has("size") ||
-                   args.has("exemplar-size") || args.has("model") || args.has("hold");
+                   args.has("exemplar-size") || args.has("model") || args.has("hold") || args.has("centre");
   auto project = Project::open(args.positional()[0], set ? OpenMode::ReadWrite : OpenMode::ReadOnly);
   SearchSettings s = searchSettings(*project, args.get("search"));
   if (set) {
@@ -238,6 +240,7 @@ int exemplarSettings(int argc, char** argv) {
       if (args.has("exemplar-size")) s.exemplarSize = static_cast<int>(args.getInt("exemplar-size"));
       if (args.has("model")) s.model = args.get("model");
       if (args.has("hold")) s.holdSeconds = args.getDouble("hold");
+      if (args.has("centre")) s.centre = parseCentre(args.get("centre"));
       s.check();
     } catch (const Error& e) {
       throw UsageError(e.what());
@@ -247,9 +250,11 @@ int exemplarSettings(int argc, char** argv) {
   if (args.has("json")) {
     std::cout << s.toJson().dump(2) << "\n";
   } else {
-    std::printf("search '%s'%s: rank rule %s, negative gain %g, fit %s, size %d, exemplar size %d, model %s, hold %g s\n",
+    std::printf("search '%s'%s: rank rule %s, negative gain %g, fit %s, size %d, exemplar size %d, model %s, hold %g s, "
+                "centre %s\n",
                 s.name.c_str(), set ? " (saved)" : "", s.rankRule.c_str(), s.negativeGain, fitModeName(s.fit), s.size,
-                s.exemplarSize, s.model.empty() ? "(current clustering's)" : s.model.c_str(), s.holdSeconds);
+                s.exemplarSize, s.model.empty() ? "(current clustering's)" : s.model.c_str(), s.holdSeconds,
+                centreName(s.centre));
   }
   return 0;
 }
@@ -312,6 +317,7 @@ int cmdHeatmap(int argc, char** argv) {
   args.option("seed", "S", "resnet18 random-initialisation seed", "0");
   args.option("rank-rule", "R", "without --project: inverse, linear or equal", "inverse");
   args.option("fit", "F", "without --project: letterbox, crop or squash", "letterbox");
+  args.option("centre", "C", "without --project: frame (subtract the frame's mean descriptor) or none (raw cosine)", "frame");
   args.option("repeat", "N", "compute the heatmap N times (timing)", "1");
   declareRuntime(args);
   args.option("json", "", "print the result and per-stage times as JSON");
@@ -366,6 +372,7 @@ int cmdHeatmap(int argc, char** argv) {
       EngineSettings es;
       try {
         es.fit = parseFitMode(args.get("fit"));
+        es.centre = parseCentre(args.get("centre"));
       } catch (const Error& e) {
         throw UsageError(e.what());
       }

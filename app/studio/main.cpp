@@ -61,8 +61,7 @@ int main(int argc, char** argv) {
         window.showSearch();
         reef::ui::SearchPanel* panel = window.searchTab()->panel();
         if (isDemo && panel->model()->rowCount() == 0 && panel->addExemplarOfClass(labels, QStringLiteral("brain_coral"))) {
-          // The classic backend's similarities are high everywhere: the top of the scale shows the contrast.
-          window.searchTab()->preview()->setColourRange(0.6, 1.0);
+          // (The new search compares against the frame's mean, so the default 0-1 scale has contrast.)
           window.searchTab()->preview()->showFrame(panel->model()->exemplars().front().frameIndex);
         }
       }

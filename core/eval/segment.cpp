@@ -164,6 +164,7 @@ SegmentResult evaluateSegmentation(const SegmentationImages& eval, const Segment
   res.model = backend.modelName();
   res.dataset = fs::path(eval.images.front()).parent_path().string();
   res.palette = palette.describe();
+  res.centre = centreName(options.centre);
   res.leaveOneOut = train.images.empty();
   const int size = options.frameSize;
   const int cells = size / kCellSize;
@@ -280,7 +281,18 @@ SegmentResult evaluateSegmentation(const SegmentationImages& eval, const Segment
         REEF_CHECK(!all.empty(), img.path, ": no class has ", shots, " exemplar windows in the training pool");
         describeWindows(all);
         // One fused heatmap per class, argmax per pixel.
-        const GridView frame{img.grid.data(), channels, cells, cells};
+        const GridView raw{img.grid.data(), channels, cells, cells};
+        // Centring against this image's mean descriptor, as the search engine does.
+        std::vector<GridView> drawnViews;
+        for (int c = 0; c < k; ++c)
+          for (const auto* w : drawn[static_cast<std::size_t>(c)]) {
+            const auto& g = exemplarCache.at(std::make_tuple(w->image, w->x, w->y));
+            drawnViews.push_back(GridView{g.data(), channels, kWindowCells, kWindowCells});
+          }
+        CentredGrids centred;
+        if (options.centre == Centre::Frame) centred = centreOnFrame(raw, drawnViews);
+        const GridView frame = options.centre == Centre::Frame ? centred.frameView(raw) : raw;
+        std::size_t drawnIndex = 0;
         cv::Mat best(img.mask.size(), CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
         cv::Mat label(img.mask.size(), CV_8UC1, cv::Scalar(0));
         for (int c = 0; c < k; ++c) {
@@ -288,9 +300,11 @@ SegmentResult evaluateSegmentation(const SegmentationImages& eval, const Segment
           if (ex.empty()) continue;
           std::vector<WeightedMap> maps;
           for (std::size_t j = 0; j < ex.size(); ++j) {
-            const auto& g = exemplarCache.at(std::make_tuple(ex[j]->image, ex[j]->x, ex[j]->y));
+            const GridView& view = drawnViews[drawnIndex];
+            const GridView exemplar = options.centre == Centre::Frame ? centred.exemplarView(drawnIndex, view) : view;
+            ++drawnIndex;
             WeightedMap wm;
-            wm.map = slidingCosine(frame, GridView{g.data(), channels, kWindowCells, kWindowCells});
+            wm.map = slidingCosine(frame, exemplar);
             wm.weight = rankWeight("equal", static_cast<int>(j) + 1, static_cast<int>(ex.size()));
             maps.push_back(std::move(wm));
           }
@@ -368,6 +382,7 @@ Json SegmentResult::toJson() const {
       .set("dataset", dataset)
       .set("model", model)
       .set("palette", palette)
+      .set("centre", centre)
       .set("images", images)
       .set("train_images", trainImages)
       .set("leave_one_out", leaveOneOut)

@@ -10,6 +10,8 @@
 //    (13 x 13 per 512 square) whose mask pixels are >= `purity` one class (letterbox padding and
 //    ignored pixels count against it); each drawn window is cropped from the square and described
 //    as a 128 x 128 patch (4 x 4 grid), as an operator's exemplar would be;
+//  - centring (options.centre = frame, the search engine's default): the image grid's per-channel
+//    cell mean is subtracted from it and from every drawn exemplar's grid (centreOnFrame);
 //  - per class: slidingCosine of every drawn exemplar over the image's grid, fuseHeatmaps with equal
 //    weights (rankWeight "equal") over the class's shots, upsampleToFrame to the original image
 //    (fusing the window maps before the upsampling is exact: both are linear);
@@ -27,6 +29,7 @@
 
 #include "core/eval/image_io.h"
 #include "core/eval/metrics.h"
+#include "core/search/heatmap.h"
 #include "core/util/json.h"
 
 namespace reef {
@@ -48,6 +51,7 @@ struct SegmentOptions {
   std::uint64_t seed = 0;
   int frameSize = 512;    // the square (multiple of 32, >= 128)
   double purity = 0.9;    // share of one class in an exemplar window, in (0.5, 1]
+  Centre centre = Centre::Frame;  // heatmap centring, as the search engine's (core/search/heatmap.h)
   void check() const;     // reef::Error naming the bad field
 };
 
@@ -63,6 +67,7 @@ struct SegmentShotResult {
 
 struct SegmentResult {
   std::string model, dataset, palette;
+  std::string centre = "frame";
   std::vector<std::string> classes;
   std::int64_t images = 0, trainImages = 0;
   bool leaveOneOut = true;

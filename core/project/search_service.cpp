@@ -208,7 +208,7 @@ SearchSettings searchSettings(Project& project, const std::string& search) {
   SearchSettings s;
   s.name = search;
   auto& q = project.db().prepare(
-      "SELECT rank_rule, negative_gain, fit, size, exemplar_size, model, hold_seconds FROM searches WHERE name = ?");
+      "SELECT rank_rule, negative_gain, fit, size, exemplar_size, model, hold_seconds, params FROM searches WHERE name = ?");
   q.bind(1, search);
   if (q.step()) {
     s.rankRule = q.text(0);
@@ -218,6 +218,10 @@ SearchSettings searchSettings(Project& project, const std::string& search) {
     s.exemplarSize = static_cast<int>(q.int64(4));
     s.model = q.text(5);
     s.holdSeconds = q.real(6);
+    // Centring lives in params; a search saved before it existed keeps the raw cosine.
+    s.centre = Centre::None;
+    const Json params = Json::parse(q.isNull(7) ? std::string("{}") : q.text(7), "searches.params");
+    if (const Json* c = params.isObject() ? params.find("centre") : nullptr) s.centre = parseCentre(c->asString("searches.params centre"));
   }
   q.reset();
   return s;
@@ -469,6 +473,7 @@ EngineSettings SearchSpec::engineSettings() const {
   s.fit = settings.fit;
   s.size = settings.size;
   s.negativeGain = settings.negativeGain;
+  s.centre = settings.centre;
   return s;
 }
 

@@ -136,6 +136,7 @@ std::map<std::int64_t, std::string> readGroundTruth(const std::string& csvPath) 
 
 // --- the simulation ------------------------------------------------------------------------------
 
+
 namespace {
 
 // Copies a project with SQLite's online backup (consistent even with a WAL).
@@ -452,6 +453,42 @@ void correctClusters(Project& p, Curation& cur, Mirror& mirror, const Truth& t, 
   }
 }
 
+// How a re-clustering treated the first pass's labels, against the truth: the labelled sequences
+// whose class is wrong, how many of them the new clustering flagged (put in a conflict cluster),
+// and how many flags fell on right labels.
+Json diagnoseInheritance(Project& p, std::int64_t before, std::int64_t after, const Truth& t) {
+  auto labels = [&](std::int64_t clustering, std::unordered_map<std::int64_t, std::pair<std::string, bool>>& out) {
+    auto& q = p.db().prepare(
+        "SELECT m.sequence_id, k.name, c.name = 'conflict: check the class' FROM cluster_members m JOIN clusters c ON "
+        "c.id = m.cluster_id JOIN classes k ON k.id = c.class_id WHERE m.clustering_id = ? AND c.junk = 0");
+    q.bind(1, clustering);
+    while (q.step()) out[q.int64(0)] = {q.text(1), q.int64(2) != 0};
+    q.reset();
+  };
+  std::unordered_map<std::int64_t, std::pair<std::string, bool>> was, now;
+  labels(before, was);
+  labels(after, now);
+  std::int64_t labelled = 0, wrong = 0, flagged = 0, flaggedWrong = 0;
+  for (const auto& [seq, cls] : t.of) {
+    auto w = was.find(seq);
+    if (w == was.end()) continue;
+    ++labelled;
+    const bool isWrong = w->second.first != t.names[static_cast<size_t>(cls)];
+    wrong += isWrong;
+    auto n = now.find(seq);
+    const bool isFlagged = n != now.end() && n->second.second;
+    flagged += isFlagged;
+    flaggedWrong += isFlagged && isWrong;
+  }
+  return Json::object()
+      .set("labelled_before", labelled)
+      .set("labelled_wrong_before", wrong)
+      .set("flagged", flagged)
+      .set("flagged_wrong_labels", flaggedWrong)
+      .set("flagged_right_labels", flagged - flaggedWrong)
+      .set("wrong_labels_not_flagged", wrong - flaggedWrong);
+}
+
 FlowResult runPaper(Project& p, const Truth& t, const SimulationOptions& o, JobContext& ctx) {
   FlowResult r;
   r.flow = "paper";
@@ -729,6 +766,7 @@ SimulationReport simulateAnnotator(const std::string& projectPath, const std::st
         const std::int64_t clustersAfter = static_cast<std::int64_t>(afterStep.clusters().size());
         REEF_CHECK(after != before, "simulate: the step between the passes made no new clustering");
         const double inherited = measureCoverage(*p, after, truth);
+        const Json inheritanceCheck = diagnoseInheritance(*p, before, after, truth);
         FlowResult pass2 = runWorkbench(*p, truth, options, ctx, options.targetCoverage, true);
         pass2.flow = "workbench pass 2";
         report.ours = pass2;
@@ -745,6 +783,7 @@ SimulationReport simulateAnnotator(const std::string& projectPath, const std::st
                           .set("pass1", pass1.toJson())
                           .set("between", step)
                           .set("coverage_after_reclustering", inherited)
+                          .set("inheritance_against_truth", inheritanceCheck)
                           .set("clusters_after_reclustering", clustersAfter)
                           .set("pass2", pass2.toJson());
       } else {

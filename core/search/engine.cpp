@@ -62,7 +62,7 @@ void EngineSettings::check() const {
 
 Json EngineSettings::toJson() const {
   Json j = Json::object();
-  j.set("fit", fitModeName(fit)).set("size", size).set("negative_gain", negativeGain);
+  j.set("fit", fitModeName(fit)).set("size", size).set("negative_gain", negativeGain).set("centre", centreName(centre));
   return j;
 }
 
@@ -150,7 +150,15 @@ HeatmapResult SearchEngine::heatmap(const FrameDescriptor& frame) const {
   std::vector<GridView> views;
   views.reserve(m_exemplars.size());
   for (const auto& g : m_exemplars) views.push_back(g.view());
-  r.exemplarWindows = slidingCosineBatch(fv, views);
+  if (m_settings.centre == Centre::Frame) {
+    const CentredGrids centred = centreOnFrame(fv, views);
+    std::vector<GridView> cviews;
+    cviews.reserve(views.size());
+    for (std::size_t k = 0; k < views.size(); ++k) cviews.push_back(centred.exemplarView(k, views[k]));
+    r.exemplarWindows = slidingCosineBatch(centred.frameView(fv), cviews);
+  } else {
+    r.exemplarWindows = slidingCosineBatch(fv, views);
+  }
   r.timings.slidingMs = msSince(t0);
   if (m_uniformGrid) {
     // Fuse the window maps, then upsample once (linear: equal to upsampling each first).

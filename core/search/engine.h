@@ -5,6 +5,8 @@
 // heatmap(frame) =
 //   fit:        FrameFit::make(frame, settings.size, settings.fit).apply(frame)   (core/search/heatmap.h)
 //   descriptor: backend.describe({square})  -> C x S/32 x S/32 (16x16 for 512)
+//   centring:   with settings.centre = frame, the frame grid's per-channel mean is subtracted from
+//               the frame grid and the exemplar grids (centreOnFrame, core/search/heatmap.h)
 //   sliding:    slidingCosine(frame grid, exemplar grid k) for every exemplar -> window maps in [-1, 1]
 //   fusion:     fuseHeatmaps over the window maps with each exemplar's fusion weight and sign
 //   upsample:   upsampleToFrame(fused windows) -> CV_32F map of the frame's size (true centres)
@@ -13,8 +15,8 @@
 // upsample per frame instead of one per exemplar. Exemplars of different grid sizes have window maps
 // of different sizes: then every exemplar's map is upsampled and the fusion runs at frame
 // resolution (the slow but equal path). The value range: cosine in [-1, 1] per exemplar; fused
-// maps lie in [-1 - gain, 1 + gain] in general, and in [-gain, 1] for non-negative descriptors
-// (ResNet18 after ReLU, the classic backend's histograms).
+// maps lie in [-1 - gain, 1 + gain] in general, and, without centring, in [-gain, 1] for non-negative
+// descriptors (ResNet18 after ReLU, the classic backend's histograms).
 //
 // Not thread-safe (the backend is not): one engine per thread. The GUI's preview owns one on its
 // worker thread; describeFrame()/heatmap(FrameDescriptor) let it keep a frame's descriptor and
@@ -59,6 +61,7 @@ struct EngineSettings {
   FitMode fit = FitMode::Letterbox;
   int size = 512;             // square side, multiple of 32
   double negativeGain = 1.0;  // >= 0
+  Centre centre = Centre::Frame;  // see core/search/heatmap.h
 
   void check() const;  // reef::Error naming the bad field
   Json toJson() const;

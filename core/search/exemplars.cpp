@@ -66,7 +66,8 @@ Json SearchSettings::toJson() const {
       .set("size", size)
       .set("exemplar_size", exemplarSize)
       .set("model", model)
-      .set("hold_seconds", holdSeconds);
+      .set("hold_seconds", holdSeconds)
+      .set("centre", centreName(centre));
   return j;
 }
 
@@ -81,6 +82,7 @@ SearchSettings SearchSettings::fromJson(const Json& j) {
   if (auto* v = j.find("exemplar_size")) s.exemplarSize = static_cast<int>(v->asInt("search settings exemplar_size"));
   if (auto* v = j.find("model")) s.model = v->asString("search settings model");
   if (auto* v = j.find("hold_seconds")) s.holdSeconds = v->asDouble("search settings hold_seconds");
+  if (auto* v = j.find("centre")) s.centre = parseCentre(v->asString("search settings centre"));
   s.check();
   return s;
 }

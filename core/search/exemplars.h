@@ -75,6 +75,7 @@ struct SearchSettings {
   int exemplarSize = kDefaultExemplarSize;  // long side of box exemplars, multiple of 32, in [32, size]
   std::string model;                 // model name; "" = the model of the project's current clustering
   double holdSeconds = 10.0;         // steering hold time (the paper's 10 s), > 0
+  Centre centre = Centre::Frame;     // heatmap centring (heatmap.h); searches stored before it: none
 
   void check() const;  // reef::Error naming the bad field
   Json toJson() const;

@@ -216,6 +216,44 @@ cv::Mat slidingCosineReference(const GridView& frame, const GridView& exemplar) 
   return out;
 }
 
+const char* centreName(Centre centre) { return centre == Centre::Frame ? "frame" : "none"; }
+
+Centre parseCentre(const std::string& s) {
+  if (s == "frame") return Centre::Frame;
+  if (s == "none") return Centre::None;
+  REEF_FAIL("unknown centring '", s, "' (expected frame or none)");
+}
+
+CentredGrids centreOnFrame(const GridView& frame, const std::vector<GridView>& exemplars) {
+  REEF_CHECK(frame.data && frame.channels > 0 && frame.rows > 0 && frame.cols > 0, "heatmap: empty frame grid");
+  const std::size_t cells = static_cast<std::size_t>(frame.rows) * static_cast<std::size_t>(frame.cols);
+  std::vector<double> mean(static_cast<std::size_t>(frame.channels), 0.0);
+  CentredGrids out;
+  out.frame.assign(frame.data, frame.data + cells * static_cast<std::size_t>(frame.channels));
+  for (int c = 0; c < frame.channels; ++c) {
+    double sum = 0;
+    float* row = out.frame.data() + static_cast<std::size_t>(c) * cells;
+    for (std::size_t i = 0; i < cells; ++i) sum += row[i];
+    mean[static_cast<std::size_t>(c)] = sum / static_cast<double>(cells);
+    const float m = static_cast<float>(mean[static_cast<std::size_t>(c)]);
+    for (std::size_t i = 0; i < cells; ++i) row[i] -= m;
+  }
+  out.exemplars.reserve(exemplars.size());
+  for (const auto& e : exemplars) {
+    REEF_CHECK(e.channels == frame.channels, "heatmap: the exemplar has ", e.channels, " channels, the frame ",
+               frame.channels);
+    const std::size_t ecells = static_cast<std::size_t>(e.rows) * static_cast<std::size_t>(e.cols);
+    std::vector<float> g(e.data, e.data + ecells * static_cast<std::size_t>(e.channels));
+    for (int c = 0; c < e.channels; ++c) {
+      const float m = static_cast<float>(mean[static_cast<std::size_t>(c)]);
+      float* row = g.data() + static_cast<std::size_t>(c) * ecells;
+      for (std::size_t i = 0; i < ecells; ++i) row[i] -= m;
+    }
+    out.exemplars.push_back(std::move(g));
+  }
+  return out;
+}
+
 cv::Point2d windowCentre(int i, int j, int exemplarRows, int exemplarCols) {
   return {kCell * (j + exemplarCols / 2.0), kCell * (i + exemplarRows / 2.0)};
 }

@@ -68,6 +68,31 @@ std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector
 // tests compare against (slow; not for production use).
 cv::Mat slidingCosineReference(const GridView& frame, const GridView& exemplar);
 
+// Centring (EngineSettings::centre). Descriptors of non-negative features (ResNet18 after ReLU, the
+// classic backend's histograms) share a large common part, so raw cosines sit high on every window
+// (the classic backend's 5th..95th percentiles on Sea-thru stills: 0.48..0.96) and a fixed colour
+// scale shows a frame in one colour. "frame" subtracts the frame grid's mean over its cells, per
+// channel, from the frame grid and from every exemplar grid before the cosine: a window scores
+// how it departs from the frame's average the way the exemplar does (percentiles -0.56..0.72, the
+// map's spread 2.8x). An exemplar on its own frame still scores 1 at its place. The ranking of
+// windows changes a little (tests/bench/search/bench_centring.py). "none" is the raw cosine:
+// searches and dive packs stored before centring existed read as "none".
+enum class Centre { None, Frame };
+const char* centreName(Centre centre);       // "none", "frame"
+Centre parseCentre(const std::string& s);    // reef::Error for anything else
+
+// The frame grid and exemplar grids with the frame grid's per-channel cell mean subtracted.
+struct CentredGrids {
+  std::vector<float> frame;
+  std::vector<std::vector<float>> exemplars;  // in input order
+  GridView frameView(const GridView& like) const { return {frame.data(), like.channels, like.rows, like.cols}; }
+  GridView exemplarView(std::size_t k, const GridView& like) const {
+    return {exemplars[k].data(), like.channels, like.rows, like.cols};
+  }
+};
+// reef::Error when an exemplar's channels differ from the frame's.
+CentredGrids centreOnFrame(const GridView& frame, const std::vector<GridView>& exemplars);
+
 // Pixel coordinates (in the square) of window (i, j)'s true centre for an exemplar of h x w cells.
 cv::Point2d windowCentre(int i, int j, int exemplarRows, int exemplarCols);
 

@@ -77,7 +77,7 @@ std::string serializePack(const DivePack& pack) {
   const std::string blob = serializeModelBlob(pack.model);
 
   std::string out(kPackMagic, kMagicSize);
-  putU32(out, kPackVersion);
+  putU32(out, pack.engine.centre == Centre::Frame ? 2u : 1u);
   putU32(out, 0);
   putU64(out, json.size());
   out += json;
@@ -153,6 +153,11 @@ DivePack parseSections(const std::string& bytes, std::size_t jsonAt, std::uint64
   REEF_CHECK(size >= 32 && size <= 4096, what, ": engine.size ", size, " is out of range");
   pack.engine.size = static_cast<int>(size);
   pack.engine.negativeGain = eng["negative_gain"].asDouble(what + " engine.negative_gain");
+  // Packs written before centring existed used the raw cosine.
+  pack.engine.centre = eng.has("centre") ? parseCentre(eng["centre"].asString(what + " engine.centre")) : Centre::None;
+  const auto version = static_cast<std::uint32_t>(getLE(bytes, 8, 4));
+  REEF_CHECK((pack.engine.centre == Centre::Frame) == (version >= 2), what, ": pack version ", version,
+             " does not match its engine centring '", centreName(pack.engine.centre), "' (damaged file)");
   pack.engine.check();
   pack.steer.holdSeconds = header["steer"]["hold_seconds"].asDouble(what + " steer.hold_seconds");
   pack.steer.check();
@@ -222,7 +227,7 @@ Json packSummary(const DivePack& pack) {
     ex.push(e);
   }
   j.set("exemplars", ex);
-  j.set("format_version", static_cast<std::int64_t>(kPackVersion));
+  j.set("format_version", static_cast<std::int64_t>(pack.engine.centre == Centre::Frame ? 2 : 1));
   return j;
 }
 

@@ -6,11 +6,11 @@
 //
 // Layout (all integers little-endian; floats IEEE-754 binary32 little-endian):
 //   offset 0   8 bytes  magic "REEFPACK"
-//          8   u32      format version (kPackVersion)
+//          8   u32      format version (2 when the engine centres on the frame, else 1)
 //         12   u32      flags (0)
 //         16   u64      J, then J bytes of header JSON:
 //                       {"format":"reefsearch-dive-pack","search":S,
-//                        "engine":{"fit","size","negative_gain"},"steer":{"hold_seconds"},
+//                        "engine":{"fit","size","negative_gain","centre"},"steer":{"hold_seconds"},
 //                        "model":{"name","backend"},
 //                        "exemplars":[{"label","weight","negative","channels","rows","cols"}...],
 //                        "provenance":{...}}
@@ -34,7 +34,9 @@
 
 namespace reef {
 
-constexpr std::uint32_t kPackVersion = 1;
+// 2: the engine's centring (a pack centred on the frame's mean is written as version 2, so a
+// runtime that would ignore the key and compute raw cosines refuses it); 1: raw cosine only.
+constexpr std::uint32_t kPackVersion = 2;
 constexpr const char* kPackMagic = "REEFPACK";
 
 struct DivePack {

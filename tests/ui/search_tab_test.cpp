@@ -357,12 +357,13 @@ class SearchTabTest : public QObject {
     qInfo("fused map with A negative and B positive: %.3f at A's centre, %.3f at B's centre", atA, atB);
     QVERIFY(atA < 0.0f);
     QVERIFY(atB > 0.3f);
-    // The colour scale from 0.5: B's centre (below 0.5) now has the first colour, like A's.
+    // The colour scale from just above B's value: B's centre now has the first colour, like A's.
     const QPoint a = kRegionA.center(), b = kRegionB.center();
     const QImage before = r2.colours;
     QVERIFY(before.pixel(b) != before.pixel(a));
     n = preview->resultsReceived();
-    preview->setColourRange(0.5, 1.0);
+    const double lo = std::max(0.5, double(atB) + 0.01);
+    preview->setColourRange(lo, lo + 0.5);
     QVERIFY(waitResult(preview, n, 0));
     QCOMPARE(preview->lastResult().colours.pixel(b), preview->lastResult().colours.pixel(a));
     QCOMPARE(preview->lastResult().colours.pixel(a), before.pixel(a));

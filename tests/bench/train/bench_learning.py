@@ -26,7 +26,6 @@ import argparse
 import csv
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -34,22 +33,9 @@ import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from bench_common import cpu, fewshot  # noqa: E402
 
-def cpu():
-    model, flags = platform.processor(), ""
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name") and not model.strip():
-                model = line.split(":", 1)[1].strip()
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-            if line.startswith("flags"):
-                flags = line.split(":", 1)[1].split()
-                break
-    except OSError:
-        pass
-    keep = [f for f in flags if f.startswith(("avx", "amx", "fma", "sse4"))]
-    return model, " ".join(keep), os.cpu_count()
 
 
 def run(cmd, **kw):
@@ -92,29 +78,6 @@ def describe(R, paths, tmp):
         arrs.append(np.load(out))
     X = np.concatenate(arrs)
     return X.reshape(len(X), -1)
-
-
-def fewshot(E, y, groups, shots, repeats=10, seed=0):
-    """The paper's rule with eval classify's exclusions (queries never share a group with an exemplar)."""
-    n = np.linalg.norm(E, axis=1, keepdims=True)
-    n[n == 0] = 1
-    E = E / n
-    rng = np.random.default_rng(seed)
-    accs = []
-    for _ in range(repeats):
-        kept, ex = [], []
-        for c in np.unique(y):
-            idx = np.where(y == c)[0]
-            if len(idx) < shots + 1 or len(np.unique(groups[idx])) < 2:
-                continue
-            kept.append(c)
-            ex.append(rng.choice(idx, shots, replace=False))
-        exg = set(groups[np.concatenate(ex)])
-        q = np.isin(y, kept) & ~np.isin(groups, list(exg))
-        P = np.stack([E[s].mean(0) for s in ex])
-        pred = np.array(kept)[np.argmax(E[q] @ P.T, 1)]
-        accs.append((pred == y[q]).mean())
-    return float(np.mean(accs)), float(np.std(accs))
 
 
 def lda_reference(R, train_dir, test_dir, tmp, test_groups=None):

@@ -31,16 +31,8 @@ import sys
 import tempfile
 import time
 
-
-def cpu():
-    model, flags = "", []
-    for line in open("/proc/cpuinfo"):
-        if line.startswith("model name"):
-            model = line.split(":", 1)[1].strip()
-        if line.startswith("flags"):
-            flags = line.split(":", 1)[1].split()
-            break
-    return model, " ".join(f for f in flags if f.startswith(("avx", "amx", "fma"))), os.cpu_count()
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from bench_common import cpu  # noqa: E402
 
 
 def run(cmd):

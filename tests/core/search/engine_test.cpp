@@ -26,10 +26,27 @@ cv::Mat slowHeatmap(DescriptorBackend& backend, const cv::Mat& frame, const std:
                     const EngineSettings& s, std::vector<cv::Mat>* windows = nullptr) {
   const FrameFit fit = FrameFit::make(frame.cols, frame.rows, s.size, s.fit);
   DescriptorBatch d = backend.describe({fit.apply(frame)});
-  const GridView fv{d.image(0), d.channels, d.rows, d.cols};
+  // Frame centring by plain loops, in double: each channel's mean over the frame's cells.
+  std::vector<double> mean(static_cast<size_t>(d.channels), 0.0);
+  const size_t cells = static_cast<size_t>(d.rows) * static_cast<size_t>(d.cols);
+  if (s.centre == Centre::Frame)
+    for (int c = 0; c < d.channels; ++c) {
+      for (size_t i = 0; i < cells; ++i) mean[static_cast<size_t>(c)] += d.image(0)[static_cast<size_t>(c) * cells + i];
+      mean[static_cast<size_t>(c)] /= static_cast<double>(cells);
+    }
+  auto centred = [&](const float* data, int channels, int rows, int cols) {
+    const size_t n = static_cast<size_t>(rows) * static_cast<size_t>(cols);
+    std::vector<float> v(data, data + n * static_cast<size_t>(channels));
+    for (int c = 0; c < channels; ++c)
+      for (size_t i = 0; i < n; ++i) v[static_cast<size_t>(c) * n + i] = static_cast<float>(v[static_cast<size_t>(c) * n + i] - mean[static_cast<size_t>(c)]);
+    return v;
+  };
+  const std::vector<float> frameData = centred(d.image(0), d.channels, d.rows, d.cols);
+  const GridView fv{frameData.data(), d.channels, d.rows, d.cols};
   std::vector<WeightedMap> maps;
   for (const auto& g : ex) {
-    cv::Mat w = slidingCosineReference(fv, g.view());
+    const std::vector<float> exData = centred(g.data.data(), g.channels, g.rows, g.cols);
+    cv::Mat w = slidingCosineReference(fv, GridView{exData.data(), g.channels, g.rows, g.cols});
     if (windows) windows->push_back(w);
     maps.push_back({upsampleToFrame(w, g.rows, g.cols, fit), g.weight, g.negative});
   }
@@ -44,9 +61,10 @@ TEST(SearchEngine, EqualsTheSlowReferenceComputation) {
       {exemplarImage(frame, cv::Rect(300, 200, 140, 150)), 0.5, false, "b"},
       {exemplarImage(frame, cv::Rect(500, 300, 128, 128)), 0.7, true, "c"},
   };
-  for (FitMode fit : {FitMode::Letterbox, FitMode::Crop, FitMode::Squash}) {
+  for (FitMode fit : {FitMode::Letterbox, FitMode::Crop, FitMode::Squash}) for (Centre centre : {Centre::Frame, Centre::None}) {
     EngineSettings s;
     s.fit = fit;
+    s.centre = centre;
     s.negativeGain = 0.8;
     auto grids = describeExemplars(*backend, in);
     SearchEngine engine(backend, grids, s);
@@ -55,7 +73,7 @@ TEST(SearchEngine, EqualsTheSlowReferenceComputation) {
     cv::Mat ref = slowHeatmap(*backend, frame, grids, s, &refWindows);
     ASSERT_EQ(r.map.size(), frame.size());
     ASSERT_EQ(r.map.type(), CV_32F);
-    EXPECT_LT(cv::norm(r.map, ref, cv::NORM_INF), 1e-4) << fitModeName(fit);
+    EXPECT_LT(cv::norm(r.map, ref, cv::NORM_INF), 1e-4) << fitModeName(fit) << " " << centreName(centre);
     ASSERT_EQ(r.exemplarWindows.size(), 3u);
     for (int k = 0; k < 3; ++k) EXPECT_LT(cv::norm(r.exemplarWindows[k], refWindows[k], cv::NORM_INF), 1e-5);
     EXPECT_EQ(r.windows.size(), cv::Size(13, 13));
@@ -122,6 +140,38 @@ TEST(SearchEngine, PeakLandsOnAPastedExemplarClassic) {
 // ResNet18 from random initialisation: the engine equals the slow reference on its descriptors.
 // (The peak-on-a-paste property is not asserted for random weights: layer4 cells see ~400 px of
 // context, and with random filters a patch described alone and the same patch inside a frame give
+TEST(SearchEngine, FrameCentringSpreadsTheMapAndKeepsTheExemplarsOwnPlace) {
+  auto backend = classic();
+  cv::Mat frame = test::seabed({200, 100}, {512, 512});  // the square itself: cells align with pixels
+  const cv::Rect box(128, 160, 128, 128);                // cells [5, 9) x [4, 8): window (5, 4)
+  auto grids = describeExemplars(*backend, {{exemplarImage(frame, box), 1.0, false, "own"}});
+  EngineSettings raw, centred;
+  raw.centre = Centre::None;
+  ASSERT_EQ(centred.centre, Centre::Frame);  // the default
+  const cv::Mat a = SearchEngine(backend, grids, raw).heatmap(frame).exemplarWindows[0];
+  const cv::Mat b = SearchEngine(backend, grids, centred).heatmap(frame).exemplarWindows[0];
+  // (Not exactly 1: the crop's filters see its own border where the frame's see neighbours.)
+  for (const cv::Mat* m : {&a, &b}) {
+    EXPECT_NEAR(m->at<float>(5, 4), 1.0, 0.005);
+    cv::Point peak;
+    cv::minMaxLoc(*m, nullptr, nullptr, nullptr, &peak);
+    EXPECT_EQ(peak, cv::Point(4, 5));
+  }
+  cv::Scalar ma, sa, mb, sb;
+  cv::meanStdDev(a, ma, sa);
+  cv::meanStdDev(b, mb, sb);
+  // Raw classic cosines sit high everywhere; against the frame's mean they spread out and fall
+  // below zero where a window departs from the mean the other way.
+  EXPECT_GT(ma[0], 0.5);
+  EXPECT_GT(sb[0], 1.5 * sa[0]);
+  EXPECT_LT(mb[0], ma[0] - 0.3);
+  double lo;
+  cv::minMaxLoc(b, &lo);
+  EXPECT_LT(lo, 0.0);
+  EXPECT_THROW(parseCentre("mean"), Error);
+  EXPECT_EQ(parseCentre(centreName(Centre::None)), Centre::None);
+}
+
 // unrelated descriptors; see core/search/README.md for the measured values.)
 TEST(SearchEngine, EqualsTheSlowReferenceOnResNet18Descriptors) {
   if (!torchAvailable()) GTEST_SKIP() << "this build has no LibTorch";

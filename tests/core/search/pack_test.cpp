@@ -87,6 +87,7 @@ TEST(DivePack, RoundTripGivesIdenticalHeatmaps) {
   EXPECT_EQ(q.model.name, p.model.name);
   EXPECT_EQ(q.engine.fit, FitMode::Letterbox);
   EXPECT_DOUBLE_EQ(q.engine.negativeGain, 0.7);
+  EXPECT_EQ(q.engine.centre, Centre::Frame);
   EXPECT_DOUBLE_EQ(q.steer.holdSeconds, 2.0);
   ASSERT_EQ(q.exemplars.size(), 3u);
   for (int k = 0; k < 3; ++k) {
@@ -109,6 +110,32 @@ TEST(DivePack, RoundTripGivesIdenticalHeatmaps) {
   writePackFile(p, path);
   auto loaded = DiveRuntime::load(path);
   EXPECT_EQ(cv::norm(loaded->heatmap(frame).map, original.heatmap(frame).map, cv::NORM_INF), 0.0);
+}
+
+TEST(DivePack, APackWithoutCentringReadsAsTheRawCosine) {
+  DivePack p = classicPack();
+  const std::string bytes = serializePack(p);
+  // A header as written before centring existed: the key renamed (same length, so the offsets hold).
+  const std::string key = "\"centre\":\"frame\"";
+  const std::size_t at = bytes.find(key);
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_EQ(bytes[8], 2);  // centred packs are version 2: older runtimes refuse them
+  std::string old = bytes;
+  old.replace(at, key.size(), "\"centrX\":\"frame\"");
+  old[8] = 1;
+  DivePack q = parsePack(rechecksum(old));
+  EXPECT_EQ(q.engine.centre, Centre::None);
+  // Written again without centring, it stays a version-1 pack.
+  EXPECT_EQ(serializePack(q)[8], 1);
+  // A version-2 pack without the key, or a version-1 pack that centres, is damaged.
+  old[8] = 2;
+  expectError([&] { parsePack(rechecksum(old)); }, "does not match its engine centring");
+  std::string v1 = bytes;
+  v1[8] = 1;
+  expectError([&] { parsePack(rechecksum(v1)); }, "does not match its engine centring");
+  std::string bad = bytes;
+  bad.replace(at, key.size(), "\"centre\":\"fancy\"");
+  expectError([&] { parsePack(rechecksum(bad)); }, "unknown centring 'fancy'");
 }
 
 TEST(DivePack, ResNet18RandomRoundTrip) {

@@ -200,7 +200,9 @@ TEST_F(SearchServiceTest, SettingsAndAnEngineFromTheProject) {
   SearchSettings s = searchSettings(*project, "odd");
   EXPECT_EQ(s.name, "odd");
   EXPECT_EQ(s.fit, FitMode::Letterbox);
+  EXPECT_EQ(s.centre, Centre::Frame);  // a new search
   s.rankRule = "linear";
+  s.centre = Centre::None;
   s.negativeGain = 0.25;
   s.fit = FitMode::Squash;
   s.holdSeconds = 4;
@@ -210,6 +212,13 @@ TEST_F(SearchServiceTest, SettingsAndAnEngineFromTheProject) {
   EXPECT_DOUBLE_EQ(t.negativeGain, 0.25);
   EXPECT_EQ(t.fit, FitMode::Squash);
   EXPECT_DOUBLE_EQ(t.holdSeconds, 4);
+  EXPECT_EQ(t.centre, Centre::None);
+  // A row saved before centring existed (params without it) keeps the raw cosine.
+  t.centre = Centre::Frame;
+  setSearchSettings(*project, t);
+  EXPECT_EQ(searchSettings(*project, "odd").centre, Centre::Frame);
+  project->db().prepare("UPDATE searches SET params = '{}' WHERE name = 'odd'").run();
+  EXPECT_EQ(searchSettings(*project, "odd").centre, Centre::None);
   SearchSettings bad = t;
   bad.size = 500;
   EXPECT_THROW(setSearchSettings(*project, bad), Error);
@@ -241,6 +250,7 @@ TEST_F(SearchServiceTest, SettingsAndAnEngineFromTheProject) {
   EngineSettings es;
   es.fit = FitMode::Squash;
   es.negativeGain = 0.25;
+  es.centre = Centre::None;  // the row's params were emptied above
   SearchEngine byHand(backend,
                       describeExemplars(*backend, {{loadExemplarImage(*project, spec.exemplars[0]), 1.0, false, ""},
                                                    {loadExemplarImage(*project, spec.exemplars[1]), 1.0, true, ""},

@@ -1,0 +1,44 @@
+"""Shared helpers of the Python benchmarks (tests/bench/*/*.py): the CPU line every figure carries,
+and the paper's few-shot rule with eval classify's exclusions."""
+import os
+
+import numpy as np
+
+
+def cpu():
+    """(model name, the avx/amx/fma flags, core count) from /proc/cpuinfo."""
+    model, flags = "", []
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+            if line.startswith("flags"):
+                flags = line.split(":", 1)[1].split()
+                break
+    except OSError:
+        pass
+    return model, " ".join(f for f in flags if f.startswith(("avx", "amx", "fma"))), os.cpu_count()
+
+
+def fewshot(E, y, groups, shots, repeats=10, seed=0):
+    """The paper's rule: mean cosine to `shots` random exemplars per class; queries never share a
+    group with an exemplar; classes with too few members or one group are left out. (mean, std)."""
+    n = np.linalg.norm(E, axis=1, keepdims=True)
+    n[n == 0] = 1
+    E = E / n
+    rng = np.random.default_rng(seed)
+    accs = []
+    for _ in range(repeats):
+        kept, ex = [], []
+        for c in np.unique(y):
+            idx = np.where(y == c)[0]
+            if len(idx) < shots + 1 or len(np.unique(groups[idx])) < 2:
+                continue
+            kept.append(c)
+            ex.append(rng.choice(idx, shots, replace=False))
+        exg = set(groups[np.concatenate(ex)])
+        q = np.isin(y, kept) & ~np.isin(groups, list(exg))
+        P = np.stack([E[s].mean(0) for s in ex])
+        pred = np.array(kept)[np.argmax(E[q] @ P.T, 1)]
+        accs.append((pred == y[q]).mean())
+    return float(np.mean(accs)), float(np.std(accs))
