@@ -160,6 +160,8 @@ int cmdTrain(int argc, char** argv) {
   std::printf("  validation triplet accuracy %.3f -> %.3f\n", r.valAccuracyBefore, r.valAccuracyAfter);
   std::printf("  few-shot before: %s\n  few-shot after:  %s\n", fewShotLine(r.fewShotBefore).c_str(),
               fewShotLine(r.fewShotAfter).c_str());
+  if (const Json* notes = r.data.isObject() ? r.data.find("notes") : nullptr)
+    for (const auto& n : notes->items()) std::printf("  note: %s\n", n.asString().c_str());
   if (!r.reembed.isNull())
     std::printf("  re-embedded %lld sequences and re-clustered into %lld clusters\n",
                 static_cast<long long>(r.reembed["embed"]["embedded"].asInt()),

@@ -87,8 +87,8 @@ std::size_t uniformIndex(std::mt19937_64& rng, std::size_t n) {
 Json TrainData::summary() const {
   std::int64_t patches = 0;
   for (const auto& s : sequences) patches += static_cast<std::int64_t>(s.patches.size());
-  return Json::object()
-      .set("mode", mode)
+  Json j = Json::object();
+  j.set("mode", mode)
       .set("clustering_id", clusteringId)
       .set("sequences", static_cast<std::int64_t>(sequences.size()))
       .set("patches", patches)
@@ -100,6 +100,12 @@ Json TrainData::summary() const {
       .set("train_negative_only", static_cast<std::int64_t>(trainNegatives.size()))
       .set("split", "per source: the last sequences by first frame go to validation, straddling ones dropped; "
                     "imported labelled patches by whole group");
+  if (!notes.empty()) {
+    Json n = Json::array();
+    for (const auto& t : notes) n.push(t);
+    j.set("notes", n);
+  }
+  return j;
 }
 
 TrainData loadTrainData(Database& db, const std::string& mode, double valFraction) {
@@ -192,13 +198,13 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
     for (const auto& t : d.sequences) ++count[t.group];
     REEF_CHECK(count.size() >= 2, db.path(), ": weak mode needs at least two classes with sequences; the project has one ('",
                d.classNames[count.begin()->first], "')");
-    std::ostringstream lonely;
-    int nLonely = 0;
+    // A class with a single sequence cannot give an anchor and a positive: training skips it (on
+    // the validation side it can still be a negative), and the report says so.
     for (const auto& [c, n] : count)
-      if (n < 2) lonely << (nLonely++ ? ", " : "") << "'" << d.classNames[c] << "'";
-    REEF_CHECK(nLonely == 0, db.path(), ": class ", lonely.str(),
-               " has a single sequence; a class needs at least two (an anchor and a positive from different "
-               "sequences): add sequences to it or clear its class");
+      if (n < 2)
+        d.notes.push_back("class '" + d.classNames[c] +
+                          "' has a single sequence: training skips it (a class needs two, an anchor and a positive); "
+                          "label more of it to train it");
   } else if (mode == "clusters") {
     std::map<std::int64_t, int> count;
     for (const auto& t : d.sequences) ++count[t.group];

@@ -54,12 +54,14 @@ struct TrainData {
   std::vector<int> trainNegatives;             // sequences mode: random sequences of the train side
   std::unordered_map<std::int64_t, std::string> patchBytes;  // encoded patch images
   std::map<std::int64_t, std::string> classNames;             // class id -> name
+  std::vector<std::string> notes;  // what the split could not use (e.g. a class with one sequence)
   Json summary() const;
 };
 
 // Reads and splits the project's data for `mode`. Throws reef::Error before any training with a
 // clear message for: an unknown mode, no current clustering (weak, clusters), no classes (weak), a
-// single class or cluster, a class with one sequence, too few sequences on either side of the split.
+// single class or cluster, too few sequences on either side of the split. A class with one sequence
+// is not refused: training skips it, and `notes` says so.
 TrainData loadTrainData(Database& db, const std::string& mode, double valFraction);
 
 // Decodes a patch and resizes it to size x size (BGR CV_8UC3).

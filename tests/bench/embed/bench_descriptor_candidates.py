@@ -47,7 +47,7 @@ CS = 32
 
 def cut(img, y, x, s=128):
     p = cv2.copyMakeBorder(img, s, s, s, s, cv2.BORDER_REFLECT)
-    return p[y + s - s // 2:y + s + s // 2, x + s - s // 2:x + s + s // 2]
+    return p[y + s - s // 2:y + s + s // 2, x + s - s // 2:x + s + s // 2].copy()  # not a view of the whole image
 
 
 def load_sets(data, rng):

@@ -42,7 +42,7 @@ def run(cmd):
 
 def cut(img, y, x, s=128):
     p = cv2.copyMakeBorder(img, s, s, s, s, cv2.BORDER_REFLECT)
-    return p[y + s - s // 2:y + s + s // 2, x + s - s // 2:x + s + s // 2]
+    return p[y + s - s // 2:y + s + s // 2, x + s - s // 2:x + s + s // 2].copy()  # not a view of the whole image
 
 
 def points_trials(R, data, trials, tmp):

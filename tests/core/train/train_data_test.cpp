@@ -175,8 +175,15 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
         .bind(2, clustering)
         .bind(3, seq)
         .run();
-    const std::string m = errorOf([&] { loadTrainData(db, "weak", 0.2); });
-    EXPECT_NE(m.find("'lonely' has a single sequence"), std::string::npos) << m;
+    // Not refused: training skips the lonely class, and the summary says so.
+    const TrainData d = loadTrainData(db, "weak", 0.2);
+    ASSERT_EQ(d.notes.size(), 1u);
+    EXPECT_NE(d.notes[0].find("class 'lonely' has a single sequence"), std::string::npos) << d.notes[0];
+    EXPECT_EQ(d.summary()["notes"].items().size(), 1u);
+    for (const auto& [group, members] : d.trainGroups)
+      if (group == cls) EXPECT_EQ(members.size(), 1u);
+    for (const auto& [group, members] : d.valGroups)
+      if (group == cls) EXPECT_EQ(members.size(), 1u);
   }
   // Too few sequences for a split: a project with 8 sequences in two classes of one source.
   {
