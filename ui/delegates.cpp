@@ -1,5 +1,7 @@
 #include "ui/delegates.h"
 
+#include <vector>
+
 #include <QApplication>
 #include <QPainter>
 
@@ -95,13 +97,19 @@ void SequenceDelegate::paint(QPainter* p, const QStyleOptionViewItem& option, co
   const QRect r = option.rect;
   QVariantList patches = index.data(PatchIdsRole).toList();
   const int cell = 72;
-  // first, (playing or middle), last
-  int n = patches.size();
-  int picks[3] = {0, n / 2, n - 1};
-  if (m_playing.isValid() && m_playing == index && n > 0) picks[1] = m_step % n;
-  for (int i = 0; i < 3; ++i) {
-    QRect c(r.x() + 6 + i * cell, r.y() + 4, cell - 2, cell - 2);
-    if (n > 0) drawPatch(p, m_loader, patches[picks[i]].toLongLong(), c);
+  // first, (playing or middle), last; a sequence of one or two patches shows each once (a
+  // single-patch sequence, e.g. an imported point, is one thumbnail, not three copies of it).
+  const int n = patches.size();
+  std::vector<int> picks;
+  if (n >= 3) {
+    const bool playing = m_playing.isValid() && m_playing == index;
+    picks = {0, playing ? m_step % n : n / 2, n - 1};
+  } else {
+    for (int i = 0; i < n; ++i) picks.push_back(i);
+  }
+  for (std::size_t i = 0; i < picks.size(); ++i) {
+    QRect c(r.x() + 6 + static_cast<int>(i) * cell, r.y() + 4, cell - 2, cell - 2);
+    drawPatch(p, m_loader, patches[picks[i]].toLongLong(), c);
   }
   QRect text(r.x() + 6, r.y() + cell + 6, r.width() - 12, r.height() - cell - 6);
   p->setPen(option.state & QStyle::State_Selected ? option.palette.highlightedText().color() : option.palette.text().color());

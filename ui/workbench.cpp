@@ -1,5 +1,6 @@
 #include "ui/workbench.h"
 
+#include <QAbstractSpinBox>
 #include <QAction>
 #include <QApplication>
 #include <QComboBox>
@@ -10,6 +11,7 @@
 #include <QHelpEvent>
 #include <QInputDialog>
 #include <QItemSelectionModel>
+#include <QKeyEvent>
 #include <QLabel>
 #include <QLineEdit>
 #include <QListView>
@@ -187,9 +189,11 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   m_search->setPlaceholderText(tr("Search clusters and classes (Ctrl+F)"));
   m_search->setClearButtonEnabled(true);
   m_filter = new QComboBox(page);
+  m_filter->setObjectName(QStringLiteral("clusterFilter"));
   m_filter->addItems({tr("All clusters"), tr("Not reviewed"), tr("Without class"), tr("With class"), tr("Discarded"),
                       tr("Small (<= 3)")});
   m_sort = new QComboBox(page);
+  m_sort->setObjectName(QStringLiteral("clusterSort"));
   m_sort->addItems({tr("Largest first"), tr("Smallest first"), tr("By id"), tr("By class"), tr("Not reviewed first"),
                     tr("Least cohesive first"), tr("Most similar to the selected")});
   m_progressLabel = new QLabel(page);
@@ -336,7 +340,25 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   connect(m_externalTimer, &QTimer::timeout, this, &Workbench::checkExternalChanges);
 
   buildActions();
+  // The grid's single-key shortcuts (Return, Space, digits, letters) must not fire while a drop-down,
+  // spin box or text field of the workbench has focus: there the key belongs to that widget
+  // (Return in the filter drop-down once marked a cluster reviewed).
+  for (QWidget* w : findChildren<QComboBox*>()) w->installEventFilter(this);
+  for (QWidget* w : findChildren<QAbstractSpinBox*>()) w->installEventFilter(this);
+  for (QWidget* w : findChildren<QLineEdit*>()) w->installEventFilter(this);
   m_stack->setCurrentWidget(m_placeholder);
+}
+
+bool Workbench::eventFilter(QObject* watched, QEvent* event) {
+  if (event->type() == QEvent::ShortcutOverride) {
+    auto* key = static_cast<QKeyEvent*>(event);
+    if (!(key->modifiers() & (Qt::ControlModifier | Qt::AltModifier | Qt::MetaModifier)) && key->key() != Qt::Key_Escape &&
+        !(key->key() >= Qt::Key_F1 && key->key() <= Qt::Key_F35)) {
+      event->accept();  // the widget takes the key; the workbench's shortcut does not fire
+      return true;
+    }
+  }
+  return QWidget::eventFilter(watched, event);
 }
 
 Workbench::~Workbench() { closeProject(); }

@@ -151,6 +151,9 @@ class Workbench : public QWidget {
   void connectionClosing();
   void connectionOpened();
 
+ protected:
+  bool eventFilter(QObject* watched, QEvent* event) override;
+
  private:
   void buildActions();
   void rebuildClassList();

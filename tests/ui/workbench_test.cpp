@@ -3,6 +3,7 @@
 
 #include <QAbstractItemModelTester>
 #include <QApplication>
+#include <QComboBox>
 #include <QItemSelectionModel>
 #include <QListView>
 #include <QSettings>
@@ -11,6 +12,7 @@
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QUndoStack>
+#include <QComboBox>
 #include <QtTest>
 
 #include "core/project/curation.h"
@@ -171,6 +173,19 @@ class WorkbenchTest : public QObject {
     qint64 first = w.clusterProxy()->index(0, 0).data(IdRole).toLongLong();
     QTest::keyClick(w.clusterView(), Qt::Key_2);  // assign "sand"
     QCOMPARE(count(path, "SELECT count(*) FROM clusters c JOIN classes k ON k.id = c.class_id WHERE k.name = 'sand' AND c.id = " + std::to_string(first)), 1);
+    // Return or a digit in the filter or sort drop-down belong to it, not to the grid.
+    const qint64 journal = count(path, "SELECT count(*) FROM journal");
+    for (const char* name : {"clusterFilter", "clusterSort"}) {
+      auto* combo = w.findChild<QComboBox*>(QString::fromLatin1(name));
+      QVERIFY(combo);
+      combo->setFocus();
+      QTest::keyClick(combo, Qt::Key_Return);
+      QTest::keyClick(combo, Qt::Key_1);
+      QCOMPARE(count(path, "SELECT reviewed FROM clusters WHERE id = " + std::to_string(first)), 0);
+      QCOMPARE(count(path, "SELECT count(*) FROM journal"), journal);  // no edit
+      QVERIFY(w.selectedClusters().size() == 1 && w.selectedClusters()[0] == first);
+    }
+    w.clusterView()->setFocus();
     QTest::keyClick(w.clusterView(), Qt::Key_Return);  // reviewed, go to the next
     QCOMPARE(count(path, "SELECT reviewed FROM clusters WHERE id = " + std::to_string(first)), 1);
     QVERIFY(w.selectedClusters().size() == 1 && w.selectedClusters()[0] != first);
