@@ -22,6 +22,8 @@
 #include <QMouseEvent>
 #include <QPainter>
 #include <QPushButton>
+#include <QPen>
+#include <QSet>
 #include <QSignalBlocker>
 #include <QSortFilterProxyModel>
 #include <QSplitter>
@@ -1080,32 +1082,78 @@ void Workbench::showSuggestions() {
   dlg.setObjectName(QStringLiteral("suggestionsDialog"));
   dlg.setWindowTitle(tr("Suggested classes (least confident first)"));
   auto* layout = new QVBoxLayout(&dlg);
-  layout->addWidget(new QLabel(tr("Check each tile's class; change the wrong ones, then confirm the page (Enter)."), &dlg));
+  auto* status = new QLabel(&dlg);
+  status->setObjectName(QStringLiteral("suggestionsStatus"));
+  status->setWordWrap(true);
+  layout->addWidget(status);
   auto* list = new QListWidget(&dlg);
   list->setViewMode(QListView::IconMode);
   list->setIconSize(QSize(96, 96));
   list->setGridSize(QSize(150, 140));
   list->setResizeMode(QListView::Adjust);
   auto classes = m_curation->classes();
+  // Each tile shows up to four patches of its cluster; patches not decoded yet are loaded now (not
+  // only those the main grid has scrolled past), and the page cannot be confirmed until every tile
+  // is drawn: a blank tile must never be confirmed blind.
+  struct Tile {
+    QListWidgetItem* item;
+    QVector<qint64> reps;
+  };
+  std::vector<Tile> tiles;
   for (const auto& p : page) {
+    Tile t;
     int row = m_clusters->rowOf(p.first);
-    QPixmap pm(96, 96);
-    pm.fill(QColor(40, 60, 75));
-    if (row >= 0) {
-      QVariantList reps = m_clusters->index(row).data(PatchIdsRole).toList();
-      QPainter painter(&pm);
-      for (int i = 0; i < std::min<int>(4, reps.size()); ++i) {
-        QImage img = m_thumbs->patch(reps[i].toLongLong());
-        if (!img.isNull()) painter.drawImage(QRect((i % 2) * 48, (i / 2) * 48, 48, 48), img);
-      }
-    }
+    if (row >= 0)
+      for (const QVariant& v : m_clusters->index(row).data(PatchIdsRole).toList())
+        if (t.reps.size() < 4) t.reps << v.toLongLong();
     QString name;
     for (const auto& c : classes)
       if (c.id == p.second) name = QString::fromStdString(c.name);
-    auto* item = new QListWidgetItem(QIcon(pm), tr("#%1 → %2").arg(p.first).arg(name), list);
-    item->setData(Qt::UserRole, QVariant::fromValue<qint64>(p.first));
-    item->setData(Qt::UserRole + 1, QVariant::fromValue<qint64>(p.second));
+    t.item = new QListWidgetItem(tr("#%1 → %2").arg(p.first).arg(name), list);
+    t.item->setData(Qt::UserRole, QVariant::fromValue<qint64>(p.first));
+    t.item->setData(Qt::UserRole + 1, QVariant::fromValue<qint64>(p.second));
+    tiles.push_back(t);
   }
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel, &dlg);
+  QPushButton* confirm = buttons->button(QDialogButtonBox::Ok);
+  confirm->setText(tr("Confirm page"));
+  QSet<qint64> failed;  // patches the loader could not decode: drawn as a cross, not waited for
+  auto refresh = [this, &tiles, &failed, confirm, status] {
+    int waiting = 0;
+    for (const Tile& t : tiles) {
+      QPixmap pm(96, 96);
+      pm.fill(QColor(40, 60, 75));
+      QPainter painter(&pm);
+      bool complete = true;
+      for (int i = 0; i < t.reps.size(); ++i) {
+        const QRect cell((i % 2) * 48, (i / 2) * 48, 48, 48);
+        if (failed.contains(t.reps[i])) {
+          painter.setPen(QPen(QColor(200, 60, 60), 2));
+          painter.drawLine(cell.topLeft(), cell.bottomRight());
+          painter.drawLine(cell.topRight(), cell.bottomLeft());
+          continue;
+        }
+        const QImage img = m_thumbs->patch(t.reps[i]);
+        if (img.isNull()) complete = false;
+        else painter.drawImage(cell, img);
+      }
+      painter.end();
+      t.item->setIcon(QIcon(pm));
+      waiting += !complete;
+    }
+    confirm->setEnabled(waiting == 0);
+    status->setText(waiting ? tr("Loading the thumbnails of %1 of %2 tiles; the page can be confirmed once every tile is "
+                                 "drawn.")
+                                  .arg(waiting)
+                                  .arg(tiles.size())
+                            : tr("Check each tile's class. Clicking a tile changes it to the next class; confirm the "
+                                 "page with Enter (Esc: nothing changes)."));
+  };
+  connect(m_thumbs, &ThumbnailLoader::loaded, &dlg, [this, &failed, &refresh](qint64 id) {
+    if (!m_thumbs->isCached(id)) failed.insert(id);
+    refresh();
+  });
+  refresh();
   // Clicking a tile cycles its class (a correction is one click per step).
   connect(list, &QListWidget::itemClicked, &dlg, [list, classes](QListWidgetItem* item) {
     qint64 cur = item->data(Qt::UserRole + 1).toLongLong();
@@ -1117,8 +1165,6 @@ void Workbench::showSuggestions() {
     item->setText(QObject::tr("#%1 → %2").arg(item->data(Qt::UserRole).toLongLong()).arg(QString::fromStdString(next.name)));
   });
   layout->addWidget(list, 1);
-  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel, &dlg);
-  buttons->button(QDialogButtonBox::Ok)->setText(tr("Confirm page"));
   connect(buttons, &QDialogButtonBox::accepted, &dlg, &QDialog::accept);
   connect(buttons, &QDialogButtonBox::rejected, &dlg, &QDialog::reject);
   layout->addWidget(buttons);

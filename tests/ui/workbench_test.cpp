@@ -3,6 +3,12 @@
 
 #include <QAbstractItemModelTester>
 #include <QApplication>
+#include <QTimer>
+#include <QPushButton>
+#include <QListWidget>
+#include <QLabel>
+#include <QDialogButtonBox>
+#include <QDialog>
 #include <QComboBox>
 #include <QItemSelectionModel>
 #include <QListView>
@@ -15,7 +21,9 @@
 #include <QComboBox>
 #include <QtTest>
 
+#include "core/project/cluster_service.h"
 #include "core/project/curation.h"
+#include "core/project/embed_service.h"
 #include "core/project/import.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
@@ -303,6 +311,58 @@ class WorkbenchTest : public QObject {
     select(w, {0, 1});
     QVERIFY(w.mergeSelected());
     QCOMPARE(w.clusterModel()->rowCount(), 7);
+  }
+
+  void suggestionsDialogDrawsEveryTileBeforeItCanBeConfirmed() {
+    Workbench w;
+    w.resize(300, 300);  // a small grid: most suggested clusters were never scrolled past
+    show(w);
+    QString path = freshProject();
+    {
+      // Suggestions need embeddings: the classic backend's, clustered into 12.
+      auto p = Project::open(path.toStdString(), OpenMode::ReadWrite);
+      SilentJobContext ctx;
+      embedSequences(*p, EmbedOptions{}, ctx);
+      ClusterOptions co;
+      co.clusters = 12;
+      clusterProject(*p, co, ctx);
+    }
+    QVERIFY(w.setProject(path));
+    QVERIFY(w.createClass("branching coral"));
+    select(w, {0});
+    QVERIFY(w.assignSelected(0));
+    const auto page = w.suggestionPage();
+    QVERIFY(page.size() >= 2);
+    const qint64 journal = count(path, "SELECT count(*) FROM journal");
+    bool looked = false, disabledWhileLoading = true, allDrawn = false;
+    QTimer::singleShot(0, &w, [&] {
+      QDialog* dlg = nullptr;
+      for (QWidget* t : QApplication::topLevelWidgets())
+        if (t->objectName() == QLatin1String("suggestionsDialog")) dlg = qobject_cast<QDialog*>(t);
+      if (!dlg) return;
+      auto* box = dlg->findChild<QDialogButtonBox*>();
+      auto* list = dlg->findChild<QListWidget*>();
+      QPushButton* confirm = box->button(QDialogButtonBox::Ok);
+      // Until the loader has delivered every tile's patches, Confirm stays off.
+      for (int i = 0; i < 200 && !confirm->isEnabled(); ++i) {
+        disabledWhileLoading = disabledWhileLoading && !confirm->isEnabled();
+        QTest::qWait(25);
+      }
+      allDrawn = confirm->isEnabled();
+      for (int i = 0; i < list->count(); ++i) {
+        const QImage icon = list->item(i)->icon().pixmap(96, 96).toImage();
+        // The top-left patch is drawn (not the dark placeholder colour).
+        allDrawn = allDrawn && icon.pixelColor(24, 24) != QColor(40, 60, 75);
+      }
+      QVERIFY(dlg->findChild<QLabel*>(QStringLiteral("suggestionsStatus"))->text().contains("Clicking a tile"));
+      looked = true;
+      dlg->reject();
+    });
+    w.showSuggestions();
+    QVERIFY(looked);
+    QVERIFY(disabledWhileLoading);
+    QVERIFY(allDrawn);
+    QCOMPARE(count(path, "SELECT count(*) FROM journal"), journal);  // Esc: nothing changed
   }
 
   void thumbnailsLoadOffTheGuiThread() {
