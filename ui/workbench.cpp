@@ -1027,7 +1027,7 @@ bool Workbench::rejectCandidate() {
   return ok;
 }
 
-QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize) {
+QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize, QSet<qint64>* noFit) {
   QVector<QPair<qint64, qint64>> page;
   if (!m_assistant) {
     refuse(this, m_lastError, tr("Class suggestions need embeddings: %1").arg(m_assistantError));
@@ -1037,6 +1037,7 @@ QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize) {
     for (const auto& s : m_assistant->classSuggestions()) {
       if (page.size() >= pageSize) break;
       page << qMakePair<qint64, qint64>(s.cluster, s.classId);
+      if (noFit && !s.fits) noFit->insert(s.cluster);
     }
   } catch (const std::exception& e) {
     refuse(this, m_lastError, QString::fromUtf8(e.what()));
@@ -1076,7 +1077,8 @@ bool Workbench::confirmSuggestions(const QVector<QPair<qint64, qint64>>& page) {
 
 void Workbench::showSuggestions() {
   m_lastError.clear();
-  auto page = suggestionPage();
+  QSet<qint64> noFit;
+  auto page = suggestionPage(24, &noFit);
   if (page.isEmpty()) return;
   QDialog dlg(this);
   dlg.setObjectName(QStringLiteral("suggestionsDialog"));
@@ -1110,6 +1112,14 @@ void Workbench::showSuggestions() {
     for (const auto& c : classes)
       if (c.id == p.second) name = QString::fromStdString(c.name);
     t.item = new QListWidgetItem(tr("#%1 → %2").arg(p.first).arg(name), list);
+    if (noFit.contains(p.first)) {
+      // Said on the tile: the nearest class is still far (what it shows may be a class not made yet).
+      t.item->setText(tr("#%1 → %2 ?").arg(p.first).arg(name));
+      t.item->setForeground(QColor(190, 40, 40));
+      t.item->setToolTip(tr("No existing class fits well: this cluster is less like '%1' than two of your classes are like "
+                            "each other. Check it, or give it a new class (C) instead of confirming.")
+                             .arg(name));
+    }
     t.item->setData(Qt::UserRole, QVariant::fromValue<qint64>(p.first));
     t.item->setData(Qt::UserRole + 1, QVariant::fromValue<qint64>(p.second));
     tiles.push_back(t);
@@ -1118,7 +1128,8 @@ void Workbench::showSuggestions() {
   QPushButton* confirm = buttons->button(QDialogButtonBox::Ok);
   confirm->setText(tr("Confirm page"));
   QSet<qint64> failed;  // patches the loader could not decode: drawn as a cross, not waited for
-  auto refresh = [this, &tiles, &failed, confirm, status] {
+  const int noFitCount = noFit.size();
+  auto refresh = [this, &tiles, &failed, confirm, status, noFitCount] {
     int waiting = 0;
     for (const Tile& t : tiles) {
       QPixmap pm(96, 96);
@@ -1147,7 +1158,8 @@ void Workbench::showSuggestions() {
                                   .arg(waiting)
                                   .arg(tiles.size())
                             : tr("Check each tile's class. Clicking a tile changes it to the next class; confirm the "
-                                 "page with Enter (Esc: nothing changes)."));
+                                 "page with Enter (Esc: nothing changes).") +
+                                  (noFitCount ? tr(" %1 tile(s) marked ? fit no existing class well.").arg(noFitCount) : QString()));
   };
   connect(m_thumbs, &ThumbnailLoader::loaded, &dlg, [this, &failed, &refresh](qint64 id) {
     if (!m_thumbs->isCached(id)) failed.insert(id);

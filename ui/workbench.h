@@ -8,6 +8,7 @@
 #include <QHash>
 #include <QImage>
 #include <QString>
+#include <QSet>
 #include <QVector>
 #include <QWidget>
 
@@ -115,7 +116,8 @@ class Workbench : public QWidget {
   // assigns them all (one undo step per class, grouped in one macro).
   void showSuggestions();
   // Non-interactive form: the current page (up to `pageSize`) as (cluster, suggested class).
-  QVector<QPair<qint64, qint64>> suggestionPage(int pageSize = 24);
+  // With `noFit`, also the clusters of the page that no existing class fits well (ClassSuggestion::fits).
+  QVector<QPair<qint64, qint64>> suggestionPage(int pageSize = 24, QSet<qint64>* noFit = nullptr);
   bool confirmSuggestions(const QVector<QPair<qint64, qint64>>& page);
   // "Use as exemplar" (E) / "Use as negative" (Shift+E): asks for the selected sequences (their
   // middle patch, or every patch with allPatches) as exemplars of the current search, through

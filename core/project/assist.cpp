@@ -279,6 +279,14 @@ std::vector<ClassSuggestion> Assistant::classSuggestions() {
   }
   RowMatrixF u = m->unitCentroids(unlabelled);
   Eigen::MatrixXf s = u * q.transpose();
+  // The two most alike labelled classes: a cluster less like its nearest class than they are like
+  // each other fits no existing class well (what it shows may be a class not made yet).
+  double classesAlike = -2;
+  if (q.rows() >= 2) {
+    const Eigen::MatrixXf qq = q * q.transpose();
+    for (Eigen::Index a = 0; a < qq.rows(); ++a)
+      for (Eigen::Index b = a + 1; b < qq.cols(); ++b) classesAlike = std::max(classesAlike, static_cast<double>(qq(a, b)));
+  }
   for (Eigen::Index i = 0; i < s.rows(); ++i) {
     ClassSuggestion cs;
     cs.cluster = unlabelled[static_cast<size_t>(i)];
@@ -296,6 +304,8 @@ std::vector<ClassSuggestion> Assistant::classSuggestions() {
       }
     }
     cs.confidence = cs.runnerUpClassId ? cs.similarity - cs.runnerUpSimilarity : 0.0;
+    cs.classesAlike = classesAlike;
+    cs.fits = q.rows() < 2 || cs.similarity >= classesAlike;
     out.push_back(cs);
   }
   std::sort(out.begin(), out.end(), [](const ClassSuggestion& a, const ClassSuggestion& b) {

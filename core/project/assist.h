@@ -46,6 +46,11 @@ struct ClassSuggestion {
   // Margin between the best and the runner-up similarity, in [0, 2]; 0 when only one class has
   // labelled clusters (nothing to tell it from). Higher = more confident.
   double confidence = 0;
+  // False when no existing class fits well: the cluster is less like its nearest class
+  // (similarity) than the two most alike labelled classes are like each other (classesAlike, the
+  // cosine of their centroids). Always true with fewer than two labelled classes (no yardstick).
+  bool fits = true;
+  double classesAlike = -2;
 };
 
 class Assistant {

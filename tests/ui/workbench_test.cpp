@@ -12,6 +12,7 @@
 #include <QComboBox>
 #include <QItemSelectionModel>
 #include <QListView>
+#include <QSet>
 #include <QSettings>
 #include <QSignalSpy>
 #include <QSortFilterProxyModel>
@@ -329,10 +330,15 @@ class WorkbenchTest : public QObject {
     }
     QVERIFY(w.setProject(path));
     QVERIFY(w.createClass("branching coral"));
+    QVERIFY(w.createClass("sand"));
     select(w, {0});
     QVERIFY(w.assignSelected(0));
-    const auto page = w.suggestionPage();
+    select(w, {1});
+    QVERIFY(w.assignSelected(1));
+    QSet<qint64> noFit;
+    const auto page = w.suggestionPage(24, &noFit);
     QVERIFY(page.size() >= 2);
+    int marked = 0;
     const qint64 journal = count(path, "SELECT count(*) FROM journal");
     bool looked = false, disabledWhileLoading = true, allDrawn = false;
     QTimer::singleShot(0, &w, [&] {
@@ -353,6 +359,10 @@ class WorkbenchTest : public QObject {
         const QImage icon = list->item(i)->icon().pixmap(96, 96).toImage();
         // The top-left patch is drawn (not the dark placeholder colour).
         allDrawn = allDrawn && icon.pixelColor(24, 24) != QColor(40, 60, 75);
+        // Tiles no existing class fits are marked "?", and only those.
+        const qint64 cluster = list->item(i)->data(Qt::UserRole).toLongLong();
+        QCOMPARE(list->item(i)->text().endsWith(QStringLiteral(" ?")), noFit.contains(cluster));
+        marked += noFit.contains(cluster);
       }
       QVERIFY(dlg->findChild<QLabel*>(QStringLiteral("suggestionsStatus"))->text().contains("Clicking a tile"));
       looked = true;
@@ -362,6 +372,7 @@ class WorkbenchTest : public QObject {
     QVERIFY(looked);
     QVERIFY(disabledWhileLoading);
     QVERIFY(allDrawn);
+    qInfo("suggestions page: %d tiles, %d marked as fitting no existing class", int(page.size()), marked);
     QCOMPARE(count(path, "SELECT count(*) FROM journal"), journal);  // Esc: nothing changed
   }
 

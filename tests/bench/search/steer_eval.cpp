@@ -9,7 +9,7 @@
 // same arguments give the same numbers on every machine.
 //
 // usage: steer_eval [--trials N] [--random-seeds K] [--target C] [--exemplars E] [--hold S]
-//                   [--coverage F] [--backend classic|resnet18] [--threads T] [--fit F] [--json]
+//                   [--coverage F] [--backend classic|resnet18] [--threads T] [--fit F] [--centre frame|none] [--json]
 
 #include <cstdio>
 #include <cmath>
@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   std::string backendName = "classic";
   bool json = false;
   FitMode fit = FitMode::Letterbox;
+  Centre centre = Centre::Frame;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&] { return bench::nextArg(argc, argv, i); };
@@ -46,11 +47,13 @@ int main(int argc, char** argv) {
     else if (a == "--backend") backendName = next();
     else if (a == "--threads") threads = std::atoi(next().c_str());
     else if (a == "--fit") fit = parseFitMode(next());
+    else if (a == "--centre") centre = parseCentre(next());
     else if (a == "--json") json = true;
     else {
       std::fprintf(stderr,
                    "usage: steer_eval [--trials N] [--random-seeds K] [--target C] [--exemplars E] [--hold S] "
-                   "[--coverage F] [--backend classic|resnet18] [--threads T] [--fit letterbox|crop|squash] [--json]\n");
+                   "[--coverage F] [--backend classic|resnet18] [--threads T] [--fit letterbox|crop|squash] "
+                   "[--centre frame|none] [--json]\n");
       return 2;
     }
   }
@@ -67,6 +70,7 @@ int main(int argc, char** argv) {
                   "target " + std::to_string(k + 1)});
   EngineSettings es;
   es.fit = fit;
+  es.centre = centre;
   SearchEngine engine(backend, describeExemplars(*backend, in), es);
 
   struct Sum {
@@ -107,7 +111,7 @@ int main(int argc, char** argv) {
   }
   Json out = Json::object();
   out.set("options", o.toJson()).set("trials", trials).set("random_seeds", randomSeeds);
-  out.set("backend", backend->modelName()).set("exemplars", exemplars).set("fit", fitModeName(fit));
+  out.set("backend", backend->modelName()).set("exemplars", exemplars).set("fit", fitModeName(fit)).set("centre", centreName(centre));
   out.set("target", synthClassName(o.targetClass));
   Json pol = Json::object();
   for (int p = 0; p < 4; ++p) {
@@ -129,10 +133,10 @@ int main(int argc, char** argv) {
     std::printf("%s\n", out.dump(2).c_str());
   } else {
     std::printf("target %s, %d trials x %d recordings (random: %d seeds each), backend %s, %d exemplars, hold %.0f s, "
-                "coverage >= %.2f, fit %s\n\n| policy | recordings showing the target | per 40 (mean +- sd over trials) | "
+                "coverage >= %.2f, fit %s, centre %s\n\n| policy | recordings showing the target | per 40 (mean +- sd over trials) | "
                 "mean target coverage | rolls per run |\n|---|---|---|---|---|\n",
                 synthClassName(o.targetClass), trials, o.recordings, randomSeeds, backend->modelName().c_str(),
-                exemplars, o.holdSeconds, o.coverage, fitModeName(fit));
+                exemplars, o.holdSeconds, o.coverage, fitModeName(fit), centreName(centre));
     for (int p = 0; p < 4; ++p) {
       const Json& pj = pol[steerPolicyName(policies[p])];
       std::printf("| %s | %lld / %lld (%.3f) | %.1f +- %.1f | %.3f | %.1f |\n", steerPolicyName(policies[p]),

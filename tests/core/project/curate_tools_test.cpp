@@ -491,6 +491,32 @@ TEST(Assist, ClassSuggestionsPickNearestLabelledClass) {
   EXPECT_EQ(assistant.mostNovelCluster(), c[4]);  // 2 is close to the X clusters, 4 is not
 }
 
+TEST(Assist, ASuggestionSaysWhenNoExistingClassFits) {
+  TempDir tmp;
+  Embedded e = makeEmbedded(tmp.path + "/p.reef", {{{1, 0.3f, 0, 0}},      // 0: class X
+                                                   {{0.3f, 1, 0, 0}},      // 1: class Y (cos X,Y = 0.55)
+                                                   {{1, 0.25f, 0, 0}},     // 2: plainly X
+                                                   {{0.2f, 0.2f, 1, 0}}}); // 3: neither (cos 0.23 to X)
+  Curation cur(*e.project);
+  const auto& c = e.clusters;
+  cur.createClass("X", "#111111");
+  const std::int64_t x = cur.lastCreatedClass();
+  cur.createClass("Y", "#222222");
+  const std::int64_t y = cur.lastCreatedClass();
+  Assistant assistant(*e.project, cur);
+  assistant.update(cur.assignClass({c[0]}, x));
+  // One class: no yardstick, every suggestion fits.
+  for (const auto& v : assistant.classSuggestions()) EXPECT_TRUE(v.fits);
+  assistant.update(cur.assignClass({c[1]}, y));
+  std::map<std::int64_t, ClassSuggestion> by;
+  for (const auto& v : assistant.classSuggestions()) by[v.cluster] = v;
+  ASSERT_EQ(by.size(), 2u);
+  EXPECT_NEAR(by[c[2]].classesAlike, 0.6 / 1.09, 1e-5);
+  EXPECT_TRUE(by[c[2]].fits);
+  EXPECT_FALSE(by[c[3]].fits);  // less like X than X and Y are like each other
+  EXPECT_LT(by[c[3]].similarity, by[c[3]].classesAlike);
+}
+
 TEST(Assist, MultiRowEmbeddingsAreAveragedOverRows) {
   TempDir tmp;
   const std::string& dir = tmp.path;
