@@ -322,6 +322,11 @@ QVariant SequenceListModel::data(const QModelIndex& index, int role) const {
     case SizeRole: return it.patches.size();
     case FrameRole: return QVariant::fromValue<qint64>(it.firstFrame);
     case SourceRole: return it.source;
+    case SlotsRole: {
+      int widest = 1;
+      for (const Item& other : m_items) widest = std::max(widest, std::min(3, static_cast<int>(other.patches.size())));
+      return widest;
+    }
     default: return QVariant();
   }
 }

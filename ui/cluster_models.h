@@ -31,6 +31,7 @@ enum WorkbenchRole {
   ClusterIdRole,  // sequence model: the cluster the sequence is in
   FrameRole,      // sequence model: first frame index
   SourceRole,     // sequence model: source path
+  SlotsRole,      // sequence model: thumbnails the widest sequence of the list shows (1-3; uniform tile width)
 };
 
 // One row per cluster of the current clustering.

@@ -1,5 +1,6 @@
 #include "ui/delegates.h"
 
+#include <algorithm>
 #include <vector>
 
 #include <QApplication>
@@ -84,7 +85,11 @@ void ClusterDelegate::paint(QPainter* p, const QStyleOptionViewItem& option, con
 
 SequenceDelegate::SequenceDelegate(ThumbnailLoader* loader, QObject* parent) : QStyledItemDelegate(parent), m_loader(loader) {}
 
-QSize SequenceDelegate::sizeHint(const QStyleOptionViewItem&, const QModelIndex&) const { return QSize(3 * 72 + 12, 96); }
+QSize SequenceDelegate::sizeHint(const QStyleOptionViewItem&, const QModelIndex& index) const {
+  // As wide as the widest sequence of the list needs (one-patch imports: narrow tiles, more per row).
+  const int slots = index.isValid() ? std::max(1, index.data(SlotsRole).toInt()) : 3;
+  return QSize(std::max(120, slots * 72 + 12), 96);
+}
 
 void SequenceDelegate::setPlaying(const QModelIndex& index, int step) {
   m_playing = index;

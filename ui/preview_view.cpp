@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/project/frames.h"
 #include "core/project/project.h"
 #include "core/search/overlay.h"
 #include "core/store/database.h"
@@ -485,6 +486,7 @@ void PreviewPanel::fillSources() {
       auto& q = m_project->db().prepare("SELECT id, path, kind, frame_count FROM sources ORDER BY id");
       while (q.step()) {
         const QString path = QString::fromStdString(q.text(1));
+        if (!sourceHasFrames(q.text(1))) continue;  // an ImageFolder import: no frames to preview
         m_sources->addItem(tr("#%1 %2 (%3, %4 frames)")
                                .arg(q.int64(0))
                                .arg(QFileInfo(path).fileName(), QString::fromStdString(q.text(2)))

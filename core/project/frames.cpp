@@ -48,14 +48,21 @@ std::vector<std::string> listImageNames(const std::string& dir) {
   return names;
 }
 
+namespace {
+const std::string kImageFolderTag = "#imagefolder";
+}  // namespace
+
+bool sourceHasFrames(const std::string& path) {
+  return pathExists(path) || path.size() <= kImageFolderTag.size() ||
+         path.compare(path.size() - kImageFolderTag.size(), kImageFolderTag.size(), kImageFolderTag) != 0;
+}
+
 cv::Mat readSourceFrame(const std::string& sourcePath, const std::string& kind, std::int64_t frameIndex) {
   // A labelled import's source is "FOLDER#coralnet:CSV" (its frames are FOLDER's images) or
   // "ROOT#imagefolder" (core/project/label_import.h: patches without a frame).
   std::string path = sourcePath;
-  const std::string imageFolderTag = "#imagefolder";
-  if (!pathExists(path) && path.size() > imageFolderTag.size() &&
-      path.compare(path.size() - imageFolderTag.size(), imageFolderTag.size(), imageFolderTag) == 0)
-    REEF_FAIL(path.substr(0, path.size() - imageFolderTag.size()),
+  if (!sourceHasFrames(path))
+    REEF_FAIL(path.substr(0, path.size() - kImageFolderTag.size()),
               ": an imported labelled patch is its own image; it has no source frame to show");
   const std::size_t tag = path.rfind("#coralnet:");
   if (!pathExists(path) && tag != std::string::npos) path = path.substr(0, tag);

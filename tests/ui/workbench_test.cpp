@@ -80,6 +80,13 @@ class WorkbenchTest : public QObject {
     QVERIFY(w.sequenceModel()->rowCount() > 0);
     QCOMPARE(qint64(w.sequenceModel()->rowCount()),
              w.clusterProxy()->index(0, 0).data(SizeRole).toLongLong());
+    // Tiles are as wide as the widest sequence of the list needs: 1-3 thumbnails.
+    {
+      int widest = 1;
+      for (int r = 0; r < w.sequenceModel()->rowCount(); ++r)
+        widest = std::max(widest, std::min(3, w.sequenceModel()->index(r, 0).data(SizeRole).toInt()));
+      QCOMPARE(w.sequenceModel()->index(0, 0).data(SlotsRole).toInt(), widest);
+    }
     // Largest first.
     QVERIFY(w.clusterProxy()->index(0, 0).data(SizeRole).toLongLong() >= w.clusterProxy()->index(7, 0).data(SizeRole).toLongLong());
     // Edits in these models run the tester on row signals too.

@@ -13,6 +13,7 @@
 #include <set>
 #include <string>
 
+#include "core/project/frames.h"
 #include "core/project/label_import.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
@@ -119,6 +120,22 @@ TEST_F(LabelImportTest, ImageFolderRoundTripsCountsClassesGroupsAndPixels) {
   EXPECT_EQ(r.newClasses, (std::vector<std::string>{"A", "B", "C"}));
   Database& db = project->db();
   EXPECT_EQ(db.queryInt("SELECT count(*) FROM sequences WHERE length = 1 AND source_id = ?", r.sourceId), 12);
+  // Its source has no frames: lists skip it, and asking for a frame says why.
+  {
+    auto& q = db.prepare("SELECT path, kind FROM sources WHERE id = ?");
+    q.bind(1, r.sourceId);
+    ASSERT_TRUE(q.step());
+    const std::string path = q.text(0), kind = q.text(1);
+    q.reset();
+    EXPECT_FALSE(sourceHasFrames(path));
+    EXPECT_TRUE(sourceHasFrames(dir));  // a plain folder
+    try {
+      readSourceFrame(path, kind, 0);
+      ADD_FAILURE() << "a frame of an ImageFolder import";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("has no source frame to show"), std::string::npos) << e.what();
+    }
+  }
   // Three groups = three distinct frame indices; every patch of a group shares its frame.
   EXPECT_EQ(db.queryInt("SELECT count(DISTINCT first_frame) FROM sequences"), 3);
   // The current clustering: one reviewed cluster per class, with its class, holding its patches.
