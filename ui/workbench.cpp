@@ -289,6 +289,10 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
     else m_proxy->setClassFilter(m_filter->itemData(i).toLongLong());
   });
   connect(m_sort, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int i) { setSortMode(i); });
+  for (auto signal : {&QAbstractItemModel::rowsInserted, &QAbstractItemModel::rowsRemoved})
+    connect(m_proxy, signal, this, [this] { updateProgress(); });
+  connect(m_proxy, &QAbstractItemModel::modelReset, this, [this] { updateProgress(); });
+  connect(m_proxy, &QAbstractItemModel::layoutChanged, this, [this] { updateProgress(); });
   connect(m_clusterView->selectionModel(), &QItemSelectionModel::selectionChanged, this,
           &Workbench::onClusterSelectionChanged);
   connect(m_clusters, &ClusterListModel::sequencesDropped, this,
@@ -817,6 +821,9 @@ void Workbench::updateProgress() {
                      .arg(p.classes)
                      .arg(m / 60)
                      .arg(m % 60, 2, 10, QLatin1Char('0'));
+  // The count follows the filter: say how many the view shows when it hides some.
+  const int shown = m_proxy->rowCount();
+  if (shown != p.clusters) text = tr("%1 of %2 clusters shown · ").arg(shown).arg(p.clusters) + text;
   m_progressLabel->setText(text);
   Q_EMIT progressChanged(text);
 }

@@ -221,6 +221,18 @@ class WorkbenchTest : public QObject {
     // A key without a class refuses politely.
     QVERIFY(!w.assignSelected(7));
     QVERIFY(w.lastError().contains("no class 8"));
+    // The header count follows the filter.
+    auto* label = w.findChild<QLabel*>(QStringLiteral("sessionProgress"));
+    QVERIFY(label);
+    QVERIFY(!label->text().contains("shown"));
+    auto* filter = w.findChild<QComboBox*>(QStringLiteral("clusterFilter"));
+    filter->setCurrentIndex(3);  // With class
+    const int shown = w.clusterProxy()->rowCount();
+    QVERIFY(shown > 0 && shown < w.clusterModel()->rowCount());
+    QVERIFY2(label->text().startsWith(QStringLiteral("%1 of %2 clusters shown").arg(shown).arg(w.clusterModel()->rowCount())),
+             qPrintable(label->text()));
+    filter->setCurrentIndex(0);
+    QVERIFY(!label->text().contains("shown"));
   }
 
   void moveSequencesToANewClusterAndJunk() {
