@@ -88,7 +88,7 @@ SequenceDelegate::SequenceDelegate(ThumbnailLoader* loader, QObject* parent) : Q
 QSize SequenceDelegate::sizeHint(const QStyleOptionViewItem&, const QModelIndex& index) const {
   // As wide as the widest sequence of the list needs (one-patch imports: narrow tiles, more per row).
   const int slots = index.isValid() ? std::max(1, index.data(SlotsRole).toInt()) : 3;
-  return QSize(std::max(120, slots * 72 + 12), 96);
+  return QSize(std::max(150, slots * 72 + 12), 96);  // 150: room for "seq 12345 · 1 patch"
 }
 
 void SequenceDelegate::setPlaying(const QModelIndex& index, int step) {
