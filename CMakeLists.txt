@@ -18,6 +18,15 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
+# Every test links the whole engine with its debug information: about 115 MB an executable, 2.8 GB
+# for a build with tests. Compressing the executables' debug sections at link time (gdb reads them)
+# brings that to about a third, so that CI fits on a machine with little free disk.
+include(CheckLinkerFlag)
+check_linker_flag(CXX "-Wl,--compress-debug-sections=zlib" REEF_LINKER_COMPRESSES_DEBUG)
+if(REEF_LINKER_COMPRESSES_DEBUG)
+  add_link_options("-Wl,--compress-debug-sections=zlib")
+endif()
+
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(ReefHelpers)
 

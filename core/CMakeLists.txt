@@ -1,5 +1,7 @@
-# One library per module. Layering (enforced by these links):
-# util <- store, video <- track, embed <- cluster, train, search, eval <- project
+# One library per module. Layering (tests/layering/check_layering.py, the layering_test, fails on an
+# include against it): util <- store, synth, video, cluster, embed; video <- track; embed <- search
+# <- eval <- train; all of them <- project. An engine module never includes core/project; the
+# training job (core/project/train_service) is its own library, reef_train_service.
 add_subdirectory(util)
 add_subdirectory(store)
 add_subdirectory(synth)
@@ -9,5 +11,5 @@ add_subdirectory(cluster)
 add_subdirectory(embed)
 add_subdirectory(search)
 add_subdirectory(eval)
+add_subdirectory(train)
 add_subdirectory(project)
-add_subdirectory(train)  # above project: a training run is a project job

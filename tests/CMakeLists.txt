@@ -22,3 +22,9 @@ add_subdirectory(fuzz)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/CMakeLists.txt)
   add_subdirectory(reliability)
 endif()
+
+# The layering rules (core/ without Qt, no engine module above its place, LibTorch out of headers,
+# no SQL in ui/, CLI and GUI apart), checked on every include; and the checker on planted violations.
+add_test(NAME layering_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py ${PROJECT_SOURCE_DIR})
+add_test(NAME layering_checker_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py --self-test)
+set_tests_properties(layering_test layering_checker_test PROPERTIES LABELS "layering" TIMEOUT 60)

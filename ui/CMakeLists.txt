@@ -6,16 +6,16 @@ add_library(reef_ui STATIC
   cluster_models.cpp cluster_models.h
   delegates.cpp delegates.h
   edit_command.cpp edit_command.h
-  workbench.cpp workbench.h
+  workbench.cpp workbench_view.cpp workbench_dialogs.cpp workbench.h cluster_proxy_model.h
   heatmap_worker.cpp heatmap_worker.h
   preview_view.cpp preview_view.h
   search_panel.cpp search_panel.h
   eval_report.cpp eval_report.h
-  train_dialog.cpp train_dialog.h
+  train_dialog.cpp train_dialog.h train_curve_view.cpp train_curve_view.h
   import_labels_dialog.cpp import_labels_dialog.h
   main_window.cpp main_window.h)
 set_target_properties(reef_ui PROPERTIES AUTOMOC ON)
 target_include_directories(reef_ui PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(reef_ui PUBLIC QT_NO_KEYWORDS)
-target_link_libraries(reef_ui PUBLIC reef_project reef_train Qt5::Widgets)
+target_link_libraries(reef_ui PUBLIC reef_project reef_train_service Qt5::Widgets)
 reef_set_warnings(reef_ui)

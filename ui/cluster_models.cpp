@@ -8,7 +8,7 @@
 #include <unordered_set>
 
 #include "core/project/project.h"
-#include "core/store/database.h"
+#include "core/project/queries.h"
 
 namespace reef::ui {
 
@@ -37,19 +37,11 @@ void ClusterListModel::load(Project* project, Curation* curation) {
     for (size_t i = 0; i < m_rows.size(); ++i) m_rowOf.insert(m_rows[i].id, static_cast<int>(i));
     // Representatives: the first patch of up to four member sequences spread over the cluster,
     // fetched for all clusters in one pass.
-    QHash<qint64, std::vector<qint64>> firsts;
-    auto& q = project->db().prepare(
-        "SELECT m.cluster_id, p.id FROM cluster_members m JOIN patches p ON p.sequence_id = m.sequence_id AND p.ord = 0 "
-        "WHERE m.clustering_id = ? ORDER BY m.cluster_id, m.sequence_id");
-    q.bind(1, m_curation->clusteringId());
-    while (q.step()) firsts[q.int64(0)].push_back(q.int64(1));
-    q.reset();
-    for (auto it = firsts.begin(); it != firsts.end(); ++it) {
-      const auto& v = it.value();
+    for (const auto& [cluster, v] : firstPatchesByCluster(*project, m_curation->clusteringId())) {
       QVariantList reps;
       size_t n = std::min<size_t>(4, v.size());
       for (size_t i = 0; i < n; ++i) reps << QVariant::fromValue<qint64>(v[i * v.size() / n]);
-      m_reps.insert(it.key(), reps);
+      m_reps.insert(cluster, reps);
     }
   }
   reloadClasses();
@@ -57,23 +49,9 @@ void ClusterListModel::load(Project* project, Curation* curation) {
 }
 
 QVariantList ClusterListModel::representatives(std::int64_t clusterId) {
-  // Four members spread over the cluster (by sequence id), each fetched with LIMIT/OFFSET on the
-  // members index: the cost does not grow with the cluster's size the way reading it all would.
+  // Four members spread over the cluster (by sequence id), read without reading the whole cluster.
   QVariantList reps;
-  auto& n = m_project->db().prepare("SELECT count(*) FROM cluster_members WHERE cluster_id = ?");
-  n.bind(1, clusterId);
-  n.step();
-  std::int64_t size = n.int64(0);
-  n.reset();
-  auto& q = m_project->db().prepare(
-      "SELECT p.id FROM (SELECT sequence_id FROM cluster_members WHERE cluster_id = ? ORDER BY sequence_id LIMIT 1 OFFSET ?) m "
-      "JOIN patches p ON p.sequence_id = m.sequence_id AND p.ord = 0");
-  std::int64_t k = std::min<std::int64_t>(4, size);
-  for (std::int64_t i = 0; i < k; ++i) {
-    q.bind(1, clusterId).bind(2, i * size / k);
-    if (q.step()) reps << QVariant::fromValue<qint64>(q.int64(0));
-    q.reset();
-  }
+  for (std::int64_t p : representativePatches(*m_project, clusterId, 4)) reps << QVariant::fromValue<qint64>(p);
   return reps;
 }
 
@@ -206,25 +184,14 @@ void SequenceListModel::showClusters(const std::vector<std::int64_t>& clusters) 
 void SequenceListModel::reload() {
   m_items.clear();
   if (!m_project || m_clusters.empty()) return;
-  auto& q = m_project->db().prepare(
-      "SELECT m.sequence_id, m.cluster_id, s.first_frame, src.path, p.id "
-      "FROM cluster_members m JOIN sequences s ON s.id = m.sequence_id JOIN sources src ON src.id = s.source_id "
-      "JOIN patches p ON p.sequence_id = m.sequence_id WHERE m.cluster_id = ? ORDER BY m.sequence_id, p.ord");
-  for (auto cluster : m_clusters) {
-    q.bind(1, cluster);
-    while (q.step()) {
-      std::int64_t seq = q.int64(0);
-      if (m_items.empty() || m_items.back().id != seq) {
-        Item it;
-        it.id = seq;
-        it.cluster = q.int64(1);
-        it.firstFrame = q.int64(2);
-        it.source = QString::fromStdString(q.text(3));
-        m_items.push_back(std::move(it));
-      }
-      m_items.back().patches << QVariant::fromValue<qint64>(q.int64(4));
-    }
-    q.reset();
+  for (const SequenceTile& t : sequenceTiles(*m_project, m_clusters)) {
+    Item it;
+    it.id = t.id;
+    it.cluster = t.cluster;
+    it.firstFrame = t.firstFrame;
+    it.source = QString::fromStdString(t.source);
+    for (std::int64_t p : t.patches) it.patches << QVariant::fromValue<qint64>(p);
+    m_items.push_back(std::move(it));
   }
   if (m_orderer && m_items.size() > 1) {
     std::vector<std::int64_t> ids;

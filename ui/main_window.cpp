@@ -28,6 +28,7 @@
 #include "core/project/import.h"
 #include "core/project/label_import.h"
 #include "core/project/project.h"
+#include "core/project/queries.h"
 #include "core/util/job.h"
 #include "ui/eval_report.h"
 #include "ui/import_labels_dialog.h"
@@ -193,7 +194,12 @@ void MainWindow::buildActions() {
   m_clusterAction->setShortcut(QKeySequence(tr("Ctrl+K")));
   connect(m_clusterAction, &QAction::triggered, this, [this] {
     if (!m_project) return;
-    std::int64_t n = m_project->db().queryInt("SELECT count(DISTINCT sequence_id) FROM embeddings");
+    // The sequences that `cluster` clusters: those embedded by the newest model.
+    std::int64_t n = 0;
+    try {
+      n = clusteringInput(*m_project).sequences;
+    } catch (const std::exception&) {
+    }
     bool ok = false;
     int k = QInputDialog::getInt(this, tr("Over-cluster"), tr("Number of clusters (%1 embedded sequences):").arg(n),
                                  defaultClusterCount(std::max<std::int64_t>(n, 2)), 2, 100000, 1, &ok);
@@ -508,20 +514,16 @@ void MainWindow::refresh() {
       value->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
       m_summary->appendRow({new QStandardItem(name), value});
     }
-    auto& q = m_project->db().prepare(
-        "SELECT s.path, s.kind, s.width, s.height, s.fps, s.frames_read, "
-        "(SELECT count(*) FROM sequences q WHERE q.source_id = s.id) FROM sources s ORDER BY s.id");
-    while (q.step()) {
+    for (const SourceRow& s : listSources(*m_project)) {
       QList<QStandardItem*> row;
-      row << new QStandardItem(QString::fromStdString(q.text(0)));
-      row << new QStandardItem(QString::fromStdString(q.text(1)));
-      row << new QStandardItem(QStringLiteral("%1x%2").arg(q.int64(2)).arg(q.int64(3)));
-      row << new QStandardItem(QString::number(q.real(4), 'g', 4));
-      row << new QStandardItem(QString::number(q.int64(5)));
-      row << new QStandardItem(QString::number(q.int64(6)));
+      row << new QStandardItem(QString::fromStdString(s.path));
+      row << new QStandardItem(QString::fromStdString(s.kind));
+      row << new QStandardItem(QStringLiteral("%1x%2").arg(s.width).arg(s.height));
+      row << new QStandardItem(QString::number(s.fps, 'g', 4));
+      row << new QStandardItem(QString::number(s.framesRead));
+      row << new QStandardItem(QString::number(s.sequences));
       m_sources->appendRow(row);
     }
-    q.reset();
     for (int c = 1; c < m_sources->columnCount(); ++c) m_sourcesView->resizeColumnToContents(c);
   } catch (const std::exception& e) {
     m_header->setText(tr("<h2>Cannot read the project</h2><p>%1</p>").arg(QString::fromUtf8(e.what()).toHtmlEscaped()));

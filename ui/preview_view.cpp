@@ -23,7 +23,7 @@
 #include "core/project/frames.h"
 #include "core/project/project.h"
 #include "core/search/overlay.h"
-#include "core/store/database.h"
+#include "core/project/queries.h"
 
 namespace reef::ui {
 
@@ -483,18 +483,16 @@ void PreviewPanel::fillSources() {
   m_sources->clear();
   if (m_project) {
     try {
-      auto& q = m_project->db().prepare("SELECT id, path, kind, frame_count FROM sources ORDER BY id");
-      while (q.step()) {
-        const QString path = QString::fromStdString(q.text(1));
-        if (!sourceHasFrames(q.text(1))) continue;  // an ImageFolder import: no frames to preview
+      for (const SourceRow& r : listSources(*m_project)) {
+        const QString path = QString::fromStdString(r.path);
+        if (!sourceHasFrames(r.path)) continue;  // an ImageFolder import: no frames to preview
         m_sources->addItem(tr("#%1 %2 (%3, %4 frames)")
-                               .arg(q.int64(0))
-                               .arg(QFileInfo(path).fileName(), QString::fromStdString(q.text(2)))
-                               .arg(q.int64(3)),
-                           QVariant::fromValue<qint64>(q.int64(0)));
+                               .arg(r.id)
+                               .arg(QFileInfo(path).fileName(), QString::fromStdString(r.kind))
+                               .arg(r.frameCount),
+                           QVariant::fromValue<qint64>(r.id));
         m_sources->setItemData(m_sources->count() - 1, path, Qt::ToolTipRole);
       }
-      q.reset();
     } catch (const std::exception& e) {
       Q_EMIT statusMessage(QString::fromUtf8(e.what()));
     }
@@ -506,19 +504,16 @@ bool PreviewPanel::openSource(qint64 sourceId, qint64 frame) {
   if (!m_project) return false;
   PreviewSource s;
   try {
-    auto& q = m_project->db().prepare("SELECT path, kind, frame_count, fps FROM sources WHERE id = ?");
-    q.bind(1, static_cast<std::int64_t>(sourceId));
-    if (!q.step()) {
-      q.reset();
+    SourceRow r;
+    if (!findSource(*m_project, sourceId, &r)) {
       Q_EMIT statusMessage(tr("No source %1 in the project.").arg(sourceId));
       return false;
     }
-    s.path = QString::fromStdString(q.text(0));
-    s.kind = QString::fromStdString(q.text(1));
-    s.frameCount = q.int64(2);
-    s.fps = q.real(3);
+    s.path = QString::fromStdString(r.path);
+    s.kind = QString::fromStdString(r.kind);
+    s.frameCount = r.frameCount;
+    s.fps = r.fps;
     s.sourceId = sourceId;
-    q.reset();
   } catch (const std::exception& e) {
     Q_EMIT statusMessage(QString::fromUtf8(e.what()));
     return false;

@@ -26,6 +26,7 @@
 #include "core/project/project.h"
 #include "core/project/search_service.h"
 #include "core/store/database.h"
+#include "core/project/queries.h"
 
 namespace reef::ui {
 
@@ -69,9 +70,8 @@ void ExemplarModel::reload(Project* project, const std::string& search, const st
       m_rows = listExemplars(*project, search);
       m_fusion = fusionWeights(m_rows, rankRule);
       m_sourceNames.clear();
-      auto& q = project->db().prepare("SELECT id, path FROM sources");
-      while (q.step()) m_sourceNames.insert(q.int64(0), QFileInfo(QString::fromStdString(q.text(1))).fileName());
-      q.reset();
+      for (const SourceRow& r : listSources(*project))
+        m_sourceNames.insert(r.id, QFileInfo(QString::fromStdString(r.path)).fileName());
       for (const Exemplar& e : m_rows) {
         if (m_thumbs.contains(e.id)) {
           keep.insert(e.id, m_thumbs.value(e.id));
@@ -568,7 +568,7 @@ bool SearchPanel::addExemplarOfClass(const QString& labelsCsv, const QString& cl
     bool ok = false;
     const qint64 seq = cells.size() == 2 ? cells[0].toLongLong(&ok) : 0;
     if (!ok || QString::fromUtf8(cells[1]) != className) continue;
-    const qint64 length = m_project->db().queryInt("SELECT length FROM sequences WHERE id = ?", static_cast<std::int64_t>(seq));
+    const qint64 length = sequenceLength(*m_project, static_cast<std::int64_t>(seq));
     if (length > bestLength) {
       best = seq;
       bestLength = length;

@@ -4,7 +4,8 @@
 
 #include <memory>
 
-#include "core/store/database.h"
+#include "core/project/project.h"
+#include "core/project/queries.h"
 
 namespace reef::ui {
 
@@ -76,7 +77,7 @@ void ThumbnailLoader::deliver(qint64 patchId, const QImage& image) {
 }
 
 void ThumbnailLoader::run() {
-  std::unique_ptr<Database> db;
+  std::unique_ptr<Project> db;  // this thread's own read-only connection
   std::string openPath;
   std::uint64_t openGeneration = 0;
   for (;;) {
@@ -96,18 +97,15 @@ void ThumbnailLoader::run() {
     try {
       if (!db || openPath != path || openGeneration != generation) {
         db.reset();
-        db = std::make_unique<Database>(path, OpenMode::ReadOnly);
+        db = Project::open(path, OpenMode::ReadOnly);
         openPath = path;
         openGeneration = generation;
       }
-      auto& q = db->prepare("SELECT image FROM patches WHERE id = ?");
-      q.bind(1, static_cast<std::int64_t>(id));
-      if (q.step()) {
-        auto bytes = q.blob(0);
+      const std::vector<unsigned char> bytes = patchImage(*db, static_cast<std::int64_t>(id));
+      if (!bytes.empty()) {
         image = QImage::fromData(bytes.data(), static_cast<int>(bytes.size()));
         if (!image.isNull()) image = image.convertToFormat(QImage::Format_RGB32);
       }
-      q.reset();
     } catch (const std::exception&) {
       db.reset();  // the next request reopens; a missing patch paints as a placeholder
     }

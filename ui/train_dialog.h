@@ -1,11 +1,11 @@
 #pragma once
-// Training dialog: owned by the GUI helper; the training engine is core/train.
+// Training dialog: the training job is core/project/train_service.h (the algorithm core/train).
 //
 // Pipeline > Train...: the options of `reefsearch train` (mode, what trains, starting point, epochs,
 // triplets per epoch, seed, re-embed and re-cluster afterwards, advanced hyperparameters), checked
-// with the training code's own validation before any work (TrainOptions::check and loadTrainData:
+// with the training code's own checks before any work (preflightTraining and loadTrainData:
 // no clustering, no classes in weak mode, a single class, a class with one sequence, too few
-// sequences for the split), then core/train's trainModel as a recorded job on the shared JobRunner.
+// sequences for the split), then trainModel as a recorded job on the shared JobRunner.
 // While it runs: the progress bar, the running loss, and the loss and validation triplet accuracy
 // curves drawn live (TrainCurveView, QPainter) from the job's documented progress and checkpoint
 // notes ("epoch E/N: loss L, val triplet accuracy A", "epoch E: loss L, val triplet accuracy A ...;
@@ -19,6 +19,8 @@
 #include <QWidget>
 
 #include <memory>
+
+#include "ui/train_curve_view.h"
 
 class QCheckBox;
 class QComboBox;
@@ -38,38 +40,6 @@ struct TrainReport;
 namespace reef::ui {
 
 class JobRunner;
-
-// The loss (left axis) and validation triplet accuracy (right axis, 0..1) per epoch.
-class TrainCurveView : public QWidget {
-  Q_OBJECT
- public:
-  struct Point {
-    int epoch = 0;
-    double loss = -1;      // training loss of the epoch; < 0 = none (epoch 0, the start)
-    double accuracy = -1;  // validation triplet accuracy after the epoch; < 0 = none
-  };
-  explicit TrainCurveView(QWidget* parent = nullptr);
-  void clear();
-  // Adds or replaces the point of `p.epoch` (keeps the points ordered by epoch).
-  void setPoint(const Point& p);
-  void setPlannedEpochs(int epochs);
-  void setBestEpoch(int epoch);
-  // The epoch in progress and its running loss (drawn hollow until its point is set; 0 = none).
-  void setRunningLoss(int epoch, double loss);
-  const QVector<Point>& points() const { return m_points; }
-  int lossPoints() const;      // epochs with a training loss
-  int accuracyPoints() const;  // epochs with a validation accuracy (the start included)
-  QSize sizeHint() const override { return {460, 240}; }
-  QSize minimumSizeHint() const override { return {260, 160}; }
-
- protected:
-  void paintEvent(QPaintEvent* event) override;
-
- private:
-  QVector<Point> m_points;
-  int m_planned = 0, m_best = -1, m_runningEpoch = 0;
-  double m_runningLoss = 0;
-};
 
 class TrainDialog : public QDialog {
   Q_OBJECT

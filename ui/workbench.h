@@ -158,6 +158,8 @@ class Workbench : public QWidget {
 
  private:
   void buildActions();
+  bool refuse(const QString& why);  // says why an action cannot run (status, lastError); false
+  bool confirmSplit(const std::vector<std::vector<std::int64_t>>& groups);  // the split preview (workbench_dialogs.cpp)
   void rebuildClassList();
   void onClusterSelectionChanged();
   void updateProgress();

@@ -17,6 +17,11 @@ Args& Args::option(const std::string& name, const std::string& metavar, const st
   return *this;
 }
 
+Args& Args::repeatable(const std::string& name, const std::string& metavar, const std::string& help) {
+  m_opts.push_back({name, Opt{metavar, help + " (repeatable)", "", true}});
+  return *this;
+}
+
 Args& Args::positionals(const std::string& metavar, int min, int max, const std::string& help) {
   m_posMetavar = metavar;
   m_posMin = min;
@@ -52,6 +57,11 @@ bool Args::parse(int argc, char** argv) {
         if (i + 1 >= argc) throw UsageError("--" + name + " needs a value " + opt->metavar);
         value = argv[++i];
       }
+      if (opt->repeat) {
+        m_lists[name].push_back(value);
+      } else if (m_values.count(name)) {
+        throw UsageError("--" + name + " given twice (it takes one value; see reefsearch " + m_command + " --help)");
+      }
       m_values[name] = value;
     } else {
       m_positional.push_back(a);
@@ -65,12 +75,22 @@ bool Args::parse(int argc, char** argv) {
 
 bool Args::has(const std::string& name) const { return m_values.count(name) != 0; }
 
-std::string Args::get(const std::string& name) const {
-  auto it = m_values.find(name);
-  if (it != m_values.end()) return it->second;
+const Args::Opt& Args::declared(const std::string& name) const {
   for (auto& o : m_opts)
-    if (o.first == name) return o.second.def;
-  return "";
+    if (o.first == name) return o.second;
+  throw std::logic_error("reefsearch " + m_command + ": option --" + name + " read but never declared");
+}
+
+std::string Args::get(const std::string& name) const {
+  const Opt& opt = declared(name);
+  auto it = m_values.find(name);
+  return it != m_values.end() ? it->second : opt.def;
+}
+
+std::vector<std::string> Args::getAll(const std::string& name) const {
+  if (!declared(name).repeat) throw std::logic_error("reefsearch " + m_command + ": --" + name + " is not repeatable");
+  auto it = m_lists.find(name);
+  return it != m_lists.end() ? it->second : std::vector<std::string>{};
 }
 
 double Args::getDouble(const std::string& name) const {

@@ -74,7 +74,7 @@ int cmdCluster(int argc, char** argv) {
   o.pca = args.get("pca") == "auto" ? -1 : static_cast<int>(args.getInt("pca"));
   o.model = args.get("model");
   o.threads = static_cast<int>(args.getInt("threads"));
-  o.check();
+  checkOptions(o);
   auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
   ClusterReport r;
   {

@@ -11,7 +11,7 @@
 #include "core/project/project.h"
 #include "core/project/simulate.h"
 #include "core/project/synth_project.h"
-#include "core/train/train.h"
+#include "core/project/train_service.h"
 
 namespace reef::cli {
 
@@ -36,7 +36,12 @@ int cmdExport(int argc, char** argv) {
   args.option("json", "", "print the results as JSON");
   if (!args.parse(argc, argv)) return 0;
   if (!args.has("out") || args.get("out").empty()) throw UsageError("--out PATH is required");
-  const ExportFormat format = parseExportFormat(args.get("format"));
+  ExportFormat format{};
+  try {
+    format = parseExportFormat(args.get("format"));
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
   auto project = Project::open(args.positional()[0], OpenMode::ReadOnly);
   const bool json = args.has("json");
   TerminalProgress progress(json);  // also routes Ctrl-C to cancel
@@ -172,7 +177,7 @@ int cmdSynthProject(int argc, char** argv) {
   if (args.getInt("seed") < 0) throw UsageError("--seed must be >= 0");
   o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
   o.classes = static_cast<int>(args.getInt("classes"));
-  o.check();
+  checkOptions(o);
   const bool json = args.has("json");
   TerminalProgress progress(json);  // also routes Ctrl-C to cancel
   SynthProjectReport r = generateProject(args.positional()[0], o, progress);

@@ -303,12 +303,13 @@ int cmdHeatmap(int argc, char** argv) {
             "legend); --npy the float32 H x W map. --repeat runs it N times and reports the median time\n"
             "of each stage (decode, fit, descriptor, sliding, fusion, upsample).\n"
             "--exemplar takes image files (each resized so its long side is 128 and both sides are\n"
-            "multiples of 32), ranked in the order given; more can follow as plain arguments.");
+            "multiples of 32), ranked in the order given: repeat it (--exemplar a --exemplar b) or\n"
+            "give more as plain arguments.");
   args.positionals("IMG...", 0, -1, "more exemplar images (after --exemplar)");
   args.option("project", "P", "a project whose search to use");
   args.option("search", "NAME", "the search of --project", "default");
   args.option("model", "NAME", "with --project: use this model instead of the search's");
-  args.option("exemplar", "IMG", "an exemplar image file (without --project)");
+  args.repeatable("exemplar", "IMG", "an exemplar image file (without --project)");
   args.option("image", "IMG", "the image to compute the heatmap of");
   args.option("out", "OUT.png", "write the colour overlay");
   args.option("npy", "OUT.npy", "write the float32 map");
@@ -349,7 +350,7 @@ int cmdHeatmap(int argc, char** argv) {
       } catch (const Error& e) {
         throw UsageError(e.what());
       }
-      std::vector<std::string> files{args.get("exemplar")};
+      std::vector<std::string> files = args.getAll("exemplar");
       for (const auto& p : args.positional()) files.push_back(p);
       std::vector<Exemplar> ranks(files.size());
       for (std::size_t i = 0; i < files.size(); ++i) ranks[i].rank = static_cast<int>(i + 1);

@@ -53,7 +53,7 @@ int cmdSynth(int argc, char** argv) {
   if (!args.parse(argc, argv)) return 0;
   SynthOptions o;
   synthOptionsFrom(args, o);
-  o.check();
+  checkOptions(o);
   {
     TerminalProgress progress;
     writeSynthDataset(o, args.positional()[0], progress);

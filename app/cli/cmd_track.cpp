@@ -46,7 +46,7 @@ int cmdTrack(int argc, char** argv) {
   o.track.ransac = !args.has("no-ransac");
   o.encoding = args.get("encoding");
   o.replace = args.has("replace");
-  o.check();
+  checkOptions(o);
 
   const auto& pos = args.positional();
   auto project = Project::open(pos[0], OpenMode::ReadWrite);

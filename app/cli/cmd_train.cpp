@@ -8,7 +8,7 @@
 #include "app/cli/args.h"
 #include "app/cli/progress.h"
 #include "core/project/project.h"
-#include "core/train/train.h"
+#include "core/project/train_service.h"
 #include "core/util/error.h"
 
 namespace reef::cli {

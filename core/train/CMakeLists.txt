@@ -13,10 +13,10 @@ endif()
 if(REEF_TRAIN_TORCH)
   reef_add_library(reef_train
     SOURCES ${REEF_TRAIN_SOURCES} triplet_net_torch.cpp
-    DEPS reef_project reef_eval reef_embed reef_store reef_util ${OpenCV_LIBS}
+    DEPS reef_eval reef_embed reef_store reef_util ${OpenCV_LIBS}
     PRIVATE_DEPS torch)
 else()
   reef_add_library(reef_train
     SOURCES ${REEF_TRAIN_SOURCES} triplet_net_stub.cpp
-    DEPS reef_project reef_eval reef_embed reef_store reef_util ${OpenCV_LIBS})
+    DEPS reef_eval reef_embed reef_store reef_util ${OpenCV_LIBS})
 endif()

@@ -14,16 +14,10 @@
 #include "core/embed/resnet18.h"
 #include "core/embed/sequence_embedding.h"
 #include "core/embed/sha256.h"
-#include "core/project/cluster_service.h"
-#include "core/project/embed_service.h"
-#include "core/project/model_service.h"
-#include "core/project/project.h"
-#include "core/store/database.h"
 #include "core/train/fewshot.h"
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "core/util/error.h"
-#include "core/util/fileio.h"
 #include "core/util/job.h"
 
 namespace reef {
@@ -123,52 +117,8 @@ Json TrainReport::toJson() const {
 
 namespace {
 
-struct Start {
-  ModelBlob blob;
-  std::int64_t modelId = 0;  // a row of the project, 0 when it is not one
-  StateDict tensors;         // what the network starts from
-  std::string identity;      // sha256 of the starting weights
-};
-
-Start resolveStart(Database& db, const TrainOptions& o) {
-  Start s;
-  const bool head = o.trainable == "head";
-  if (!o.from.empty()) {
-    s.modelId = resolveModel(db, o.from);
-    s.blob = loadModelBlob(db, s.modelId);
-  } else {
-    BackendOptions b;
-    b.backend = head ? "classic" : "resnet18";
-    b.weights = o.weights;
-    b.randomSeed = o.seed;
-    s.blob = blobFromBackendOptions(b);
-    s.modelId = findModel(db, s.blob.name);
-  }
-  if (head)
-    REEF_CHECK(s.blob.backend == "classic", "--trainable head trains a classic model's head; the starting model '",
-               s.blob.name, "' is ", s.blob.backend, " (use --trainable last or all)");
-  else
-    REEF_CHECK(s.blob.backend == "resnet18", "--trainable ", o.trainable, " trains a resnet18 trunk; the starting model '",
-               s.blob.name, "' is ", s.blob.backend, " (use --trainable head for classic)");
-  if (s.blob.backend == "resnet18") {
-    if (s.blob.weights.empty()) {
-      const Json* seed = s.blob.params.find("random_seed");
-      s.tensors = resnet18RandomInit(seed ? static_cast<std::uint64_t>(seed->asInt("random_seed")) : 0);
-    } else {
-      s.tensors = parseSafetensors(s.blob.weights, "model '" + s.blob.name + "'");
-    }
-    s.identity = resnet18WeightsSha256(s.tensors);
-  } else {
-    if (!s.blob.weights.empty()) s.tensors = parseSafetensors(s.blob.weights, "model '" + s.blob.name + "'");
-    s.identity = s.blob.weights.empty() ? std::string("classic-identity") : sha256Hex(s.blob.weights);
-  }
-  return s;
-}
-
 std::string encodeDict(const StateDict& d) { return serializeSafetensors(d); }
-StateDict decodeDict(const std::vector<unsigned char>& b, const std::string& what) {
-  return parseSafetensors(std::string(b.begin(), b.end()), what);
-}
+StateDict decodeDict(const std::string& b, const std::string& what) { return parseSafetensors(b, what); }
 
 struct Evaluator {
   const TrainData& data;
@@ -395,7 +345,7 @@ void trainingStatistics(const TrainData& d, const TrainOptions& o, std::vector<f
   }
 }
 
-std::string runKey(const TrainOptions& o, const Start& s, const TrainData& d) {
+std::string runKey(const TrainOptions& o, const TrainStart& s, const TrainData& d) {
   Json k = o.toJson();
   // What does not change the result stays out of the key (threads, reembed, evaluation folder, name).
   k.set("start", s.identity).set("start_backend", s.blob.backend).set("data", d.summary());
@@ -434,34 +384,47 @@ std::vector<cv::Mat> batchImages(const TrainData& d, const TrainOptions& o, cons
 
 }  // namespace
 
-// The trainable part that fits the start when none is given: the head for a classic start, the
-// last blocks for a resnet18 one; with no start named, resnet18 when ImageNet weights are there
-// (--weights, or the file of `reefsearch weights fetch`), else the classic head (the embedded
-// default: a random-initialised trunk learns little from a few thousand patches).
-std::string resolveTrainable(Database& db, const TrainOptions& o) {
-  if (!o.trainable.empty()) return o.trainable;
-  if (!o.from.empty()) return loadModelBlob(db, resolveModel(db, o.from)).backend == "classic" ? "head" : "last";
-  if (!o.weights.empty() && o.weights != "random") return "last";
-  if (o.weights == "random") return "last";
-  return pathExists(defaultWeightsPath()) ? "last" : "head";
+TrainStart prepareStart(ModelBlob blob, std::int64_t modelId, const TrainOptions& o) {
+  TrainStart s;
+  s.blob = std::move(blob);
+  s.modelId = modelId;
+  if (o.trainable == "head")
+    REEF_CHECK(s.blob.backend == "classic", "--trainable head trains a classic model's head; the starting model '",
+               s.blob.name, "' is ", s.blob.backend, " (use --trainable last or all)");
+  else
+    REEF_CHECK(s.blob.backend == "resnet18", "--trainable ", o.trainable, " trains a resnet18 trunk; the starting model '",
+               s.blob.name, "' is ", s.blob.backend, " (use --trainable head for classic)");
+  if (s.blob.backend == "resnet18") {
+    if (s.blob.weights.empty()) {
+      const Json* seed = s.blob.params.find("random_seed");
+      s.tensors = resnet18RandomInit(seed ? static_cast<std::uint64_t>(seed->asInt("random_seed")) : 0);
+    } else {
+      s.tensors = parseSafetensors(s.blob.weights, "model '" + s.blob.name + "'");
+    }
+    s.identity = resnet18WeightsSha256(s.tensors);
+  } else {
+    if (!s.blob.weights.empty()) s.tensors = parseSafetensors(s.blob.weights, "model '" + s.blob.name + "'");
+    s.identity = s.blob.weights.empty() ? std::string("classic-identity") : sha256Hex(s.blob.weights);
+  }
+  return s;
 }
 
-TrainReport trainModel(Project& project, const TrainOptions& options, JobContext& ctx) {
-  options.check();
-  REEF_CHECK(trainingAvailable(), "training needs LibTorch: this build has none (install libtorch-dev and configure "
-             "with -DREEF_WITH_TORCH=ON)");
-  TrainOptions o = options;
-  o.trainable = resolveTrainable(project.db(), options);
+TrainOptions withTrainDefaults(TrainOptions o) {
+  REEF_CHECK(!o.trainable.empty(), "training: the trainable part must be resolved first");
   const bool head = o.trainable == "head";
   if (o.colourJitter < 0) o.colourJitter = head ? 0 : 1;
   if (o.augment < 0) o.augment = head ? 0 : 1;
   if (o.epochs == 0) o.epochs = head ? 20 : 10;
   if (o.patience == 0) o.patience = head ? 5 : 3;
+  return o;
+}
+
+TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const TrainData& data, TrainStore& store,
+                        JobContext& ctx) {
+  o.check();
+  REEF_CHECK(!o.trainable.empty() && o.epochs > 0 && o.patience > 0 && o.augment >= 0 && o.colourJitter >= 0,
+             "training: options must be resolved (withTrainDefaults) first");
   const auto t0 = std::chrono::steady_clock::now();
-  Database& db = project.db();
-  // Everything that can be refused is checked before any work.
-  Start start = resolveStart(db, o);
-  TrainData data = loadTrainData(db, o.mode, o.valFraction);
   Evaluator eval(data, o);
   const std::string key = runKey(o, start, data);
 
@@ -487,38 +450,24 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
   r.trainableParameters = net->trainableParameters();
   r.data = data.summary();
 
-  if (o.restart) {
-    Transaction tx(db);
-    db.prepare("DELETE FROM train_runs WHERE key = ? AND state = 'unfinished'").bind(1, key).run();
-    tx.commit();
-  }
+  if (o.restart) store.discardUnfinished(key);
   int epoch = 0, bestEpoch = 0;
   Json curve = Json::array();
   Json before = Json::object();
   StateDict best;
-  {
-    auto& s = db.prepare(
-        "SELECT id, epoch, weights, optimizer, best_epoch, best_weights, curve, params FROM train_runs WHERE key = ? AND "
-        "state = 'unfinished' ORDER BY id DESC LIMIT 1");
-    s.bind(1, key);
-    if (s.step()) {
-      r.runId = s.int64(0);
-      epoch = static_cast<int>(s.int64(1));
-      const auto w = s.blob(2), opt = s.blob(3), bw = s.blob(5);
-      bestEpoch = static_cast<int>(s.int64(4));
-      curve = Json::parse(s.text(6), "train_runs.curve");
-      const Json params = Json::parse(s.text(7), "train_runs.params");
-      s.reset();
-      const std::string what = "training run " + std::to_string(r.runId) + " checkpoint";
-      net->load(decodeDict(w, what + " weights"), decodeDict(opt, what + " optimizer state"));
-      best = decodeDict(bw, what + " best weights");
-      before = params["before"];
-      r.resumed = true;
-      r.resumedFromEpoch = epoch;
-      ctx.note("resuming training run " + std::to_string(r.runId) + " after epoch " + std::to_string(epoch));
-    } else {
-      s.reset();
-    }
+  TrainCheckpoint saved;
+  if (store.loadUnfinished(key, &saved)) {
+    r.runId = saved.runId;
+    epoch = saved.epoch;
+    bestEpoch = saved.bestEpoch;
+    curve = saved.curve;
+    const std::string what = "training run " + std::to_string(r.runId) + " checkpoint";
+    net->load(decodeDict(saved.weights, what + " weights"), decodeDict(saved.optimizer, what + " optimizer state"));
+    best = decodeDict(saved.best, what + " best weights");
+    before = saved.before;
+    r.resumed = true;
+    r.resumedFromEpoch = epoch;
+    ctx.note("resuming training run " + std::to_string(r.runId) + " after epoch " + std::to_string(epoch));
   }
   if (!r.resumed) {
     ctx.report(0, 0, "evaluating the starting model " + start.blob.name);
@@ -536,15 +485,13 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
                       .set("start", Json::object().set("name", start.blob.name).set("model_id", start.modelId).set("sha256", start.identity))
                       .set("data", data.summary())
                       .set("before", before);
-    Transaction tx(db);
-    auto& ins = db.prepare(
-        "INSERT INTO train_runs(key, state, params, epoch, weights, optimizer, best_epoch, best_weights, curve) VALUES "
-        "(?, 'unfinished', ?, 0, ?, ?, 0, ?, ?)");
-    const std::string w = encodeDict(best), opt = encodeDict(net->optimizerState());
-    ins.bind(1, key).bind(2, params.dump()).bindBlob(3, w.data(), w.size()).bindBlob(4, opt.data(), opt.size());
-    ins.bindBlob(5, w.data(), w.size()).bind(6, curve.dump()).run();
-    r.runId = db.lastInsertId();
-    tx.commit();
+    TrainCheckpoint first;
+    first.weights = encodeDict(best);
+    first.optimizer = encodeDict(net->optimizerState());
+    first.best = first.weights;
+    first.curve = curve;
+    first.before = before;
+    r.runId = store.begin(key, params, first);
   }
   r.valAccuracyBefore = before["val_triplet_accuracy"].asDouble();
   r.fewShotBefore = before["few_shot"];
@@ -611,14 +558,16 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
       best = net->weights();
     }
     {
-      Transaction tx(db);
-      auto& up = db.prepare(
-          "UPDATE train_runs SET epoch = ?, weights = ?, optimizer = ?, best_epoch = ?, best_weights = ?, curve = ?, "
-          "updated_at = strftime('%Y-%m-%dT%H:%M:%SZ', 'now') WHERE id = ?");
-      const std::string w = encodeDict(net->weights()), opt = encodeDict(net->optimizerState()), bw = encodeDict(best);
-      up.bind(1, e).bindBlob(2, w.data(), w.size()).bindBlob(3, opt.data(), opt.size()).bind(4, bestEpoch);
-      up.bindBlob(5, bw.data(), bw.size()).bind(6, curve.dump()).bind(7, r.runId).run();
-      tx.commit();
+      TrainCheckpoint c;
+      c.runId = r.runId;
+      c.epoch = e;
+      c.bestEpoch = bestEpoch;
+      c.weights = encodeDict(net->weights());
+      c.optimizer = encodeDict(net->optimizerState());
+      c.best = encodeDict(best);
+      c.curve = curve;
+      c.before = before;
+      store.checkpoint(c);
     }
     char text[240];
     if (score >= 0)
@@ -655,7 +604,7 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
 
   std::string name = o.name;
   if (name.empty()) name = o.mode + "-" + o.trainable + "-run" + std::to_string(r.runId);
-  REEF_CHECK(findModel(db, name) == 0, db.path(), ": a model named '", name, "' exists already; choose another --name");
+  REEF_CHECK(!store.modelExists(name), store.where(), ": a model named '", name, "' exists already; choose another --name");
   ModelBlob blob;
   blob.name = name;
   blob.backend = start.blob.backend;
@@ -691,37 +640,10 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
                            .set("after", Json::object()
                                              .set("val_triplet_accuracy", r.valAccuracyAfter)
                                              .set("few_shot", r.fewShotAfter)));
-  {
-    Transaction tx(db);
-    auto& ins = db.prepare("INSERT INTO models(name, backend, parent_id, weights, params) VALUES (?, ?, ?, ?, ?)");
-    ins.bind(1, name).bind(2, blob.backend);
-    if (start.modelId)
-      ins.bind(3, start.modelId);
-    else
-      ins.bindNull(3);
-    ins.bindBlob(4, blob.weights.data(), blob.weights.size()).bind(5, params.dump()).run();
-    r.modelId = db.lastInsertId();
-    auto& up = db.prepare("UPDATE train_runs SET state = 'done', model_id = ?, updated_at = strftime('%Y-%m-%dT%H:%M:%SZ', 'now') WHERE id = ?");
-    up.bind(1, r.modelId).bind(2, r.runId).run();
-    tx.commit();
-  }
+  r.modelId = store.storeModel(r.runId, blob, start.modelId, params);
   r.modelName = name;
   ctx.note("stored model '" + name + "' (id " + std::to_string(r.modelId) + ")");
 
-  if (o.reembed) {
-    BackendOptions runtime;
-    runtime.threads = o.threads;
-    auto backend = openModelBackend(db, r.modelId, runtime);
-    EmbedOptions eo;
-    eo.inputSize = o.inputSize;
-    eo.backend.threads = o.threads;
-    EmbedReport er = embedSequences(project, *backend, eo, ctx);
-    ClusterOptions co;
-    co.model = name;
-    co.threads = o.threads;
-    ClusterReport cr = clusterProject(project, co, ctx);
-    r.reembed = Json::object().set("embed", er.toJson()).set("cluster", cr.toJson());
-  }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

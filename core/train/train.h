@@ -1,11 +1,13 @@
 #pragma once
-// Triplet fine-tuning (the paper's learning step), as a project job: `reefsearch train`, the GUI's
-// Pipeline > Train. See core/train/README.md for the method, the defaults and measured figures.
+// Triplet fine-tuning (the paper's learning step): the algorithm. The project job around it
+// (`reefsearch train`, the GUI's Pipeline > Train: resolving the starting model, reading the data,
+// the train_runs / models rows, --reembed) is core/project/train_service.h; this module never
+// reaches the project. See core/train/README.md for the method, the defaults and measured figures.
 //
 // A run: read and split the data (train_data.h), build the network from the starting model
 // (triplet_net.h), evaluate it (validation triplet accuracy, few-shot nearest-class-mean accuracy
 // on the validation sequences' classes and optionally on a labelled image folder), train epoch by
-// epoch with a checkpoint in the project after each (train_runs row: weights, Adam state, best
+// epoch with a checkpoint in the TrainStore after each (the project's train_runs row: weights, Adam state, best
 // weights, curve), stop early when validation accuracy has not improved for `patience` epochs, and
 // store the best epoch's weights as a new models row (parent_id = the starting model when it is a
 // row of the project; params: mode, data, hyperparameters, curve, before/after figures).
@@ -19,17 +21,19 @@
 #include <string>
 #include <vector>
 
+#include "core/embed/model_blob.h"
+#include "core/embed/weights.h"
 #include "core/util/json.h"
 
 namespace reef {
 
 class JobContext;
-class Project;
+struct TrainData;
 
 struct TrainOptions {
   std::string mode = "weak";        // weak | clusters | sequences (train_data.h)
   std::string trainable;            // all | last (resnet18) | head (classic); "" = what fits the start
-                                    // (train.cpp resolveTrainable)
+                                    // (core/project/train_service.h resolveTrainable)
   std::string from;                 // an earlier model of the project to start from (name)
   std::string weights;              // or a resnet18 weight file ("random" = random init); "" = default
   std::uint64_t seed = 0;           // sampling, augmentation, random init, few-shot episodes
@@ -83,10 +87,53 @@ struct TrainReport {
   Json toJson() const;
 };
 
-// Runs (or resumes) a training run; see the file comment. Bad input (training.h's list) is refused
-// with reef::Error before any work; cancel (ctx) keeps the last checkpoint and throws reef::Cancelled.
-// Progress: ctx.report(triplets done, triplets in all epochs, "epoch E/N: loss L, val triplet
-// accuracy A"); ctx.note() after every checkpoint ("epoch E: ... checkpoint stored").
-TrainReport trainModel(Project& project, const TrainOptions& options, JobContext& ctx);
+// Where the job starts: the model blob (a row of the project, or a backend's own) with its tensors.
+struct TrainStart {
+  ModelBlob blob;
+  std::int64_t modelId = 0;  // a row of the project, 0 when it is not one
+  StateDict tensors;         // what the network starts from (parsed from blob, or a random init)
+  std::string identity;      // sha256 of the starting weights (part of the run key)
+};
+
+// Checks that the start fits `o.trainable` (reef::Error naming --trainable) and fills tensors and
+// identity. `o` must have its trainable resolved.
+TrainStart prepareStart(ModelBlob blob, std::int64_t modelId, const TrainOptions& o);
+
+// The options with what fits the trainable part filled in (epochs, patience, augmentation, jitter).
+TrainOptions withTrainDefaults(TrainOptions o);
+
+// A run's state between epochs, as safetensors bytes.
+struct TrainCheckpoint {
+  std::int64_t runId = 0;
+  int epoch = 0, bestEpoch = 0;
+  std::string weights, optimizer, best;
+  Json curve = Json::array();
+  Json before = Json::object();  // the starting model's figures
+};
+
+// Where a run keeps its checkpoints and its result (core/project/train_service.cpp: the project's
+// train_runs and models tables, each call one transaction).
+class TrainStore {
+ public:
+  virtual ~TrainStore() = default;
+  virtual std::string where() const = 0;  // for messages (the project's path)
+  virtual void discardUnfinished(const std::string& key) = 0;
+  // The newest unfinished run with this key, if any.
+  virtual bool loadUnfinished(const std::string& key, TrainCheckpoint* out) = 0;
+  // A new unfinished run (params: options, start, data, before); returns its id.
+  virtual std::int64_t begin(const std::string& key, const Json& params, const TrainCheckpoint& first) = 0;
+  virtual void checkpoint(const TrainCheckpoint& c) = 0;
+  virtual bool modelExists(const std::string& name) = 0;
+  // Stores the model and marks the run done, in one transaction; returns the model's id.
+  virtual std::int64_t storeModel(std::int64_t runId, const ModelBlob& blob, std::int64_t parentId, const Json& params) = 0;
+};
+
+// Runs (or resumes) a training run of `data` from `start` with resolved options (withTrainDefaults,
+// trainable set); see the file comment. Cancel (ctx) keeps the last checkpoint and throws
+// reef::Cancelled. Progress: ctx.report(triplets done, triplets in all epochs, "epoch E/N: loss L,
+// val triplet accuracy A"); ctx.note() after every checkpoint ("epoch E: ... checkpoint stored").
+// Leaves report.reembed empty (the job's).
+TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const TrainData& data, TrainStore& store,
+                        JobContext& ctx);
 
 }  // namespace reef

@@ -68,6 +68,42 @@ TEST(Cli, ExitCodesAndHelp) {
   EXPECT_EQ(run("info --bogus x.reef").code, 2);
 }
 
+TEST(Cli, EveryBadOptionValueIsAUsageError) {
+  const std::string dir = tempDir();
+  ASSERT_EQ(run("new " + dir + "/u.reef").code, 0);
+  // A bad value exits 2 (usage) in every command, with a message naming the option, and changes nothing.
+  for (const std::string& c : {"track " + dir + "/u.reef " + dir + "/none.mp4 --fps -1",
+                               "cluster " + dir + "/u.reef --clusters -5",
+                               "synth " + dir + "/s --frames -3",
+                               "export " + dir + "/u.reef --format nope --out " + dir + "/x",
+                               "synth-project " + dir + "/sp.reef --sequences -3"}) {
+    CliRun r = run(c);
+    EXPECT_EQ(r.code, 2) << c << "\n" << r.err;
+    EXPECT_FALSE(r.err.empty()) << c;
+  }
+  EXPECT_FALSE(std::ifstream(dir + "/sp.reef").good());
+  // An option that takes one value, given twice, is refused instead of keeping the last one.
+  CliRun twice = run("cluster " + dir + "/u.reef --clusters 5 --clusters 6");
+  EXPECT_EQ(twice.code, 2);
+  EXPECT_NE(twice.err.find("--clusters given twice"), std::string::npos) << twice.err;
+}
+
+TEST(Cli, HeatmapTakesEveryRepeatedExemplar) {
+  const std::string dir = tempDir();
+  cv::Mat frame(128, 192, CV_8UC3, cv::Scalar(30, 80, 40));
+  frame(cv::Rect(0, 0, 64, 64)).setTo(cv::Scalar(200, 40, 40));
+  frame(cv::Rect(128, 64, 64, 64)).setTo(cv::Scalar(40, 40, 220));
+  cv::imwrite(dir + "/frame.png", frame);
+  cv::imwrite(dir + "/a.png", frame(cv::Rect(0, 0, 64, 64)).clone());
+  cv::imwrite(dir + "/b.png", frame(cv::Rect(128, 64, 64, 64)).clone());
+  CliRun one = run("heatmap --image " + dir + "/frame.png --exemplar " + dir + "/a.png --json");
+  CliRun two = run("heatmap --image " + dir + "/frame.png --exemplar " + dir + "/a.png --exemplar " + dir + "/b.png --json");
+  ASSERT_EQ(one.code, 0) << one.err;
+  ASSERT_EQ(two.code, 0) << two.err;
+  EXPECT_NE(one.out.find("\"exemplars\": 1"), std::string::npos) << one.out;
+  EXPECT_NE(two.out.find("\"exemplars\": 2"), std::string::npos) << two.out;
+}
+
 TEST(Cli, ImportLabelledPatchesAndRefuseBadInput) {
   const std::string dir = tempDir();
   ASSERT_EQ(run("new " + dir + "/p.reef").code, 0);

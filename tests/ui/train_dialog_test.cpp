@@ -25,7 +25,7 @@
 #include "core/project/model_service.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
-#include "core/train/train.h"
+#include "core/project/train_service.h"
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "core/util/job.h"

@@ -2,7 +2,7 @@
 find_package(Torch QUIET)
 if(REEF_WITH_TORCH AND TORCH_FOUND AND TARGET torch)
   add_executable(bench_train bench_train.cpp)
-  target_link_libraries(bench_train PRIVATE reef_train reef_project torch)
+  target_link_libraries(bench_train PRIVATE reef_train_service torch)
   target_compile_definitions(bench_train PRIVATE REEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   reef_set_warnings(bench_train)
 endif()

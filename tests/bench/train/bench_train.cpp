@@ -16,7 +16,7 @@
 
 #include "core/embed/resnet18.h"
 #include "core/project/project.h"
-#include "core/train/train.h"
+#include "core/project/train_service.h"
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "core/util/job.h"

@@ -6,7 +6,7 @@
 
 #include "core/project/model_service.h"
 #include "core/train/fewshot.h"
-#include "core/train/train.h"
+#include "core/project/train_service.h"
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "tests/common/curation_fixture.h"

@@ -23,7 +23,7 @@
 #include "core/embed/weights.h"
 #include "core/project/embed_service.h"
 #include "core/project/model_service.h"
-#include "core/train/train.h"
+#include "core/project/train_service.h"
 #include "core/train/triplet_net.h"
 #include "tests/core/train/train_fixture.h"
 
