@@ -219,6 +219,33 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
     else EXPECT_NE(t.find("training needs LibTorch"), std::string::npos) << t;
     EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM train_runs"), runsBefore) << "nothing may be stored";
   }
+  // A taken --name is refused before any work (it used to fail only when storing the model, after
+  // the whole training), by the preflight that the CLI and the GUI share.
+  {
+    auto p = Project::open(testing::labelledReefCopy(dir));
+    TrainOptions o;
+    o.trainable = "head";
+    o.name = "classic-v1";
+    SilentJobContext ctx;
+    const std::int64_t runsBefore = p->db().queryInt("SELECT count(*) FROM train_runs");
+    const std::string pre = errorOf([&] { preflightTraining(*p, o); });
+    const std::string t = errorOf([&] { trainModel(*p, o, ctx); });
+    if (trainingAvailable()) {
+      EXPECT_NE(pre.find("a model named 'classic-v1' exists already"), std::string::npos) << pre;
+      EXPECT_EQ(t, pre);
+    } else {
+      EXPECT_NE(t.find("training needs LibTorch"), std::string::npos) << t;
+    }
+    EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM train_runs"), runsBefore) << "nothing may be stored";
+    // The preflight fills in what fits the head.
+    o.name.clear();
+    if (trainingAvailable()) {
+      const TrainOptions r = preflightTraining(*p, o);
+      EXPECT_EQ(r.epochs, 20);
+      EXPECT_EQ(r.patience, 5);
+      EXPECT_EQ(r.augment, 0);
+    }
+  }
   // Options.
   TrainOptions o;
   o.trainable = "head";
