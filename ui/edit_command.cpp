@@ -37,7 +37,7 @@ void EditCommand::redo() {
         m_workbench->reportError(QStringLiteral("Redo %1").arg(text()), kChangedElsewhere);
         return;
       }
-      m_workbench->applyResult(c->redo());
+      m_workbench->applyResult(c->redo(), Workbench::Applied::Redo, text());
     }
   } catch (const std::exception& e) {
     m_failed = true;
@@ -54,7 +54,7 @@ void EditCommand::undo() {
     return;
   }
   try {
-    m_workbench->applyResult(m_workbench->curation()->undo());
+    m_workbench->applyResult(m_workbench->curation()->undo(), Workbench::Applied::Undo, text());
   } catch (const std::exception& e) {
     m_workbench->reportError(QStringLiteral("Undo %1").arg(text()), QString::fromUtf8(e.what()));
   }

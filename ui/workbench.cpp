@@ -309,19 +309,52 @@ bool Workbench::showFrameOfSelection() {
   return true;
 }
 
-void Workbench::applyResult(const EditResult& result) {
+void Workbench::applyResult(const EditResult& result, Applied how, const QString& text) {
   ReadTransaction snapshot(m_project->db());  // every re-read below under one shared lock
   if (m_assistant && result.membersChanged) m_assistant->update(result);  // classes are read at query time
   m_clusters->apply(result);
   m_sequences->apply(result);
   if (result.classesChanged) rebuildClassList();
-  // New clusters of a split or move get selected together with the target.
-  if (!result.addedClusters.empty()) {
+  auto shown = [this](const std::vector<std::int64_t>& ids) {
+    QVector<qint64> in;
+    for (auto id : ids) {
+      const int row = m_clusters->rowOf(id);
+      if (row >= 0 && m_proxy->mapFromSource(m_clusters->index(row)).isValid()) in << id;
+    }
+    return in;
+  };
+  auto names = [](const QVector<qint64>& ids) {
+    QStringList s;
+    for (auto id : ids) s << QStringLiteral("#%1").arg(id);
+    return s.join(QStringLiteral(", "));
+  };
+  if (how != Applied::Edit) {
+    // Undo / redo: select and show what changed, so that the person sees what came back.
+    std::vector<std::int64_t> touched = result.changedClusters;
+    touched.insert(touched.end(), result.addedClusters.begin(), result.addedClusters.end());
+    const QVector<qint64> sel = shown(touched);
+    if (!sel.isEmpty()) selectClusters(sel);
+    const QString verb = how == Applied::Undo ? tr("Undone") : tr("Redone");
+    Q_EMIT statusMessage(sel.isEmpty() ? tr("%1: %2").arg(verb, text)
+                                       : tr("%1: %2 (cluster %3 selected)").arg(verb, text, names(sel)));
+  } else if (!result.addedClusters.empty()) {
+    // New clusters of a split or move get selected together with the target, and named.
     QVector<qint64> sel;
     for (auto id : result.changedClusters) sel << id;
     for (auto id : result.addedClusters) sel << id;
     selectClusters(sel);
+    QVector<qint64> added;
+    for (auto id : result.addedClusters) added << id;
+    Q_EMIT statusMessage(tr("%1: new cluster %2, selected with %3").arg(m_pendingText.isEmpty() ? tr("Done") : m_pendingText,
+                                                                         names(added), names(shown(result.changedClusters))));
+  } else if (m_anchorRow >= 0 && selectedClusters().empty() && m_proxy->rowCount() > 0) {
+    // The edit took the selection out of the view (a filter such as "Not reviewed" or "Without
+    // class"): the cluster now at its place, the next one still in the view, becomes the selection.
+    const QModelIndex next = m_proxy->index(std::min(m_anchorRow, m_proxy->rowCount() - 1), 0);
+    m_clusterView->selectionModel()->setCurrentIndex(next, QItemSelectionModel::ClearAndSelect);
+    m_clusterView->scrollTo(next);
   }
+  m_anchorRow = -1;
   updateProgress();
 }
 
@@ -338,6 +371,10 @@ void Workbench::reportError(const QString& what, const QString& message) {
 bool Workbench::push(const QString& text, std::function<EditResult(Curation&)> edit) {
   if (refuseIfChangedElsewhere(text)) return false;
   m_lastError.clear();
+  m_anchorRow = -1;
+  for (const QModelIndex& i : m_clusterView->selectionModel()->selectedIndexes())
+    if (m_anchorRow < 0 || i.row() < m_anchorRow) m_anchorRow = i.row();
+  m_pendingText = text;
   auto* cmd = new EditCommand(this, text, std::move(edit));
   m_undo->push(cmd);  // runs redo(); an obsolete (failed or empty) command is dropped by the stack
   return m_lastError.isEmpty();
@@ -511,7 +548,11 @@ bool Workbench::renameSelected(const QString& name) {
 bool Workbench::markSelectedNotSame() {
   auto ids = selectedClusters();
   if (!m_curation || ids.size() != 2) return refuse(tr("Select exactly two clusters."));
-  return push(tr("Mark not the same"), [ids](Curation& c) { return c.link(ids[0], ids[1], "not_same"); });
+  if (!push(tr("Mark not the same"), [ids](Curation& c) { return c.link(ids[0], ids[1], "not_same"); })) return false;
+  Q_EMIT statusMessage(tr("Clusters #%1 and #%2 marked as not the same: the merge queue will not propose them together.")
+                           .arg(ids[0])
+                           .arg(ids[1]));
+  return true;
 }
 
 bool Workbench::createClass(const QString& name, const QString& color) {

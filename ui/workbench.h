@@ -126,7 +126,12 @@ class Workbench : public QWidget {
 
   // Used by EditCommand.
   bool replaying() const { return m_replaying; }
-  void applyResult(const EditResult& result);
+  // After an edit (`how` Edit), its undo or its redo (Undo / Redo, named `text`): the models follow
+  // the result; a split or move selects the clusters it made and says which; an edit that took the
+  // selection out of the filtered view selects the next cluster still in it; undo and redo select
+  // and show the clusters they changed.
+  enum class Applied { Edit, Undo, Redo };
+  void applyResult(const EditResult& result, Applied how = Applied::Edit, const QString& text = QString());
   void reportError(const QString& what, const QString& message);
   // Rebuilds the undo stack and the models from the project's journal (after a failure, or at open).
   void resync();
@@ -165,6 +170,8 @@ class Workbench : public QWidget {
   void updateProgress();
   // Runs an edit through the undo stack; false (with lastError) when it failed or was refused.
   bool push(const QString& text, std::function<EditResult(Curation&)> edit);
+  int m_anchorRow = -1;  // the first selected proxy row when an edit started (-1: none)
+  QString m_pendingText;  // that edit's name
   // Polls for other connections' commits (one second) and reloads when there were some.
   void checkExternalChanges();
   std::int64_t dataVersion();

@@ -2,6 +2,7 @@
 // the edits are in workbench.cpp, the dialogs in workbench_dialogs.cpp.
 #include "ui/workbench.h"
 
+#include <QAbstractItemView>
 #include <QAbstractSpinBox>
 #include <QAction>
 #include <QApplication>
@@ -250,7 +251,12 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   // The grid's single-key shortcuts (Return, Space, digits, letters) must not fire while a drop-down,
   // spin box or text field of the workbench has focus: there the key belongs to that widget
   // (Return in the filter drop-down once marked a cluster reviewed).
-  for (QWidget* w : findChildren<QComboBox*>()) w->installEventFilter(this);
+  // An open drop-down's list is a popup of its own: Return there picks the entry (it also marked
+  // the current cluster reviewed, seen in the real window), so its view is filtered as well.
+  for (QComboBox* c : findChildren<QComboBox*>()) {
+    c->installEventFilter(this);
+    c->view()->installEventFilter(this);
+  }
   for (QWidget* w : findChildren<QAbstractSpinBox*>()) w->installEventFilter(this);
   for (QWidget* w : findChildren<QLineEdit*>()) w->installEventFilter(this);
   m_stack->setCurrentWidget(m_placeholder);
@@ -262,7 +268,9 @@ bool Workbench::eventFilter(QObject* watched, QEvent* event) {
     if (!(key->modifiers() & (Qt::ControlModifier | Qt::AltModifier | Qt::MetaModifier)) && key->key() != Qt::Key_Escape &&
         !(key->key() >= Qt::Key_F1 && key->key() <= Qt::Key_F35)) {
       event->accept();  // the widget takes the key; the workbench's shortcut does not fire
-      return true;
+      // An open drop-down list's own filter picks the entry on this very event (Qt's combo
+      // container handles Return in ShortcutOverride): let it run.
+      return !qobject_cast<QAbstractItemView*>(watched);
     }
   }
   return QWidget::eventFilter(watched, event);
@@ -305,9 +313,31 @@ void Workbench::buildActions() {
       refuse(tr("Select sequences in the right-hand view first."));
       return;
     }
+    // The clusters in the overview's order, with no default: Enter by reflex must not move anything.
+    QStringList items{tr("(choose the target cluster)")};
+    QVector<qint64> ids{0};
+    for (int r = 0; r < m_proxy->rowCount(); ++r) {
+      const QModelIndex i = m_proxy->index(r, 0);
+      const qint64 id = i.data(IdRole).toLongLong();
+      const QString cls = i.data(ClassNameRole).toString();
+      const QString name = i.data(Qt::DisplayRole).toString();
+      items << tr("#%1%2 · %3 sequences%4")
+                   .arg(id)
+                   .arg(name == QStringLiteral("#%1").arg(id) ? QString() : QStringLiteral(" ") + name)
+                   .arg(i.data(SizeRole).toLongLong())
+                   .arg(cls.isEmpty() ? QString() : QStringLiteral(" · ") + cls);
+      ids << id;
+    }
     bool ok = false;
-    int id = QInputDialog::getInt(this, tr("Move sequences"), tr("Target cluster number (#):"), 1, 1, 1 << 30, 1, &ok);
-    if (ok) moveSequences(seqs, id);
+    const QString chosen = QInputDialog::getItem(this, tr("Move sequences"),
+                                                 seqs.size() == 1 ? tr("Move sequence %1 to:").arg(seqs[0]) : tr("Move %1 sequences to:").arg(seqs.size()), items, 0, false, &ok);
+    const int at = static_cast<int>(items.indexOf(chosen));
+    if (!ok) return;
+    if (at <= 0) {
+      refuse(tr("No target cluster chosen; nothing was moved."));
+      return;
+    }
+    moveSequences(seqs, ids[at]);
   });
   add(QStringLiteral("review"), tr("Mark &reviewed / not reviewed"), QKeySequence(tr("R")), [this] { toggleReviewedSelected(); });
   add(QStringLiteral("junk"), tr("Discard as &junk / restore"), QKeySequence(tr("J")), [this] { toggleJunkSelected(); });
@@ -328,7 +358,14 @@ void Workbench::buildActions() {
     if (!sel.empty()) {
       bool anyUnreviewed = false;
       for (auto id : sel) anyUnreviewed |= !m_clusters->clusterAt(m_clusters->rowOf(id)).reviewed;
-      if (anyUnreviewed) toggleReviewedSelected();
+      if (anyUnreviewed && toggleReviewedSelected()) {
+        // In "Not reviewed" the reviewed cluster left the view and the next one took its place and
+        // the selection (applyResult): that one is the next, do not step past it.
+        const auto now = selectedClusters();
+        if (now.size() == 1 && std::find(sel.begin(), sel.end(), now[0]) == sel.end() &&
+            !m_clusters->clusterAt(m_clusters->rowOf(now[0])).reviewed)
+          return;
+      }
     }
     selectNextUnreviewed();
   });

@@ -2,6 +2,8 @@
 // redo against the database, history after reopening, a failing edit.
 
 #include <QAbstractItemModelTester>
+#include <algorithm>
+#include <set>
 #include <QApplication>
 #include <QTimer>
 #include <QPushButton>
@@ -10,7 +12,9 @@
 #include <QDialogButtonBox>
 #include <QDialog>
 #include <QComboBox>
+#include <QInputDialog>
 #include <QItemSelectionModel>
+#include <QAction>
 #include <QListView>
 #include <QSet>
 #include <QSettings>
@@ -197,6 +201,13 @@ class WorkbenchTest : public QObject {
       combo->setFocus();
       QTest::keyClick(combo, Qt::Key_Return);
       QTest::keyClick(combo, Qt::Key_1);
+      // With its list open (a popup of its own), Return picks the entry and nothing else.
+      const int entry = combo->currentIndex();
+      combo->showPopup();
+      QTRY_VERIFY(combo->view()->isVisible());
+      QTest::keyClick(combo->view(), Qt::Key_Return);
+      QTRY_VERIFY(!combo->view()->isVisible());
+      combo->setCurrentIndex(entry);
       QCOMPARE(count(path, "SELECT reviewed FROM clusters WHERE id = " + std::to_string(first)), 0);
       QCOMPARE(count(path, "SELECT count(*) FROM journal"), journal);  // no edit
       QVERIFY(w.selectedClusters().size() == 1 && w.selectedClusters()[0] == first);
@@ -233,6 +244,150 @@ class WorkbenchTest : public QObject {
              qPrintable(label->text()));
     filter->setCurrentIndex(0);
     QVERIFY(!label->text().contains("shown"));
+  }
+
+  // In a filtered view the next cluster is the next one still in the view: Return in "Not reviewed"
+  // must not skip one, and a digit in "Without class" must leave the next cluster selected.
+  void keyboardLoopInFilteredViews() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    QVERIFY(w.createClass("coral"));
+    auto* filter = w.findChild<QComboBox*>(QStringLiteral("clusterFilter"));
+    QVERIFY(filter);
+    auto idsShown = [&] {
+      QVector<qint64> ids;
+      for (int r = 0; r < w.clusterProxy()->rowCount(); ++r) ids << w.clusterProxy()->index(r, 0).data(IdRole).toLongLong();
+      return ids;
+    };
+    filter->setCurrentIndex(1);  // Not reviewed
+    QVector<qint64> order = idsShown();
+    QVERIFY(order.size() >= 4);
+    w.clusterView()->setFocus();
+    select(w, {0});
+    for (int k = 0; k < 3; ++k) {
+      QCOMPARE(w.selectedClusters().size(), size_t(1));
+      QCOMPARE(w.selectedClusters()[0], order[k]);
+      QTest::keyClick(w.clusterView(), Qt::Key_Return);
+      QCOMPARE(count(path, "SELECT reviewed FROM clusters WHERE id = " + std::to_string(order[k])), 1);
+    }
+    QCOMPARE(w.selectedClusters().size(), size_t(1));
+    QCOMPARE(w.selectedClusters()[0], order[3]);  // none skipped
+    filter->setCurrentIndex(2);  // Without class
+    order = idsShown();
+    QVERIFY(order.size() >= 3);
+    w.clusterView()->setFocus();
+    select(w, {0});
+    for (int k = 0; k < 3; ++k) {
+      QCOMPARE(w.selectedClusters().size(), size_t(1));
+      QCOMPARE(w.selectedClusters()[0], order[k]);
+      QTest::keyClick(w.clusterView(), Qt::Key_1);
+      QVERIFY2(w.lastError().isEmpty(), qPrintable(w.lastError()));
+      QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE class_id IS NOT NULL AND id = " + std::to_string(order[k])), 1);
+    }
+    // Undo selects and shows the cluster it changed (it comes back into the view).
+    filter->setCurrentIndex(0);
+    select(w, {0});
+    w.undoStack()->undo();
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE class_id IS NOT NULL AND id = " + std::to_string(order[2])), 0);
+    QCOMPARE(w.selectedClusters().size(), size_t(1));
+    QCOMPARE(w.selectedClusters()[0], order[2]);
+  }
+
+  // After a split or N the sequence pane lists exactly the members of the selected clusters, the new
+  // cluster is selected, and the status bar says which it is.
+  void sequencePaneFollowsSplitAndMove() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    {
+      // A split proposes groups from the members' embeddings: the classic backend's, clustered into 4.
+      auto p = Project::open(path.toStdString(), OpenMode::ReadWrite);
+      SilentJobContext ctx;
+      embedSequences(*p, EmbedOptions{}, ctx);
+      ClusterOptions co;
+      co.clusters = 4;
+      clusterProject(*p, co, ctx);
+    }
+    QVERIFY(w.setProject(path));
+    QSignalSpy status(&w, &Workbench::statusMessage);
+    auto paneMatchesSelection = [&] {
+      std::set<qint64> pane, members;
+      for (int r = 0; r < w.sequenceModel()->rowCount(); ++r)
+        pane.insert(w.sequenceModel()->index(r).data(IdRole).toLongLong());
+      for (qint64 c : w.selectedClusters()) {
+        Database db(path.toStdString(), OpenMode::ReadOnly);
+        auto& q = db.prepare("SELECT sequence_id FROM cluster_members WHERE cluster_id = ?");
+        q.bind(1, static_cast<std::int64_t>(c));
+        while (q.step()) members.insert(q.int64(0));
+        q.reset();
+      }
+      return !pane.empty() && pane == members;
+    };
+    select(w, {0});
+    const qint64 big = w.selectedClusters()[0];
+    QVERIFY2(w.splitSelected(2, false), qPrintable(w.lastError()));
+    QCOMPARE(w.selectedClusters().size(), size_t(2));
+    QVERIFY(paneMatchesSelection());
+    QVERIFY(!status.isEmpty());
+    QVERIFY2(status.last().at(0).toString().contains(QStringLiteral("Split")), qPrintable(status.last().at(0).toString()));
+    // N on two sequences of the first part.
+    select(w, {w.clusterProxy()->mapFromSource(w.clusterModel()->index(w.clusterModel()->rowOf(big))).row()});
+    QVERIFY(w.sequenceModel()->rowCount() >= 2);
+    QItemSelection sel;
+    sel.select(w.sequenceModel()->index(0), w.sequenceModel()->index(1));
+    w.sequenceView()->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
+    const QVector<qint64> moved = w.selectedSequences();
+    QVERIFY(w.moveSelectedSequencesToNewCluster());
+    const qint64 fresh = count(path, "SELECT cluster_id FROM cluster_members WHERE clustering_id = (SELECT id FROM clusterings "
+                                     "WHERE is_current = 1) AND sequence_id = " + std::to_string(moved[0]));
+    QVERIFY(std::find(w.selectedClusters().begin(), w.selectedClusters().end(), fresh) != w.selectedClusters().end());
+    QVERIFY(paneMatchesSelection());
+    QVERIFY2(status.last().at(0).toString().contains(QStringLiteral("new cluster #%1,").arg(fresh)),
+             qPrintable(status.last().at(0).toString() + QStringLiteral(" / expected #%1").arg(fresh)));
+  }
+
+  // T asks for the target among the clusters with no default (Enter by reflex moved sequences into
+  // cluster #1 before); X says what it did.
+  void moveToClusterHasNoDefaultAndNotSameSaysSo() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    select(w, {0});
+    QItemSelection sel;
+    sel.select(w.sequenceModel()->index(0), w.sequenceModel()->index(0));
+    w.sequenceView()->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
+    const qint64 seq = w.selectedSequences().value(0);
+    const qint64 from = w.selectedClusters()[0];
+    auto* moveTo = w.findChild<QAction*>(QStringLiteral("move_to"));
+    QVERIFY(moveTo);
+    auto answer = [](int pick) {
+      QTimer::singleShot(0, [pick] {
+        auto* dlg = qobject_cast<QInputDialog*>(QApplication::activeModalWidget());
+        QVERIFY(dlg);
+        QVERIFY(dlg->comboBoxItems().size() > 2);
+        QVERIFY(dlg->comboBoxItems().at(0).contains("choose"));
+        if (pick > 0) dlg->setTextValue(dlg->comboBoxItems().at(pick));
+        dlg->accept();  // Enter
+      });
+    };
+    const qint64 journal = count(path, "SELECT count(*) FROM journal");
+    answer(0);
+    moveTo->trigger();
+    QCOMPARE(count(path, "SELECT count(*) FROM journal"), journal);  // nothing moved
+    QVERIFY2(w.lastError().contains("nothing was moved"), qPrintable(w.lastError()));
+    answer(2);  // the second cluster of the overview
+    const qint64 target = w.clusterProxy()->index(1, 0).data(IdRole).toLongLong();
+    QVERIFY(target != from);
+    moveTo->trigger();
+    QCOMPARE(count(path, "SELECT cluster_id FROM cluster_members WHERE sequence_id = " + std::to_string(seq)), target);
+    QSignalSpy status(&w, &Workbench::statusMessage);
+    select(w, {0, 1});
+    QVERIFY(w.markSelectedNotSame());
+    QVERIFY(!status.isEmpty());
+    QVERIFY2(status.last().at(0).toString().contains("not the same"), qPrintable(status.last().at(0).toString()));
   }
 
   void moveSequencesToANewClusterAndJunk() {
