@@ -115,11 +115,15 @@ Database::Database(const std::string& path, OpenMode mode, int busyTimeoutMs) : 
                  folderOf(path), " is not writable)");
     } else {
       REEF_CHECK(exists, path, ": no such project file");
-      // A project is an SQLite file: check the header before SQLite touches it.
-      std::ifstream in(path, std::ios::binary);
-      char header[16] = {0};
-      in.read(header, 16);
-      REEF_CHECK(in.gcount() == 16 && std::memcmp(header, "SQLite format 3\0", 16) == 0, path,
+      // The file is never opened here outside SQLite: closing any descriptor of a file drops every
+      // POSIX lock this process holds on it, so a header read with an ifstream while another
+      // connection of the process was open let a second process think it was alone, checkpoint
+      // and delete the WAL under that connection, whose later edits were lost (seen with the
+      // workbench's thumbnail and checkpoint connections and an sqlite3 shell). The size comes from
+      // stat(); an empty file (which SQLite would take for an empty database and write into) is
+      // refused here, any other non-SQLite file by SQLite's own header check below.
+      struct stat fileStat {};
+      REEF_CHECK(::stat(path.c_str(), &fileStat) == 0 && S_ISREG(fileStat.st_mode) && fileStat.st_size > 0, path,
                  ": not a ReefSearch project (not an SQLite database)");
       if (mode == OpenMode::ReadWrite) {
         REEF_CHECK(writable(path), path,
@@ -155,6 +159,16 @@ Database::Database(const std::string& path, OpenMode mode, int busyTimeoutMs) : 
     }
   }
   sqlite3_busy_timeout(m_db, busyTimeoutMs);
+  if (!memory && mode != OpenMode::Create) {
+    // SQLite reads the header on the first statement: a file that is not a database is refused
+    // before anything is written to it.
+    const int probe = sqlite3_exec(m_db, "PRAGMA schema_version", nullptr, nullptr, nullptr);
+    if ((probe & 0xff) == SQLITE_NOTADB) {
+      sqlite3_close_v2(m_db);
+      m_db = nullptr;
+      REEF_FAIL(path, ": not a ReefSearch project (not an SQLite database)");
+    }
+  }
   try {
     // Reading the schema here turns "file is not a database" into a clear message early.
     exec("PRAGMA foreign_keys=ON");

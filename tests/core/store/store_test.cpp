@@ -151,6 +151,47 @@ TEST(Database, RefusesANonSqliteFile) {
   EXPECT_EQ(content.rfind("this is not", 0), 0u);
 }
 
+TEST(Database, RefusesAnEmptyFileWithoutWritingIt) {
+  std::string dir = tempDir();
+  std::string path = dir + "/empty.reef";
+  { std::ofstream(path) << ""; }
+  std::string msg = errorOf([&] { Database db(path, OpenMode::ReadWrite); });
+  EXPECT_NE(msg.find("not an SQLite database"), std::string::npos) << msg;
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_size, 0);  // SQLite would have written a new database into it
+}
+
+// Opening and closing one more connection in this process must not drop the POSIX locks of the
+// others (a header read with an ifstream did): a second process then believed it was alone,
+// checkpointed and deleted the WAL under the open connection, and that connection's later edits
+// went to the deleted file and were lost.
+TEST(Database, AnotherConnectionOfTheProcessKeepsTheWalOfTheFirst) {
+  if (std::system("command -v sqlite3 >/dev/null 2>&1") != 0) GTEST_SKIP() << "the sqlite3 shell is not installed";
+  std::string dir = tempDir();
+  std::string path = dir + "/wal.reef";
+  {
+    Database db(path, OpenMode::Create);
+    initializeSchema(db);
+  }
+  Database writer(path, OpenMode::ReadWrite);
+  writer.exec("INSERT INTO classes(name) VALUES ('first')");
+  { Database other(path, OpenMode::ReadOnly); }  // e.g. the thumbnail loader's connection
+  { Database other(path, OpenMode::ReadWrite, 100); }  // e.g. the workbench's checkpoint connection
+  // Another process opens and closes the project (the CLI, a shell, a second window).
+  ASSERT_EQ(std::system(("sqlite3 '" + path + "' 'SELECT count(*) FROM classes' >/dev/null").c_str()), 0);
+  struct stat st {};
+  EXPECT_EQ(::stat((path + "-wal").c_str(), &st), 0) << "the WAL of the open connection was deleted";
+  writer.exec("INSERT INTO classes(name) VALUES ('second')");
+  // Both edits are visible to a new process.
+  const std::string out = dir + "/count.txt";
+  ASSERT_EQ(std::system(("sqlite3 '" + path + "' 'SELECT count(*) FROM classes' > '" + out + "'").c_str()), 0);
+  std::ifstream in(out);
+  int n = 0;
+  in >> n;
+  EXPECT_EQ(n, 2);
+}
+
 TEST(Database, RefusesCreatingOverAnExistingFile) {
   std::string dir = tempDir();
   std::string path = dir + "/x.reef";
