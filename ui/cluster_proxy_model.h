@@ -10,7 +10,11 @@
 namespace reef::ui {
 
 // Sorting and filtering of the cluster overview (by size, id, class, reviewed; text search on
-// name and class).
+// name and class). The order is stable while the person works: each cluster's sort key (size, class,
+// reviewed) is taken when the order is chosen, the model reloaded, or resort() asked (F5), so a merge
+// that grows a cluster or a digit that labels one does not move the tiles under the person. Filters
+// stay live (a cluster reviewed in "Not reviewed" leaves the view); clusters made since (a split, N)
+// sort by their own key.
 class ClusterProxyModel : public QSortFilterProxyModel {
  public:
   enum Sort { BySizeDesc, BySizeAsc, ById, ByClass, UnreviewedFirst, LeastCohesive, MostSimilar };
@@ -20,8 +24,28 @@ class ClusterProxyModel : public QSortFilterProxyModel {
 
   void setSort(Sort s) {
     m_sort = s;
+    resort();
+  }
+  // Takes every cluster's current key and sorts by it.
+  void resort() {
+    freeze();
     invalidate();
     sort(0);
+  }
+  // True when the kept order differs from what the current keys would give (a re-sort would move tiles).
+  bool orderIsStale() const {
+    if (!sourceModel()) return false;
+    for (int r = 0; r < sourceModel()->rowCount(); ++r) {
+      const QModelIndex i = sourceModel()->index(r, 0);
+      auto it = m_frozen.constFind(i.data(IdRole).toLongLong());
+      if (it != m_frozen.constEnd() && !sameForSort(it.value(), liveKey(i))) return true;
+    }
+    return false;
+  }
+  void setSourceModel(QAbstractItemModel* model) override {
+    QSortFilterProxyModel::setSourceModel(model);
+    connect(model, &QAbstractItemModel::modelAboutToBeReset, this, [this] { m_frozen.clear(); });
+    connect(model, &QAbstractItemModel::modelReset, this, [this] { freeze(); });
   }
   void setFilter(Filter f) {
     m_filter = f;
@@ -67,18 +91,20 @@ class ClusterProxyModel : public QSortFilterProxyModel {
     return true;
   }
   bool lessThan(const QModelIndex& a, const QModelIndex& b) const override {
-    qint64 sa = a.data(SizeRole).toLongLong(), sb = b.data(SizeRole).toLongLong();
+    const Key ka = key(a), kb = key(b);
+    qint64 sa = ka.size, sb = kb.size;
     qint64 ia = a.data(IdRole).toLongLong(), ib = b.data(IdRole).toLongLong();
     switch (m_sort) {
       case BySizeDesc: return sa != sb ? sa > sb : ia < ib;
       case BySizeAsc: return sa != sb ? sa < sb : ia < ib;
       case ById: return ia < ib;
       case ByClass: {
-        QString ca = a.data(ClassNameRole).toString(), cb = b.data(ClassNameRole).toString();
+        const QString& ca = ka.className;
+        const QString& cb = kb.className;
         return ca != cb ? ca < cb : sa > sb;
       }
       case UnreviewedFirst: {
-        bool ra = a.data(ReviewedRole).toBool(), rb = b.data(ReviewedRole).toBool();
+        bool ra = ka.reviewed, rb = kb.reviewed;
         return ra != rb ? !ra : sa > sb;
       }
       case LeastCohesive: {
@@ -94,6 +120,41 @@ class ClusterProxyModel : public QSortFilterProxyModel {
   }
 
  private:
+  struct Key {
+    qint64 size = 0;
+    QString className;
+    bool reviewed = false;
+    bool operator==(const Key& o) const { return size == o.size && className == o.className && reviewed == o.reviewed; }
+  };
+  static Key liveKey(const QModelIndex& i) {
+    return {i.data(SizeRole).toLongLong(), i.data(ClassNameRole).toString(), i.data(ReviewedRole).toBool()};
+  }
+  Key key(const QModelIndex& i) const {
+    auto it = m_frozen.constFind(i.data(IdRole).toLongLong());
+    return it != m_frozen.constEnd() ? it.value() : liveKey(i);
+  }
+  // Whether two keys order alike under the current sort (a review does not matter to "Largest first").
+  bool sameForSort(const Key& a, const Key& b) const {
+    switch (m_sort) {
+      case BySizeDesc:
+      case BySizeAsc:
+      case LeastCohesive:
+      case MostSimilar: return a.size == b.size;
+      case ById: return true;
+      case ByClass: return a.className == b.className && a.size == b.size;
+      case UnreviewedFirst: return a.reviewed == b.reviewed && a.size == b.size;
+    }
+    return a == b;
+  }
+  void freeze() {
+    m_frozen.clear();
+    if (!sourceModel()) return;
+    for (int r = 0; r < sourceModel()->rowCount(); ++r) {
+      const QModelIndex i = sourceModel()->index(r, 0);
+      m_frozen.insert(i.data(IdRole).toLongLong(), liveKey(i));
+    }
+  }
+  QHash<qint64, Key> m_frozen;
   Sort m_sort = BySizeDesc;
   Filter m_filter = All;
   QString m_text;

@@ -1,5 +1,8 @@
 #include "ui/delegates.h"
 
+#include <QAbstractItemView>
+#include <QItemSelectionModel>
+
 #include <algorithm>
 #include <vector>
 
@@ -46,8 +49,8 @@ void ClusterDelegate::paint(QPainter* p, const QStyleOptionViewItem& option, con
   p->save();
   drawSelection(p, option);
   const QRect r = option.rect;
-  const int side = 128, cell = side / 2;
-  QRect mosaic(r.x() + (r.width() - side) / 2, r.y() + 6, side, side);
+  const int side = m_side, cell = side / 2;
+  QRect mosaic(r.x() + (r.width() - side) / 2, r.y() + (side >= 96 ? 6 : 3), side, side);
   QVariantList patches = index.data(PatchIdsRole).toList();
   for (int i = 0; i < 4; ++i) {
     QRect c(mosaic.x() + (i % 2) * cell, mosaic.y() + (i / 2) * cell, cell, cell);
@@ -65,21 +68,50 @@ void ClusterDelegate::paint(QPainter* p, const QStyleOptionViewItem& option, con
     p->drawLine(mosaic.topLeft(), mosaic.bottomRight());
   }
   if (index.data(ReviewedRole).toBool()) {
-    QRect badge(mosaic.right() - 20, mosaic.y() + 2, 18, 18);
+    const int b = side >= 96 ? 18 : 12;
+    QRect badge(mosaic.right() - b - 2, mosaic.y() + 2, b, b);
     p->setRenderHint(QPainter::Antialiasing);
     p->setBrush(QColor(30, 150, 60));
     p->setPen(Qt::NoPen);
     p->drawEllipse(badge);
     p->setPen(QPen(Qt::white, 2));
-    p->drawLine(badge.x() + 4, badge.y() + 9, badge.x() + 8, badge.y() + 13);
-    p->drawLine(badge.x() + 8, badge.y() + 13, badge.x() + 14, badge.y() + 5);
+    const double u = b / 18.0;  // the tick, drawn for an 18-pixel badge
+    p->drawLine(QPointF(badge.x() + 4 * u, badge.y() + 9 * u), QPointF(badge.x() + 8 * u, badge.y() + 13 * u));
+    p->drawLine(QPointF(badge.x() + 8 * u, badge.y() + 13 * u), QPointF(badge.x() + 14 * u, badge.y() + 5 * u));
+  }
+  // With several clusters selected, M merges them into the current one: say which on its tile.
+  if (const auto* view = qobject_cast<const QAbstractItemView*>(option.widget)) {
+    if (view->currentIndex() == index && view->selectionModel() && view->selectionModel()->isSelected(index) &&
+        view->selectionModel()->selectedIndexes().size() > 1) {
+      const QString tag = m_side >= 96 ? QObject::tr("M merges here") : QObject::tr("M");
+      const int bandHeight = std::min(22, mosaic.height() / 3);
+      QRect band(mosaic.x(), mosaic.bottom() - bandHeight, mosaic.width(), bandHeight);
+      p->fillRect(band, QColor(255, 200, 0, 235));
+      p->setPen(QPen(QColor(255, 200, 0), 3));
+      p->drawRect(mosaic.adjusted(-1, -1, 0, 0));
+      p->setPen(Qt::black);
+      QFont f = option.font;
+      f.setBold(true);
+      p->setFont(f);
+      p->drawText(band, Qt::AlignCenter, tag);
+      p->setFont(option.font);
+    }
   }
   QRect text(r.x() + 4, mosaic.bottom() + 4, r.width() - 8, r.bottom() - mosaic.bottom() - 4);
   QString className = index.data(ClassNameRole).toString();
   QString line = QStringLiteral("%1 · %2").arg(index.data(Qt::DisplayRole).toString()).arg(index.data(SizeRole).toLongLong());
   if (!className.isEmpty()) line += QStringLiteral(" · ") + className;
+  QFont font = option.font;
+  if (m_side < 96) {
+    // Small tiles: the id (T and the messages name clusters by it) and, where it fits, the size, in
+    // a smaller font; the rest is in the tooltip.
+    font.setPointSizeF(std::max(6.5, font.pointSizeF() * 0.8));
+    line = m_side >= 64 ? QStringLiteral("#%1 · %2").arg(index.data(IdRole).toLongLong()).arg(index.data(SizeRole).toLongLong())
+                        : QStringLiteral("#%1").arg(index.data(IdRole).toLongLong());
+  }
+  p->setFont(font);
   p->setPen(option.state & QStyle::State_Selected ? option.palette.highlightedText().color() : option.palette.text().color());
-  p->drawText(text, Qt::AlignHCenter | Qt::AlignTop, option.fontMetrics.elidedText(line, Qt::ElideRight, text.width()));
+  p->drawText(text, Qt::AlignHCenter | Qt::AlignTop, QFontMetrics(font).elidedText(line, Qt::ElideRight, text.width()));
   p->restore();
 }
 

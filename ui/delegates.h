@@ -16,10 +16,15 @@ class ClusterDelegate : public QStyledItemDelegate {
   ClusterDelegate(ThumbnailLoader* loader, QObject* parent = nullptr);
   void paint(QPainter* painter, const QStyleOptionViewItem& option, const QModelIndex& index) const override;
   QSize sizeHint(const QStyleOptionViewItem& option, const QModelIndex& index) const override;
-  static QSize tileSize() { return QSize(148, 172); }
+  // The mosaic's side in pixels (the workbench's zoom: Ctrl+wheel, Ctrl++ / Ctrl+-); the tile is the
+  // mosaic with a margin and one line of text.
+  void setMosaicSide(int side) { m_side = side; }
+  int mosaicSide() const { return m_side; }
+  QSize tileSize() const { return QSize(m_side + (m_side >= 96 ? 20 : 8), m_side + (m_side >= 96 ? 44 : 26)); }
 
  private:
   ThumbnailLoader* m_loader;
+  int m_side = 128;
 };
 
 class SequenceDelegate : public QStyledItemDelegate {

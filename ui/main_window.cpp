@@ -131,6 +131,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   QSettings settings;
   restoreGeometry(settings.value(QStringLiteral("geometry")).toByteArray());
   restoreState(settings.value(QStringLiteral("windowState")).toByteArray());
+  m_workbench->restoreLayout();
   if (!settings.contains(QStringLiteral("geometry"))) resize(1000, 720);
   refresh();
   updateActions();
@@ -548,6 +549,7 @@ void MainWindow::updateActions() {
 
 void MainWindow::closeEvent(QCloseEvent* event) {
   m_searchTab->closeProject();
+  m_workbench->saveLayout();
   m_workbench->closeProject();
   if (m_runner->isRunning()) {
     m_runner->cancel();

@@ -456,12 +456,13 @@ void Workbench::updateProgress() {
   // The count follows the filter: say how many the view shows when it hides some.
   const int shown = m_proxy->rowCount();
   if (shown != p.clusters) text = tr("%1 of %2 clusters shown · ").arg(shown).arg(p.clusters) + text;
+  // The order is kept while the person edits; say when a re-sort would move tiles.
+  if (m_proxy->orderIsStale()) text += tr(" · order kept, F5 re-sorts");
   m_progressLabel->setText(text);
   Q_EMIT progressChanged(text);
 }
 
 // --- edits -----------------------------------------------------------------------------------
-
 
 bool Workbench::refuse(const QString& why) {
   m_lastError = why;

@@ -22,6 +22,7 @@ class QComboBox;
 class QListView;
 class QListWidget;
 class QSortFilterProxyModel;
+class QSplitter;
 class QStackedWidget;
 class QTimer;
 class QUndoStack;
@@ -40,6 +41,7 @@ class SequenceListModel;
 class ThumbnailLoader;
 class SequenceDelegate;
 class ClusterProxyModel;
+class ClusterDelegate;
 
 struct SessionProgress {
   int clusters = 0, reviewed = 0, classes = 0, junk = 0;
@@ -58,6 +60,14 @@ class Workbench : public QWidget {
   bool setProject(const QString& path);
   void closeProject();
   bool hasClustering() const { return m_curation != nullptr; }
+
+  // The overview's tile size (the mosaic's side: 40, 64, 96, 128 or 160 px) and its zoom by steps
+  // (Ctrl+wheel, Ctrl++, Ctrl+-); remembered with the splitter between sessions (QSettings).
+  int tileSide() const;
+  bool setTileSide(int side);
+  bool zoomTiles(int steps);
+  void restoreLayout();  // the splitter and tile size of the last session
+  void saveLayout();
 
   // --- edits (all through the undo stack; false with lastError() when refused) ---------------
   bool mergeSelected();
@@ -164,6 +174,8 @@ class Workbench : public QWidget {
  private:
   void buildActions();
   bool refuse(const QString& why);  // says why an action cannot run (status, lastError); false
+  ClusterDelegate* m_clusterDelegate = nullptr;
+  QSplitter* m_splitter = nullptr;
   bool confirmSplit(const std::vector<std::vector<std::int64_t>>& groups);  // the split preview (workbench_dialogs.cpp)
   void rebuildClassList();
   void onClusterSelectionChanged();

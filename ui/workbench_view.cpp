@@ -35,6 +35,8 @@
 #include <QTimer>
 #include <QUndoStack>
 #include <QVBoxLayout>
+#include <QWheelEvent>
+#include <QSettings>
 
 #include <chrono>
 
@@ -112,8 +114,10 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   m_clusterView = makeIconView(page);
   m_clusterView->setObjectName(QStringLiteral("clusterView"));
   m_clusterView->setModel(m_proxy);
-  m_clusterView->setItemDelegate(new ClusterDelegate(m_thumbs, this));
-  m_clusterView->setGridSize(ClusterDelegate::tileSize() + QSize(6, 6));
+  m_clusterDelegate = new ClusterDelegate(m_thumbs, this);
+  m_clusterView->setItemDelegate(m_clusterDelegate);
+  m_clusterView->setGridSize(m_clusterDelegate->tileSize() + QSize(6, 6));
+  m_clusterView->viewport()->installEventFilter(this);  // Ctrl+wheel zooms
   m_clusterView->setAcceptDrops(true);
   m_clusterView->setDropIndicatorShown(true);
   m_clusterView->setDragDropMode(QAbstractItemView::DropOnly);
@@ -167,6 +171,8 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   sideLayout->addWidget(m_candidateLabel);
 
   auto* split = new QSplitter(Qt::Horizontal, page);
+  split->setObjectName(QStringLiteral("workbenchSplitter"));
+  m_splitter = split;
   split->addWidget(m_clusterView);
   split->addWidget(right);
   split->addWidget(side);
@@ -263,6 +269,13 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
 }
 
 bool Workbench::eventFilter(QObject* watched, QEvent* event) {
+  if (event->type() == QEvent::Wheel && m_clusterView && watched == m_clusterView->viewport()) {
+    auto* wheel = static_cast<QWheelEvent*>(event);
+    if (wheel->modifiers() & Qt::ControlModifier) {
+      if (wheel->angleDelta().y() != 0) zoomTiles(wheel->angleDelta().y() > 0 ? 1 : -1);
+      return true;
+    }
+  }
   if (event->type() == QEvent::ShortcutOverride) {
     auto* key = static_cast<QKeyEvent*>(event);
     if (!(key->modifiers() & (Qt::ControlModifier | Qt::AltModifier | Qt::MetaModifier)) && key->key() != Qt::Key_Escape &&
@@ -352,6 +365,19 @@ void Workbench::buildActions() {
     QString name = QInputDialog::getText(this, tr("New class"), tr("Class name:"), QLineEdit::Normal, QString(), &ok);
     if (ok && !name.trimmed().isEmpty()) createClass(name.trimmed());
   });
+  add(QStringLiteral("zoom_in"), tr("Larger tiles"), QKeySequence(QKeySequence::ZoomIn), [this] { zoomTiles(1); });
+  add(QStringLiteral("zoom_out"), tr("Smaller tiles (the smallest is a dense overview)"), QKeySequence(QKeySequence::ZoomOut),
+      [this] { zoomTiles(-1); });
+  add(QStringLiteral("resort"), tr("Re-sort the overview now (the order is kept while you edit)"), QKeySequence(Qt::Key_F5),
+      [this] {
+        m_proxy->resort();
+        const auto sel = selectedClusters();
+        if (!sel.empty()) {
+          const QModelIndex i = m_proxy->mapFromSource(m_clusters->index(m_clusters->rowOf(sel[0])));
+          if (i.isValid()) m_clusterView->scrollTo(i);
+        }
+        updateProgress();
+      });
   add(QStringLiteral("next"), tr("Next cluster not reviewed"), QKeySequence(Qt::Key_Space), [this] { selectNextUnreviewed(); });
   add(QStringLiteral("review_next"), tr("Mark reviewed and go to the next"), QKeySequence(Qt::Key_Return), [this] {
     auto sel = selectedClusters();
@@ -391,6 +417,47 @@ void Workbench::buildActions() {
     add(QStringLiteral("class_%1").arg(k), k == 0 ? tr("Clear the class of the selection") : tr("Assign class %1").arg(k),
         QKeySequence(Qt::Key_0 + k), [this, k] { assignSelected(k - 1); });
   }
+}
+
+// The tile sizes of the overview's zoom, smallest first: the smallest puts about 90 clusters on a
+// maximised 1600 x 1000 window (tested), the default is 128.
+const int kTileSides[] = {40, 64, 96, 128, 160};
+
+int Workbench::tileSide() const { return m_clusterDelegate ? m_clusterDelegate->mosaicSide() : 128; }
+
+bool Workbench::setTileSide(int side) {
+  bool known = false;
+  for (int s : kTileSides) known |= s == side;
+  if (!known || !m_clusterDelegate) return false;
+  m_clusterDelegate->setMosaicSide(side);
+  m_clusterView->setGridSize(m_clusterDelegate->tileSize() + QSize(6, 6));
+  m_clusterView->doItemsLayout();
+  const QModelIndex current = m_clusterView->currentIndex();
+  if (current.isValid()) m_clusterView->scrollTo(current);
+  QSettings().setValue(QStringLiteral("workbench/tileSide"), side);
+  return true;
+}
+
+bool Workbench::zoomTiles(int steps) {
+  const int n = static_cast<int>(sizeof kTileSides / sizeof *kTileSides);
+  int at = 0;
+  for (int i = 0; i < n; ++i)
+    if (kTileSides[i] == tileSide()) at = i;
+  const int to = std::clamp(at + steps, 0, n - 1);
+  if (to == at) return false;
+  setTileSide(kTileSides[to]);
+  Q_EMIT statusMessage(tr("Tiles %1 px (Ctrl+wheel, Ctrl++ and Ctrl+- zoom)").arg(kTileSides[to]));
+  return true;
+}
+
+void Workbench::restoreLayout() {
+  QSettings s;
+  if (m_splitter) m_splitter->restoreState(s.value(QStringLiteral("workbench/splitter")).toByteArray());
+  setTileSide(s.value(QStringLiteral("workbench/tileSide"), 128).toInt());
+}
+
+void Workbench::saveLayout() {
+  if (m_splitter) QSettings().setValue(QStringLiteral("workbench/splitter"), m_splitter->saveState());
 }
 
 }  // namespace reef::ui

@@ -18,6 +18,8 @@
 #include <QListView>
 #include <QSet>
 #include <QSettings>
+#include <QSplitter>
+#include <QWheelEvent>
 #include <QSignalSpy>
 #include <QSortFilterProxyModel>
 #include <QStandardPaths>
@@ -388,6 +390,118 @@ class WorkbenchTest : public QObject {
     QVERIFY(w.markSelectedNotSame());
     QVERIFY(!status.isEmpty());
     QVERIFY2(status.last().at(0).toString().contains("not the same"), qPrintable(status.last().at(0).toString()));
+  }
+
+  // The grid keeps its order while the person edits (a merge used to re-sort it live); F5 re-sorts.
+  void orderIsKeptUntilResort() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    auto idsShown = [&] {
+      QVector<qint64> ids;
+      for (int r = 0; r < w.clusterProxy()->rowCount(); ++r) ids << w.clusterProxy()->index(r, 0).data(IdRole).toLongLong();
+      return ids;
+    };
+    const QVector<qint64> before = idsShown();  // largest first
+    // Merge the two smallest: the result is larger than the first, and stays where its target was.
+    const int n = before.size();
+    select(w, {n - 2, n - 1});
+    QVERIFY(w.mergeSelected());
+    const qint64 merged = w.selectedClusters().at(0);
+    QVector<qint64> after = idsShown();
+    QCOMPARE(after.size(), n - 1);
+    QVector<qint64> expected = before;
+    expected.removeAll(merged == before[n - 2] ? before[n - 1] : before[n - 2]);
+    QCOMPARE(after, expected);
+    auto* label = w.findChild<QLabel*>(QStringLiteral("sessionProgress"));
+    QVERIFY2(label->text().contains("F5 re-sorts"), qPrintable(label->text()));
+    // F5: the merged cluster, now the largest, goes first.
+    w.clusterView()->setFocus();
+    QTest::keyClick(w.clusterView(), Qt::Key_F5);
+    QCOMPARE(idsShown().first(), merged);
+    QVERIFY(!label->text().contains("F5 re-sorts"));
+    // A class label does not move a tile in the class order either, until F5.
+    QVERIFY(w.createClass("zz last"));
+    auto* sortBox = w.findChild<QComboBox*>(QStringLiteral("clusterSort"));
+    sortBox->setCurrentIndex(3);  // by class
+    const QVector<qint64> byClass = idsShown();
+    select(w, {0});
+    QVERIFY(w.assignSelected(0));
+    QCOMPARE(idsShown(), byClass);
+  }
+
+  // With several tiles selected the merge target (the current one) carries a visible mark.
+  void mergeTargetIsMarked() {
+    Workbench w;
+    w.resize(900, 600);
+    show(w);
+    QVERIFY(w.setProject(freshProject()));
+    auto yellowIn = [&](int proxyRow) {
+      const QRect r = w.clusterView()->visualRect(w.clusterProxy()->index(proxyRow, 0));
+      const QImage img = w.clusterView()->viewport()->grab(r).toImage();
+      int n = 0;
+      for (int y = 0; y < img.height(); ++y)
+        for (int x = 0; x < img.width(); ++x) {
+          const QColor c = img.pixelColor(x, y);
+          n += c.red() > 240 && c.green() > 180 && c.green() < 220 && c.blue() < 40;
+        }
+      return n;
+    };
+    select(w, {0});
+    QCOMPARE(yellowIn(0), 0);  // one tile: no merge, no mark
+    select(w, {0, 1});
+    const int current = w.clusterView()->currentIndex().row();
+    QTRY_VERIFY(yellowIn(current) > 500);
+    QCOMPARE(yellowIn(current == 0 ? 1 : 0), 0);
+    QCOMPARE(w.selectedClusters().at(0), w.clusterProxy()->index(current, 0).data(IdRole).toLongLong());
+  }
+
+  // Zoom: Ctrl+wheel and Ctrl+-/+ change the tile size; the smallest is a dense overview (at least
+  // 60 tiles in a 1600 x 1000 window); tile size and splitter are remembered by the next window.
+  void tilesZoomDenselyAndTheLayoutIsRemembered() {
+    QByteArray splitterState;
+    {
+      Workbench w;
+      w.resize(1600, 940);  // a maximised 1600 x 1000 window less its title and menu bars
+      show(w);
+      QVERIFY(w.setProject(freshProject()));
+      QCOMPARE(w.tileSide(), 128);
+      auto visibleTiles = [&] {
+        int n = 0;
+        const QRect port = w.clusterView()->viewport()->rect();
+        for (int r = 0; r < w.clusterProxy()->rowCount(); ++r)
+          n += port.contains(w.clusterView()->visualRect(w.clusterProxy()->index(r, 0)));
+        return n;
+      };
+      const int at128 = visibleTiles();
+      QWheelEvent down(QPointF(50, 50), w.clusterView()->viewport()->mapToGlobal(QPoint(50, 50)), QPoint(), QPoint(0, -120),
+                       Qt::NoButton, Qt::ControlModifier, Qt::NoScrollPhase, false);
+      QApplication::sendEvent(w.clusterView()->viewport(), &down);
+      QCOMPARE(w.tileSide(), 96);
+      w.clusterView()->setFocus();
+      QTest::keyClick(w.clusterView(), Qt::Key_Minus, Qt::ControlModifier);
+      QTest::keyClick(w.clusterView(), Qt::Key_Minus, Qt::ControlModifier);
+      QTest::keyClick(w.clusterView(), Qt::Key_Minus, Qt::ControlModifier);  // already the smallest
+      QCOMPARE(w.tileSide(), 40);
+      // The template has 8 clusters: capacity, not count, is what the layout gives.
+      const QSize grid = w.clusterView()->gridSize();
+      const QSize port = w.clusterView()->viewport()->size();
+      const int capacity = (port.width() / grid.width()) * (port.height() / grid.height());
+      QVERIFY2(capacity >= 60, qPrintable(QStringLiteral("%1 tiles fit (grid %2x%3 in %4x%5)")
+                                              .arg(capacity).arg(grid.width()).arg(grid.height()).arg(port.width()).arg(port.height())));
+      QVERIFY(visibleTiles() >= at128);
+      auto* split = w.findChild<QSplitter*>(QStringLiteral("workbenchSplitter"));
+      QVERIFY(split);
+      split->setSizes({900, 500, 200});
+      splitterState = split->saveState();
+      w.saveLayout();
+    }
+    Workbench again;
+    again.restoreLayout();
+    QCOMPARE(again.tileSide(), 40);
+    QCOMPARE(again.findChild<QSplitter*>(QStringLiteral("workbenchSplitter"))->saveState(), splitterState);
+    QVERIFY(again.setTileSide(128));
   }
 
   void moveSequencesToANewClusterAndJunk() {
