@@ -142,6 +142,11 @@ void HeatmapWorker::setColourRange(double lo, double hi) {
   m_hi = hi;
 }
 
+void HeatmapWorker::setColourFit(bool fit) {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  m_fit = fit;
+}
+
 quint64 HeatmapWorker::request(const PreviewSource& source, qint64 index) {
   quint64 serial;
   {
@@ -187,6 +192,7 @@ void HeatmapWorker::run() {
     std::string path, search;
     quint64 generation;
     double lo, hi;
+    bool fit = false;
     {
       std::unique_lock<std::mutex> lock(m_mutex);
       m_working = false;
@@ -200,6 +206,7 @@ void HeatmapWorker::run() {
       generation = m_specGeneration;
       lo = m_lo;
       hi = m_hi;
+      fit = m_fit;
     }
     HeatmapFrame out;
     out.serial = req.serial;
@@ -302,8 +309,12 @@ void HeatmapWorker::run() {
       out.map = r.map;
       out.exemplars = static_cast<int>(engine->exemplars().size());
       OverlayOptions o;
+      if (fit) std::tie(lo, hi) = robustRange(r.map);
       o.lo = lo;
       o.hi = hi;
+      out.lo = lo;
+      out.hi = hi;
+      out.fitted = fit;
       out.colours = toQImage(colorizeHeatmap(r.map, o));
       out.sums = regionSums(r.map);
       double mx = 0;

@@ -60,6 +60,8 @@ struct HeatmapFrame {
   int exemplars = 0;           // exemplars fused
   double peakValue = 0;        // the map's maximum and where it lies (frame pixels)
   QPoint peak;
+  double lo = 0, hi = 1;        // the colour scale `colours` was drawn with
+  bool fitted = false;          // lo / hi fitted to this map
 };
 
 class HeatmapWorker : public QObject {
@@ -76,6 +78,9 @@ class HeatmapWorker : public QObject {
   void exemplarsChanged();
   // The colour scale of HeatmapFrame::colours (see core/search/overlay.h; default [0, 1]).
   void setColourRange(double lo, double hi);
+  // Fit: each frame's colour scale is the 2nd to 98th percentile of its own map (robustRange);
+  // the range used comes back in HeatmapFrame::lo / hi.
+  void setColourFit(bool fit);
   // Asks for frame `index` of `source`. Replaces a request not yet started (latest wins). Returns
   // the request's serial (results carry it).
   quint64 request(const PreviewSource& source, qint64 index);
@@ -106,6 +111,7 @@ class HeatmapWorker : public QObject {
   std::string m_search = "default";
   quint64 m_specGeneration = 1;  // bumped by every change of project, search or exemplars
   double m_lo = 0.0, m_hi = 1.0;
+  bool m_fit = false;
   QString m_searchName = QStringLiteral("default");
   std::thread m_thread;
 };

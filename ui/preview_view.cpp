@@ -1,5 +1,9 @@
 #include "ui/preview_view.h"
 
+#include <QCheckBox>
+
+#include <QSettings>
+
 #include <QAction>
 #include <QComboBox>
 #include <QDoubleSpinBox>
@@ -331,8 +335,15 @@ PreviewPanel::PreviewPanel(QWidget* parent) : QWidget(parent) {
     b->setToolTip(tr("Colour scale of the overlay: the similarity drawn with the first and the last colour. The "
                      "classic backend's similarities are high everywhere: raise the low end for contrast."));
   }
-  m_lo->setValue(0.0);
-  m_hi->setValue(1.0);
+  {
+    QSettings settings;
+    m_lo->setValue(settings.value(QStringLiteral("preview/lo"), 0.0).toDouble());
+    m_hi->setValue(settings.value(QStringLiteral("preview/hi"), 1.0).toDouble());
+  }
+  m_fit = new QCheckBox(tr("fit to frame"), this);
+  m_fit->setObjectName(QStringLiteral("previewColourFit"));
+  m_fit->setToolTip(tr("Fit the colour scale to each frame's own range (2nd to 98th percentile of its similarities), so "
+                       "that the best places stand out; off: the fixed range in the boxes."));
   m_fpsLabel = new QLabel(this);
   m_fpsLabel->setObjectName(QStringLiteral("previewFps"));
   m_timingLabel = new QLabel(this);
@@ -374,6 +385,7 @@ PreviewPanel::PreviewPanel(QWidget* parent) : QWidget(parent) {
   overlay->addWidget(m_lo);
   overlay->addWidget(m_legend, 1);
   overlay->addWidget(m_hi);
+  overlay->addWidget(m_fit);
   auto* info = new QHBoxLayout;
   info->addWidget(m_timingLabel, 1);
   info->addWidget(m_decisionLabel);
@@ -415,7 +427,12 @@ PreviewPanel::PreviewPanel(QWidget* parent) : QWidget(parent) {
     }
   });
   connect(m_alpha, &QSlider::valueChanged, this, [this](int v) { m_view->setAlpha(v / 100.0); });
+  // A typed range is a fixed range: fitting stops.
   auto range = [this] { setColourRange(m_lo->value(), m_hi->value()); };
+  connect(m_fit, &QCheckBox::toggled, this, [this](bool on) { setColourFit(on); });
+  m_worker->setColourRange(m_lo->value(), m_hi->value());
+  m_legend->setRange(m_lo->value(), m_hi->value());
+  setColourFit(QSettings().value(QStringLiteral("preview/colourFit"), true).toBool());
   connect(m_lo, qOverload<double>(&QDoubleSpinBox::valueChanged), this, range);
   connect(m_hi, qOverload<double>(&QDoubleSpinBox::valueChanged), this, range);
   connect(m_view, &PreviewView::selectionChanged, this, [this](const QRect& r) {
@@ -562,10 +579,29 @@ void PreviewPanel::showFrame(qint64 index) {
   m_requested = m_worker->request(m_source, index);
 }
 
+void PreviewPanel::setColourFit(bool fit) {
+  {
+    QSignalBlocker block(m_fit);
+    m_fit->setChecked(fit);
+  }
+  m_worker->setColourFit(fit);
+  QSettings().setValue(QStringLiteral("preview/colourFit"), fit);
+  if (!fit) m_worker->setColourRange(m_lo->value(), m_hi->value());
+  if (!m_source.path.isEmpty() && !isPlaying()) showFrame(m_frameIndex);
+}
+
+bool PreviewPanel::colourFit() const { return m_fit->isChecked(); }
+
 void PreviewPanel::setColourRange(double lo, double hi) {
   if (!(hi > lo)) {
     Q_EMIT statusMessage(tr("The colour scale needs its high end above its low end."));
     return;
+  }
+  if (m_fit->isChecked()) {  // a fixed range: fitting stops
+    QSignalBlocker block(m_fit);
+    m_fit->setChecked(false);
+    m_worker->setColourFit(false);
+    QSettings().setValue(QStringLiteral("preview/colourFit"), false);
   }
   {
     QSignalBlocker b1(m_lo), b2(m_hi);
@@ -574,6 +610,11 @@ void PreviewPanel::setColourRange(double lo, double hi) {
   }
   m_worker->setColourRange(lo, hi);
   m_legend->setRange(lo, hi);
+  {
+    QSettings settings;
+    settings.setValue(QStringLiteral("preview/lo"), lo);
+    settings.setValue(QStringLiteral("preview/hi"), hi);
+  }
   if (!m_source.path.isEmpty() && !isPlaying()) showFrame(m_frameIndex);  // recoloured from the cached descriptor
 }
 
@@ -648,6 +689,13 @@ void PreviewPanel::onResult(const HeatmapFrame& r) {
   }
   m_view->setFrame(r.frame);
   m_view->setOverlay(r.map.empty() ? QImage() : r.colours);
+  if (r.fitted && !r.map.empty()) {
+    // The scale this frame was drawn with, in the boxes and the legend (not stored as a fixed range).
+    QSignalBlocker b1(m_lo), b2(m_hi);
+    m_lo->setValue(r.lo);
+    m_hi->setValue(r.hi);
+    m_legend->setRange(r.lo, r.hi);
+  }
   m_view->setMessage(r.searchMessage);
   m_view->setPeak(r.peak, !r.map.empty());
   updateBoxes();

@@ -23,6 +23,7 @@
 #include "ui/heatmap_worker.h"
 
 class QComboBox;
+class QCheckBox;
 class QDoubleSpinBox;
 class QLabel;
 class QPushButton;
@@ -132,6 +133,10 @@ class PreviewPanel : public QWidget {
   bool isPlaying() const;
   // The overlay's colour scale: values <= lo get its first colour, >= hi its last (default 0, 1).
   void setColourRange(double lo, double hi);
+  // Fit (default, remembered): each frame's scale is its own map's 2nd-98th percentile; a fixed range
+  // (setColourRange, a value typed into the scale's boxes) turns it off (remembered too).
+  void setColourFit(bool fit);
+  bool colourFit() const;
 
   PreviewView* view() const { return m_view; }
   HeatmapWorker* worker() const { return m_worker; }
@@ -189,6 +194,7 @@ class PreviewPanel : public QWidget {
   QSlider* m_alpha;
   QDoubleSpinBox* m_lo;
   QDoubleSpinBox* m_hi;
+  QCheckBox* m_fit;  // the colour scale fitted to each frame's map (2nd-98th percentile)
   QLabel* m_frameLabel;
   QLabel* m_fpsLabel;
   QLabel* m_timingLabel;

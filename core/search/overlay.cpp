@@ -1,5 +1,7 @@
 #include "core/search/overlay.h"
 
+#include <vector>
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -25,6 +27,33 @@ std::string formatValue(double v) {
 }
 
 }  // namespace
+
+std::pair<double, double> robustRange(const cv::Mat& map, double lowPercentile, double highPercentile) {
+  REEF_CHECK(!map.empty() && map.type() == CV_32F, "overlay: the heatmap must be a non-empty CV_32F map");
+  REEF_CHECK(lowPercentile >= 0 && lowPercentile < highPercentile && highPercentile <= 100,
+             "overlay: the fitted range needs percentiles 0 <= low < high <= 100");
+  const std::size_t total = map.total();
+  const std::size_t step = std::max<std::size_t>(1, total / 65536);
+  std::vector<float> v;
+  v.reserve(total / step + 1);
+  const cv::Mat m = map.isContinuous() ? map : map.clone();
+  const float* p = m.ptr<float>();
+  for (std::size_t i = 0; i < total; i += step)
+    if (std::isfinite(p[i])) v.push_back(p[i]);
+  REEF_CHECK(!v.empty(), "overlay: the heatmap has no finite value");
+  auto at = [&](double pct) {
+    const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(pct / 100.0 * static_cast<double>(v.size() - 1) + 0.5));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return static_cast<double>(v[k]);
+  };
+  double lo = at(lowPercentile), hi = at(highPercentile);
+  if (!(hi - lo > 1e-6)) {
+    const double c = 0.5 * (lo + hi);
+    lo = c - 0.01;
+    hi = c + 0.01;
+  }
+  return {lo, hi};
+}
 
 cv::Mat colorizeHeatmap(const cv::Mat& map, const OverlayOptions& options) {
   checkOptions(options);

@@ -7,6 +7,8 @@
 // (negatives' influence, opposite descriptors) are drawn as 0 and values above 1 as 1. The legend
 // (a vertical bar with the range's end and middle values) is drawn into the top-right corner.
 
+#include <utility>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -19,6 +21,12 @@ struct OverlayOptions {
   double alpha = 0.5;                    // weight of the colours over the frame, in [0, 1]
   bool legend = true;
 };
+
+// A colour scale fitted to a map: its `lowPercentile` and `highPercentile` values (robust to a few
+// extreme windows; computed on at most ~65k evenly spaced pixels). `hi` > `lo` always: a flat map
+// gets [v - 0.01, v + 0.01]. reef::Error for an empty or non-CV_32F map or percentiles outside
+// 0 <= low < high <= 100.
+std::pair<double, double> robustRange(const cv::Mat& map, double lowPercentile = 2.0, double highPercentile = 98.0);
 
 // BGR CV_8UC3 colours of a CV_32F map (same size), clamped to [lo, hi]. reef::Error for a bad map.
 cv::Mat colorizeHeatmap(const cv::Mat& map, const OverlayOptions& options = {});

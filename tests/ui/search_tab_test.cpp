@@ -31,6 +31,7 @@
 #include "core/project/curation.h"
 #include "core/project/import.h"
 #include "core/project/project.h"
+#include "core/search/overlay.h"
 #include "core/project/search_service.h"
 #include "core/store/database.h"
 #include "core/synth/synth.h"
@@ -357,6 +358,21 @@ class SearchTabTest : public QObject {
     qInfo("fused map with A negative and B positive: %.3f at A's centre, %.3f at B's centre", atA, atB);
     QVERIFY(atA < 0.0f);
     QVERIFY(atB > 0.3f);
+    // Fitted (the default): the scale is the map's own 2nd-98th percentile, so its best place has the
+    // last colour and its worst the first.
+    QVERIFY(preview->colourFit());
+    QVERIFY(r2.fitted);
+    const auto [fitLo, fitHi] = robustRange(r2.map);
+    QCOMPARE(r2.lo, fitLo);
+    QCOMPARE(r2.hi, fitHi);
+    {
+      OverlayOptions o;
+      o.lo = fitLo;
+      o.hi = fitHi;
+      const cv::Mat c = colorizeHeatmap(r2.map, o);
+      const cv::Vec3b px = c.at<cv::Vec3b>(r2.peak.y(), r2.peak.x());
+      QCOMPARE(r2.colours.pixel(r2.peak), qRgb(px[2], px[1], px[0]));
+    }
     // The colour scale from just above B's value: B's centre now has the first colour, like A's.
     const QPoint a = kRegionA.center(), b = kRegionB.center();
     const QImage before = r2.colours;
@@ -366,7 +382,8 @@ class SearchTabTest : public QObject {
     preview->setColourRange(lo, lo + 0.5);
     QVERIFY(waitResult(preview, n, 0));
     QCOMPARE(preview->lastResult().colours.pixel(b), preview->lastResult().colours.pixel(a));
-    QCOMPARE(preview->lastResult().colours.pixel(a), before.pixel(a));
+    QVERIFY(!preview->colourFit());  // a fixed range stops the fitting
+    QVERIFY(!preview->lastResult().fitted);
     preview->setColourRange(0.0, 1.0);
     // Only negatives: a message, no heatmap, no crash.
     n = preview->resultsReceived();

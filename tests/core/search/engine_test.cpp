@@ -317,6 +317,34 @@ TEST(ExemplarBoxes, FusionWeightsRankWithinPositivesAndNegatives) {
   EXPECT_THROW(fusionWeights(ex, "equal"), Error);
 }
 
+TEST(Overlay, RobustRangeIsTheMapsOwnPercentiles) {
+  // 0 .. 1 in 10,000 steps, and a few extreme windows that a min/max scale would stretch to.
+  cv::Mat map(100, 100, CV_32F);
+  for (int i = 0; i < 10000; ++i) map.at<float>(i / 100, i % 100) = static_cast<float>(i) / 9999.0f;
+  map.at<float>(0, 0) = -5.0f;
+  map.at<float>(99, 99) = 9.0f;
+  const auto [lo, hi] = robustRange(map);
+  EXPECT_NEAR(lo, 0.02, 0.002);
+  EXPECT_NEAR(hi, 0.98, 0.002);
+  const auto [lo2, hi2] = robustRange(map, 10, 90);
+  EXPECT_NEAR(lo2, 0.10, 0.002);
+  EXPECT_NEAR(hi2, 0.90, 0.002);
+  // A large map is subsampled evenly: the same percentiles.
+  cv::Mat big;
+  cv::resize(map(cv::Rect(1, 1, 98, 98)), big, cv::Size(1000, 1000), 0, 0, cv::INTER_NEAREST);
+  const auto [lo3, hi3] = robustRange(big);
+  EXPECT_NEAR(lo3, 0.03, 0.01);
+  EXPECT_NEAR(hi3, 0.97, 0.01);
+  // A flat map still gets a usable scale around its value.
+  const auto [flo, fhi] = robustRange(cv::Mat(10, 10, CV_32F, cv::Scalar(0.7)));
+  EXPECT_NEAR(flo, 0.69, 1e-6);
+  EXPECT_NEAR(fhi, 0.71, 1e-6);
+  EXPECT_THROW(robustRange(cv::Mat()), Error);
+  EXPECT_THROW(robustRange(cv::Mat(4, 4, CV_8U, cv::Scalar(1))), Error);
+  EXPECT_THROW(robustRange(map, 50, 50), Error);
+  EXPECT_THROW(robustRange(map, -1, 50), Error);
+}
+
 TEST(Overlay, FixedRangeColoursAndLegend) {
   cv::Mat map(60, 300, CV_32F);
   for (int x = 0; x < 300; ++x) map.col(x).setTo(-1.0 + 3.0 * x / 299);  // -1 .. 2
