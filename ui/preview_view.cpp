@@ -58,6 +58,9 @@ void drawTag(QPainter& p, const QPointF& topLeft, const QString& text, const QCo
 
 PreviewView::PreviewView(QWidget* parent) : QWidget(parent) {
   setObjectName(QStringLiteral("previewView"));
+  // A click or a box on the frame takes the focus (from the scale's spin boxes, say), so that E,
+  // Shift+E and K act on it at once (E after a box once did nothing: the spin box kept the key).
+  setFocusPolicy(Qt::StrongFocus);
   setMouseTracking(false);
   setCursor(Qt::CrossCursor);
   setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Expanding);

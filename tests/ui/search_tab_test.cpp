@@ -479,6 +479,19 @@ class SearchTabTest : public QObject {
     QVERIFY2(w.searchTab()->panel()->lastError().contains(QStringLiteral("smaller than one descriptor cell")),
              qPrintable(w.searchTab()->panel()->lastError()));
     QCOMPARE(w.searchTab()->panel()->model()->rowCount(), 4);
+    // E right after a box, with the focus left in the scale's spin box: the click on the frame takes
+    // the focus, so the key adds the box (it once did nothing).
+    {
+      auto* spin = preview->findChildren<QDoubleSpinBox*>().value(0);
+      QVERIFY(spin);
+      w.activateWindow();
+      spin->setFocus();
+      QTest::mouseClick(preview->view(), Qt::LeftButton, Qt::NoModifier, preview->view()->rect().center());
+      QCOMPARE(QApplication::focusWidget(), static_cast<QWidget*>(preview->view()));
+      preview->view()->setSelection(QRect(40, 40, 96, 96));
+      QTest::keyClick(QApplication::focusWidget(), Qt::Key_E);
+      QTRY_COMPARE(w.searchTab()->panel()->model()->rowCount(), 5);
+    }
   }
 
   void badFilesShowAMessage() {
