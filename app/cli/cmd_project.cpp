@@ -45,6 +45,17 @@ int cmdInfo(int argc, char** argv) {
   std::printf("exemplars    %lld\n", static_cast<long long>(i.exemplars));
   std::printf("journal      %lld entries\n", static_cast<long long>(i.journal));
   std::printf("jobs         %lld\n", static_cast<long long>(i.jobs));
+  if (i.currentClustering) {
+    std::printf("current      clustering %lld: %lld clusters, %lld reviewed, %lld discarded, %lld with a class\n",
+                static_cast<long long>(i.currentClustering), static_cast<long long>(i.currentClusters),
+                static_cast<long long>(i.reviewedClusters), static_cast<long long>(i.junkClusters),
+                static_cast<long long>(i.labelledClusters));
+    std::printf("             %lld of %lld sequences in a class\n", static_cast<long long>(i.labelledSequences),
+                static_cast<long long>(i.currentSequences));
+    for (const auto& c : i.perClass)
+      std::printf("  %-24s %lld clusters, %lld sequences\n", c.name.c_str(), static_cast<long long>(c.clusters),
+                  static_cast<long long>(c.sequences));
+  }
   return 0;
 }
 

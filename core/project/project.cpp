@@ -6,7 +6,7 @@
 namespace reef {
 
 Json ProjectInfo::toJson() const {
-  return Json::object()
+  Json j = Json::object()
       .set("path", path)
       .set("schema_version", schemaVersion)
       .set("sources", sources)
@@ -23,6 +23,19 @@ Json ProjectInfo::toJson() const {
       .set("exemplars", exemplars)
       .set("journal_entries", journal)
       .set("jobs", jobs);
+  Json classesJson = Json::array();
+  for (const auto& c : perClass)
+    classesJson.push(Json::object().set("class", c.name).set("clusters", c.clusters).set("sequences", c.sequences));
+  j.set("current_clustering", Json::object()
+                                  .set("id", currentClustering)
+                                  .set("clusters", currentClusters)
+                                  .set("reviewed", reviewedClusters)
+                                  .set("discarded", junkClusters)
+                                  .set("with_class", labelledClusters)
+                                  .set("sequences", currentSequences)
+                                  .set("sequences_with_class", labelledSequences)
+                                  .set("classes", classesJson));
+  return j;
 }
 
 std::unique_ptr<Project> Project::create(const std::string& path) {
@@ -70,6 +83,25 @@ ProjectInfo Project::info() {
   i.exemplars = d.queryInt("SELECT count(*) FROM exemplars");
   i.journal = d.queryInt("SELECT count(*) FROM journal");
   i.jobs = d.queryInt("SELECT count(*) FROM jobs");
+  i.currentClustering = d.queryInt("SELECT coalesce((SELECT id FROM clusterings WHERE is_current = 1), 0)");
+  if (i.currentClustering) {
+    const std::int64_t c = i.currentClustering;
+    i.currentClusters = d.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ?", c);
+    i.reviewedClusters = d.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ? AND reviewed = 1", c);
+    i.junkClusters = d.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ? AND junk = 1", c);
+    i.labelledClusters = d.queryInt("SELECT count(*) FROM clusters WHERE clustering_id = ? AND class_id IS NOT NULL", c);
+    i.currentSequences = d.queryInt("SELECT count(*) FROM cluster_members WHERE clustering_id = ?", c);
+    auto& q = d.prepare(
+        "SELECT k.name, count(DISTINCT c.id), count(m.sequence_id) FROM clusters c JOIN classes k ON k.id = c.class_id "
+        "LEFT JOIN cluster_members m ON m.cluster_id = c.id WHERE c.clustering_id = ? AND c.junk = 0 "
+        "GROUP BY k.id ORDER BY count(m.sequence_id) DESC, k.name");
+    q.bind(1, c);
+    while (q.step()) {
+      i.perClass.push_back({q.text(0), q.int64(1), q.int64(2)});
+      i.labelledSequences += q.int64(2);
+    }
+    q.reset();
+  }
   return i;
 }
 

@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/store/database.h"
 #include "core/util/json.h"
@@ -19,6 +20,15 @@ struct ProjectInfo {
   std::int64_t sources = 0, frames = 0, sequences = 0, trackedSequences = 0, randomSequences = 0,
                patches = 0, embeddings = 0, models = 0, clusterings = 0, clusters = 0, classes = 0,
                exemplars = 0, journal = 0, jobs = 0;
+  // The current clustering (0: none): its clusters, how many are reviewed, discarded, labelled, and
+  // per class (most sequences first) its clusters and sequences.
+  std::int64_t currentClustering = 0, currentClusters = 0, reviewedClusters = 0, junkClusters = 0,
+               labelledClusters = 0, labelledSequences = 0, currentSequences = 0;
+  struct ClassCount {
+    std::string name;
+    std::int64_t clusters = 0, sequences = 0;
+  };
+  std::vector<ClassCount> perClass;
   Json toJson() const;
 };
 

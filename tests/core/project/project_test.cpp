@@ -4,6 +4,7 @@
 
 #include <fstream>
 
+#include "core/project/curation.h"
 #include "core/project/demo.h"
 #include "core/project/import.h"
 #include "core/project/project.h"
@@ -12,6 +13,7 @@
 #include "core/util/error.h"
 #include "core/util/fileio.h"
 #include "core/util/job.h"
+#include "tests/common/curation_fixture.h"
 
 using namespace reef;
 
@@ -65,6 +67,42 @@ TEST(Project, CreateOpenAndCount) {
   auto p = Project::open(path, OpenMode::ReadOnly);
   EXPECT_EQ(p->info().journal, 0);
   EXPECT_NE(p->info().toJson().dump().find("\"journal_entries\":0"), std::string::npos);
+}
+
+TEST(Project, InfoCountsTheCurrentClusteringsReviewAndClasses) {
+  // 12 sequences round-robin in 4 clusters (3 each).
+  auto p = reef::testing::makeRoundRobinProject(tempDir() + "/info.reef", 12, 4);
+  EXPECT_EQ(p->info().currentClusters, 4);
+  EXPECT_EQ(p->info().reviewedClusters, 0);
+  EXPECT_TRUE(p->info().perClass.empty());
+  Curation c(*p);
+  const auto rows = c.clusters();
+  ASSERT_EQ(rows.size(), 4u);
+  c.createClass("coral", "#ff0000");
+  const std::int64_t coral = c.lastCreatedClass();
+  c.createClass("sand", "#00ff00");
+  const std::int64_t sand = c.lastCreatedClass();
+  c.assignClass({rows[0].id, rows[1].id}, coral);
+  c.assignClass({rows[2].id}, sand);
+  c.setReviewed({rows[0].id, rows[2].id}, true);
+  c.setJunk({rows[3].id}, true);
+  const ProjectInfo i = p->info();
+  EXPECT_EQ(i.currentClustering, c.clusteringId());
+  EXPECT_EQ(i.currentClusters, 4);
+  EXPECT_EQ(i.reviewedClusters, 2);
+  EXPECT_EQ(i.junkClusters, 1);
+  EXPECT_EQ(i.labelledClusters, 3);
+  EXPECT_EQ(i.currentSequences, 12);
+  EXPECT_EQ(i.labelledSequences, 9);
+  ASSERT_EQ(i.perClass.size(), 2u);
+  EXPECT_EQ(i.perClass[0].name, "coral");  // most sequences first
+  EXPECT_EQ(i.perClass[0].clusters, 2);
+  EXPECT_EQ(i.perClass[0].sequences, 6);
+  EXPECT_EQ(i.perClass[1].name, "sand");
+  EXPECT_EQ(i.perClass[1].sequences, 3);
+  const std::string j = i.toJson().dump();
+  EXPECT_NE(j.find("\"reviewed\":2"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"class\":\"coral\""), std::string::npos) << j;
 }
 
 TEST(Project, RefusesNewerProjectWithoutTouchingIt) {
