@@ -79,6 +79,11 @@ void ClusterDelegate::paint(QPainter* p, const QStyleOptionViewItem& option, con
     p->drawLine(QPointF(badge.x() + 4 * u, badge.y() + 9 * u), QPointF(badge.x() + 8 * u, badge.y() + 13 * u));
     p->drawLine(QPointF(badge.x() + 8 * u, badge.y() + 13 * u), QPointF(badge.x() + 14 * u, badge.y() + 5 * u));
   }
+  if (m_dropTarget.isValid() && m_dropTarget == index) {
+    p->fillRect(option.rect, QColor(40, 170, 80, 60));
+    p->setPen(QPen(QColor(40, 170, 80), 4));
+    p->drawRect(option.rect.adjusted(2, 2, -3, -3));
+  }
   // With several clusters selected, M merges them into the current one: say which on its tile.
   if (const auto* view = qobject_cast<const QAbstractItemView*>(option.widget)) {
     if (view->currentIndex() == index && view->selectionModel() && view->selectionModel()->isSelected(index) &&

@@ -19,12 +19,16 @@ class ClusterDelegate : public QStyledItemDelegate {
   // The mosaic's side in pixels (the workbench's zoom: Ctrl+wheel, Ctrl++ / Ctrl+-); the tile is the
   // mosaic with a margin and one line of text.
   void setMosaicSide(int side) { m_side = side; }
+  // The tile sequences being dragged would drop onto (lit while the drag hovers it; invalid: none).
+  void setDropTarget(const QModelIndex& index) { m_dropTarget = index; }
+  QModelIndex dropTarget() const { return m_dropTarget; }
   int mosaicSide() const { return m_side; }
   QSize tileSize() const { return QSize(m_side + (m_side >= 96 ? 20 : 8), m_side + (m_side >= 96 ? 44 : 26)); }
 
  private:
   ThumbnailLoader* m_loader;
   int m_side = 128;
+  QPersistentModelIndex m_dropTarget;
 };
 
 class SequenceDelegate : public QStyledItemDelegate {

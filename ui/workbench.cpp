@@ -355,6 +355,23 @@ void Workbench::applyResult(const EditResult& result, Applied how, const QString
     m_clusterView->scrollTo(next);
   }
   m_anchorRow = -1;
+  // The merge queue's pair goes stale when an undo / redo changed the clusters, or when an edit
+  // removed one of the two: say so rather than offer a pair that is no longer the nearest or gone.
+  if (m_candidate.first) {
+    const bool gone = std::find(result.removedClusters.begin(), result.removedClusters.end(), m_candidate.first) !=
+                          result.removedClusters.end() ||
+                      std::find(result.removedClusters.begin(), result.removedClusters.end(), m_candidate.second) !=
+                          result.removedClusters.end();
+    if (how != Applied::Edit || gone) {
+      m_candidate = {0, 0};
+      m_candidateLabel->setText(how != Applied::Edit
+                                    ? tr("Merge queue: the clusters changed (%1). Press Q for the nearest pair now.")
+                                          .arg(how == Applied::Undo ? tr("undo") : tr("redo"))
+                                    : tr("Merge queue: the pair was edited away. Press Q for the nearest pair now."));
+    }
+  } else if (how != Applied::Edit && m_candidateLabel->text().contains(QStringLiteral("look alike"))) {
+    m_candidateLabel->setText(tr("Merge queue: the clusters changed. Press Q for the nearest pair now."));
+  }
   updateProgress();
 }
 

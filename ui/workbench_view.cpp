@@ -9,6 +9,7 @@
 #include <QComboBox>
 #include <QDialog>
 #include <QDialogButtonBox>
+#include <QDragMoveEvent>
 #include <QEvent>
 #include <QHBoxLayout>
 #include <QHelpEvent>
@@ -117,7 +118,11 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   m_clusterDelegate = new ClusterDelegate(m_thumbs, this);
   m_clusterView->setItemDelegate(m_clusterDelegate);
   m_clusterView->setGridSize(m_clusterDelegate->tileSize() + QSize(6, 6));
-  m_clusterView->viewport()->installEventFilter(this);  // Ctrl+wheel zooms
+  m_clusterView->viewport()->installEventFilter(this);  // Ctrl+wheel zooms, the lit drop target
+  // QListView::setMovement(Static) (makeIconView) turns drops off on the viewport, where an item
+  // view takes them: without this no drag of sequences onto a tile ever arrived (seen in a test
+  // that drops through the viewport as a real drag does).
+  m_clusterView->viewport()->setAcceptDrops(true);
   m_clusterView->setAcceptDrops(true);
   m_clusterView->setDropIndicatorShown(true);
   m_clusterView->setDragDropMode(QAbstractItemView::DropOnly);
@@ -156,6 +161,10 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   m_classList->setMaximumWidth(220);
   m_candidateLabel = new QLabel(page);
   m_candidateLabel->setWordWrap(true);
+  m_candidateLabel->setObjectName(QStringLiteral("mergeQueueHint"));
+  // The merge queue's pair is what the person acts on with A / D: a boxed, readable hint.
+  m_candidateLabel->setStyleSheet(
+      QStringLiteral("QLabel { background: #fff4c2; border: 1px solid #d9b84a; border-radius: 3px; padding: 6px; }"));
   m_candidateLabel->setText(tr("Merge queue: press Q for the nearest pair of clusters."));
 
   auto* right = new QWidget(page);
@@ -269,6 +278,17 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
 }
 
 bool Workbench::eventFilter(QObject* watched, QEvent* event) {
+  if (m_clusterView && watched == m_clusterView->viewport() && m_clusterDelegate &&
+      (event->type() == QEvent::DragMove || event->type() == QEvent::DragLeave || event->type() == QEvent::Drop)) {
+    // Light the tile a drag of sequences would drop onto (the view handles the drop itself).
+    QModelIndex target;
+    if (event->type() == QEvent::DragMove) target = m_clusterView->indexAt(static_cast<QDragMoveEvent*>(event)->pos());
+    if (target != m_clusterDelegate->dropTarget()) {
+      m_clusterDelegate->setDropTarget(target);
+      m_clusterView->viewport()->update();
+    }
+    return false;
+  }
   if (event->type() == QEvent::Wheel && m_clusterView && watched == m_clusterView->viewport()) {
     auto* wheel = static_cast<QWheelEvent*>(event);
     if (wheel->modifiers() & Qt::ControlModifier) {

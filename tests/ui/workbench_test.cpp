@@ -18,6 +18,9 @@
 #include <QListView>
 #include <QSet>
 #include <QSettings>
+#include <QMimeData>
+#include <QDragMoveEvent>
+#include <memory>
 #include <QSplitter>
 #include <QWheelEvent>
 #include <QSignalSpy>
@@ -502,6 +505,80 @@ class WorkbenchTest : public QObject {
     QCOMPARE(again.tileSide(), 40);
     QCOMPARE(again.findChild<QSplitter*>(QStringLiteral("workbenchSplitter"))->saveState(), splitterState);
     QVERIFY(again.setTileSide(128));
+  }
+
+  // The merge queue's hint does not go stale: after an undo it says the clusters changed and offers
+  // no pair until Q asks again.
+  void mergeQueueHintFollowsUndo() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    {
+      auto p = Project::open(path.toStdString(), OpenMode::ReadWrite);
+      SilentJobContext ctx;
+      embedSequences(*p, EmbedOptions{}, ctx);
+      ClusterOptions co;
+      co.clusters = 8;
+      clusterProject(*p, co, ctx);
+    }
+    QVERIFY(w.setProject(path));
+    auto* hint = w.findChild<QLabel*>(QStringLiteral("mergeQueueHint"));
+    QVERIFY(hint);
+    QVERIFY2(w.nextCandidate(), qPrintable(w.lastError()));
+    QVERIFY(hint->text().contains("look alike"));
+    QVERIFY(w.acceptCandidate());
+    const auto next = w.currentCandidate();
+    QVERIFY(next.first != 0);
+    QVERIFY(hint->text().contains(QString::number(next.first)));
+    w.undoStack()->undo();
+    QCOMPARE(w.currentCandidate(), (QPair<qint64, qint64>(0, 0)));
+    QVERIFY2(hint->text().contains("changed"), qPrintable(hint->text()));
+    QVERIFY(!w.acceptCandidate());  // nothing stale to accept
+    QVERIFY(w.nextCandidate());
+    QVERIFY(hint->text().contains("look alike"));
+  }
+
+  // Dragging sequences over a tile lights it as the drop target; leaving turns it off.
+  void dragOverATileLightsIt() {
+    Workbench w;
+    w.resize(900, 600);
+    show(w);
+    const QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    select(w, {0});
+    std::unique_ptr<QMimeData> mime(w.sequenceModel()->mimeData({w.sequenceModel()->index(0)}));
+    QVERIFY(mime);
+    const QModelIndex tile = w.clusterProxy()->index(1, 0);
+    const QRect r = w.clusterView()->visualRect(tile);
+    auto green = [&] {
+      const QImage img = w.clusterView()->viewport()->grab(r).toImage();
+      int n = 0;
+      for (int y = 0; y < img.height(); ++y)
+        for (int x = 0; x < img.width(); ++x) {
+          const QColor c = img.pixelColor(x, y);
+          n += c.green() > 150 && c.red() < 70 && c.blue() < 110 && c.green() - c.red() > 100;
+        }
+      return n;
+    };
+    const int before = green();
+    QDragEnterEvent enter(r.center(), Qt::MoveAction, mime.get(), Qt::LeftButton, Qt::NoModifier);
+    QApplication::sendEvent(w.clusterView()->viewport(), &enter);
+    QDragMoveEvent move(r.center(), Qt::MoveAction, mime.get(), Qt::LeftButton, Qt::NoModifier);
+    QApplication::sendEvent(w.clusterView()->viewport(), &move);
+    QTRY_VERIFY(green() > before + 200);
+    QDragLeaveEvent leave;
+    QApplication::sendEvent(w.clusterView()->viewport(), &leave);
+    QTRY_COMPARE(green(), before);
+    // And the drop itself arrives: the sequence moves to that tile's cluster.
+    const qint64 seq = w.sequenceModel()->index(0).data(IdRole).toLongLong();
+    const qint64 target = tile.data(IdRole).toLongLong();
+    QApplication::sendEvent(w.clusterView()->viewport(), &enter);
+    QApplication::sendEvent(w.clusterView()->viewport(), &move);
+    QDropEvent drop(r.center(), Qt::MoveAction, mime.get(), Qt::LeftButton, Qt::NoModifier);
+    QApplication::sendEvent(w.clusterView()->viewport(), &drop);
+    QTRY_COMPARE(count(path, "SELECT cluster_id FROM cluster_members WHERE sequence_id = " + std::to_string(seq)),
+                 target);
+    QTRY_COMPARE(green(), before);  // unlit after the drop
   }
 
   void moveSequencesToANewClusterAndJunk() {
