@@ -226,7 +226,8 @@ void Workbench::selectClusters(const QVector<qint64>& ids) {
     if (!first.isValid()) first = p;
     sel.select(p, p);
   }
-  if (first.isValid()) m_clusterView->selectionModel()->setCurrentIndex(first, QItemSelectionModel::NoUpdate);
+  // Through the view, so that Shift+arrow extends from here (the view's selection anchor).
+  if (first.isValid()) m_clusterView->setCurrentIndex(first);
   m_clusterView->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
   if (first.isValid()) m_clusterView->scrollTo(first);
 }
@@ -351,7 +352,7 @@ void Workbench::applyResult(const EditResult& result, Applied how, const QString
     // The edit took the selection out of the view (a filter such as "Not reviewed" or "Without
     // class"): the cluster now at its place, the next one still in the view, becomes the selection.
     const QModelIndex next = m_proxy->index(std::min(m_anchorRow, m_proxy->rowCount() - 1), 0);
-    m_clusterView->selectionModel()->setCurrentIndex(next, QItemSelectionModel::ClearAndSelect);
+    m_clusterView->setCurrentIndex(next);  // current, selected and the anchor of Shift+arrow
     m_clusterView->scrollTo(next);
   }
   m_anchorRow = -1;
@@ -610,7 +611,7 @@ bool Workbench::selectNextUnreviewed() {
     int r = (start + step) % rows;
     QModelIndex i = m_proxy->index(r, 0);
     if (!i.data(ReviewedRole).toBool() && !i.data(JunkRole).toBool()) {
-      m_clusterView->selectionModel()->setCurrentIndex(i, QItemSelectionModel::ClearAndSelect);
+      m_clusterView->setCurrentIndex(i);  // current, selected and the anchor of Shift+arrow
       m_clusterView->scrollTo(i);
       return true;
     }

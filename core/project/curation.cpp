@@ -200,12 +200,29 @@ std::int64_t Curation::nextClusterId() { return m_project.db().queryInt("SELECT 
 //   add_class / del_class {id, name, color}
 //   add_link / del_link   {a, b, kind}
 
+namespace {
+Json setOp(const std::string& table, std::int64_t id, const std::string& field, Json oldValue, Json newValue) {
+  return Json::object().set("op", "set").set("table", table).set("id", id).set("field", field)
+      .set("old", std::move(oldValue)).set("new", std::move(newValue));
+}
+}  // namespace
+
 EditResult Curation::merge(const std::vector<std::int64_t>& clustersIn) {
   Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
   auto ids = unique(clustersIn);
   REEF_CHECK(ids.size() >= 2, "merge needs at least two clusters");
   for (auto id : ids) requireCluster(id);
   Json ops = Json::array();
+  // A target without a class takes the class of the merged clusters when they have exactly one
+  // between them (labelling a cluster and then merging it into an unlabelled neighbour used to
+  // drop the person's label). Different classes: the target keeps none, as before.
+  const ClusterRow target = cluster(ids[0]);
+  if (target.classId == 0) {
+    std::set<std::int64_t> classes;
+    for (size_t i = 1; i < ids.size(); ++i)
+      if (std::int64_t c = cluster(ids[i]).classId) classes.insert(c);
+    if (classes.size() == 1) ops.push(setOp("clusters", ids[0], "class_id", Json(), Json(*classes.begin())));
+  }
   for (size_t i = 1; i < ids.size(); ++i) {
     // "all": every member of `from` moves, so one UPDATE does it (checked by its row count).
     ops.push(Json::object().set("op", "move").set("seqs", idArray(members(ids[i]))).set("from", ids[i]).set("to", ids[0])
@@ -293,13 +310,6 @@ EditResult Curation::moveSequences(const std::vector<std::int64_t>& sequencesIn,
   }
   return commit(tx, "move", "move " + std::to_string(seqs.size()) + " sequences to cluster " + std::to_string(toCluster), ops);
 }
-
-namespace {
-Json setOp(const std::string& table, std::int64_t id, const std::string& field, Json oldValue, Json newValue) {
-  return Json::object().set("op", "set").set("table", table).set("id", id).set("field", field)
-      .set("old", std::move(oldValue)).set("new", std::move(newValue));
-}
-}  // namespace
 
 EditResult Curation::assignClass(const std::vector<std::int64_t>& clustersIn, std::int64_t classId) {
   Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock

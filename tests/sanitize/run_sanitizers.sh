@@ -38,6 +38,6 @@ if [ -f tests/sanitize/lsan.supp ]; then
 fi
 export QT_QPA_PLATFORM=offscreen
 
-# -LE embed: the embed tests need LibTorch (off here).
+# -LE embed: the embed tests need LibTorch (off here); window: the real-window test runs in stage 1.
 cd "$BUILD_DIR"
-ctest -LE embed --output-on-failure -j"$JOBS" "$@"
+ctest -LE "embed|window" --output-on-failure -j"$JOBS" "$@"

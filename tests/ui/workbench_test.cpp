@@ -279,6 +279,16 @@ class WorkbenchTest : public QObject {
     }
     QCOMPARE(w.selectedClusters().size(), size_t(1));
     QCOMPARE(w.selectedClusters()[0], order[3]);  // none skipped
+    // Shift+Right extends from the cluster the loop moved to, not from the tile clicked first.
+    QTest::keyClick(w.clusterView(), Qt::Key_Right, Qt::ShiftModifier);
+    {
+      auto sel = w.selectedClusters();
+      std::sort(sel.begin(), sel.end());
+      std::vector<std::int64_t> want{order[3], order[4]};
+      std::sort(want.begin(), want.end());
+      QCOMPARE(sel, want);
+    }
+    select(w, {w.clusterProxy()->mapFromSource(w.clusterModel()->index(w.clusterModel()->rowOf(order[3]))).row()});
     filter->setCurrentIndex(2);  // Without class
     order = idsShown();
     QVERIFY(order.size() >= 3);

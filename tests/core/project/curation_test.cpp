@@ -68,6 +68,36 @@ TEST(Curation, MergeUndoRedoRoundTrip) {
   EXPECT_THROW(c.redo(), Error);
 }
 
+// Merging a labelled cluster into an unlabelled one keeps the person's label (it was dropped); with
+// two different classes among the merged the target stays without; undo restores all of it.
+TEST(Curation, MergeIntoAnUnlabelledTargetKeepsTheOnlyClass) {
+  auto p = makeProject(tempPath(), 30, 6);
+  Curation c(*p);
+  auto cl = c.clusters();
+  c.createClass("coral", "#ff0000");
+  const std::int64_t coral = c.lastCreatedClass();
+  c.createClass("sand", "#00ff00");
+  const std::int64_t sand = c.lastCreatedClass();
+  c.assignClass({cl[1].id}, coral);
+  const std::string before = snapshot(*p);
+  c.merge({cl[0].id, cl[1].id});  // target cl[0] has no class
+  EXPECT_EQ(c.cluster(cl[0].id).classId, coral);
+  c.undo();
+  EXPECT_EQ(snapshot(*p), before);
+  EXPECT_EQ(c.cluster(cl[0].id).classId, 0);
+  c.redo();
+  EXPECT_EQ(c.cluster(cl[0].id).classId, coral);
+  // Two classes among the merged: no guess.
+  c.assignClass({cl[3].id}, coral);
+  c.assignClass({cl[4].id}, sand);
+  c.merge({cl[2].id, cl[3].id, cl[4].id});
+  EXPECT_EQ(c.cluster(cl[2].id).classId, 0);
+  // A labelled target keeps its own class.
+  c.merge({cl[0].id, cl[5].id});
+  EXPECT_EQ(c.cluster(cl[0].id).classId, coral);
+  checkInvariants(*p, c.clusteringId(), 30);
+}
+
 TEST(Curation, HistorySurvivesReopening) {
   std::string path = tempPath();
   std::string initial, merged;
