@@ -152,7 +152,12 @@ class TrainDialogTest : public QObject {
     QVERIFY(!d.start());
     QVERIFY(!runner.isRunning());
     QVERIFY(!d.isRunning());
-    QCOMPARE(d.statusText(), QString::fromStdString(coreMessage));
+    // The dialog refuses with the training code's own first reason: without LibTorch that is the
+    // missing LibTorch (preflightTraining, as the CLI), else the data check's message.
+    if (trainingAvailable())
+      QCOMPARE(d.statusText(), QString::fromStdString(coreMessage));
+    else
+      QVERIFY2(d.statusText().contains(QStringLiteral("training needs LibTorch")), qPrintable(d.statusText()));
     d.resize(1180, 760);
     d.show();
     QVERIFY(d.grab().save(QStringLiteral(REEF_SCREENSHOT_DIR "/train_dialog_refused.png")));
@@ -161,6 +166,11 @@ class TrainDialogTest : public QObject {
     QCOMPARE(count(path, "SELECT count(*) FROM models"), models);
     // The same project trains in sequences mode: the refusal was the mode's, not the form's.
     d.modeBox()->setCurrentIndex(d.modeBox()->findData(QStringLiteral("sequences")));
+    if (!trainingAvailable()) {
+      // Without LibTorch every form is refused with that reason, before any other check.
+      QVERIFY(d.validate().contains(QStringLiteral("training needs LibTorch")));
+      return;
+    }
     QCOMPARE(d.validate(), QString());
     // A taken model name and an evaluation folder without images are refused before any job too.
     d.findChild<QLineEdit*>(QStringLiteral("modelName"))->setText(QStringLiteral("classic-v1"));
