@@ -1,3 +1,4 @@
+#include "ui/widget_actions.h"
 #include "ui/preview_view.h"
 
 #include <QCheckBox>
@@ -445,12 +446,7 @@ PreviewPanel::PreviewPanel(QWidget* parent) : QWidget(parent) {
   connect(m_addButton, &QPushButton::clicked, this, [this] { requestBoxExemplar(false); });
   connect(m_addNegativeButton, &QPushButton::clicked, this, [this] { requestBoxExemplar(true); });
   auto addAction = [this](const QString& id, const QString& text, const QKeySequence& key, std::function<void()> f) {
-    auto* a = new QAction(text, this);
-    a->setObjectName(id);
-    a->setShortcut(key);
-    a->setShortcutContext(Qt::WidgetWithChildrenShortcut);
-    connect(a, &QAction::triggered, this, std::move(f));
-    QWidget::addAction(a);
+    addPanelAction(this, this, id, text, key, std::move(f));
   };
   addAction(QStringLiteral("preview_add"), tr("Add the box as an exemplar"), QKeySequence(tr("E")), [this] { requestBoxExemplar(false); });
   addAction(QStringLiteral("preview_add_negative"), tr("Add the box as a negative exemplar"), QKeySequence(tr("Shift+E")),

@@ -1,3 +1,4 @@
+#include "ui/widget_actions.h"
 #include "ui/search_panel.h"
 
 #include <QAction>
@@ -370,11 +371,7 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
     for (qint64 id : ids) removeRow(m_model->rowOf(id));
   });
   auto addAction = [this](const QKeySequence& key, std::function<void()> f) {
-    auto* a = new QAction(this);
-    a->setShortcut(key);
-    a->setShortcutContext(Qt::WidgetWithChildrenShortcut);
-    connect(a, &QAction::triggered, this, std::move(f));
-    m_table->addAction(a);
+    addPanelAction(this, m_table, QString(), QString(), key, std::move(f));
   };
   addAction(QKeySequence::Delete, [this] { m_remove->click(); });
   addAction(QKeySequence(tr("Ctrl+Up")), [this] { m_up->click(); });

@@ -226,8 +226,15 @@ void Workbench::selectClusters(const QVector<qint64>& ids) {
     if (!first.isValid()) first = p;
     sel.select(p, p);
   }
-  // Through the view, so that Shift+arrow extends from here (the view's selection anchor).
-  if (first.isValid()) m_clusterView->setCurrentIndex(first);
+  // The current index goes through the view, so that Shift+arrow extends from here (the view's
+  // selection anchor); with the selection mode off for that call it changes no selection, and the
+  // one select() below is the only selection change (the sequence pane reloads once).
+  if (first.isValid()) {
+    const auto mode = m_clusterView->selectionMode();
+    m_clusterView->setSelectionMode(QAbstractItemView::NoSelection);
+    m_clusterView->setCurrentIndex(first);
+    m_clusterView->setSelectionMode(mode);
+  }
   m_clusterView->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
   if (first.isValid()) m_clusterView->scrollTo(first);
 }

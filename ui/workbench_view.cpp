@@ -1,5 +1,6 @@
 // The workbench's widgets, layout, key handling and action table (ui/workbench.h); the session and
 // the edits are in workbench.cpp, the dialogs in workbench_dialogs.cpp.
+#include "ui/widget_actions.h"
 #include "ui/workbench.h"
 
 #include <QAbstractItemView>
@@ -323,12 +324,7 @@ void Workbench::buildActions() {
     m_actionById.insert(a->objectName(), a);
   }
   auto add = [this](const QString& id, const QString& text, const QKeySequence& key, std::function<void()> f) {
-    auto* a = new QAction(text, this);
-    a->setObjectName(id);
-    a->setShortcut(key);
-    a->setShortcutContext(Qt::WidgetWithChildrenShortcut);
-    connect(a, &QAction::triggered, this, std::move(f));
-    QWidget::addAction(a);
+    QAction* a = addPanelAction(this, this, id, text, key, std::move(f));
     m_actions << a;
     m_actionById.insert(id, a);
   };

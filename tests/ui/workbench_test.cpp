@@ -64,6 +64,17 @@ class WorkbenchTest : public QObject {
     return db.queryInt(sql);
   }
 
+  // The classic backend's embeddings and a clustering into k (for what needs embeddings: splits,
+  // suggestions, the merge queue).
+  static void embedAndCluster(const QString& path, int k) {
+    auto p = Project::open(path.toStdString(), OpenMode::ReadWrite);
+    SilentJobContext ctx;
+    embedSequences(*p, EmbedOptions{}, ctx);
+    ClusterOptions co;
+    co.clusters = k;
+    clusterProject(*p, co, ctx);
+  }
+
   // Keyboard shortcuts need an active window.
   static void show(QWidget& w) { test::showActive(w); }
 
@@ -316,15 +327,7 @@ class WorkbenchTest : public QObject {
     Workbench w;
     show(w);
     QString path = freshProject();
-    {
-      // A split proposes groups from the members' embeddings: the classic backend's, clustered into 4.
-      auto p = Project::open(path.toStdString(), OpenMode::ReadWrite);
-      SilentJobContext ctx;
-      embedSequences(*p, EmbedOptions{}, ctx);
-      ClusterOptions co;
-      co.clusters = 4;
-      clusterProject(*p, co, ctx);
-    }
+    embedAndCluster(path, 4);
     QVERIFY(w.setProject(path));
     QSignalSpy status(&w, &Workbench::statusMessage);
     auto paneMatchesSelection = [&] {
@@ -523,14 +526,7 @@ class WorkbenchTest : public QObject {
     Workbench w;
     show(w);
     QString path = freshProject();
-    {
-      auto p = Project::open(path.toStdString(), OpenMode::ReadWrite);
-      SilentJobContext ctx;
-      embedSequences(*p, EmbedOptions{}, ctx);
-      ClusterOptions co;
-      co.clusters = 8;
-      clusterProject(*p, co, ctx);
-    }
+    embedAndCluster(path, 8);
     QVERIFY(w.setProject(path));
     auto* hint = w.findChild<QLabel*>(QStringLiteral("mergeQueueHint"));
     QVERIFY(hint);
@@ -694,15 +690,7 @@ class WorkbenchTest : public QObject {
     w.resize(300, 300);  // a small grid: most suggested clusters were never scrolled past
     show(w);
     QString path = freshProject();
-    {
-      // Suggestions need embeddings: the classic backend's, clustered into 12.
-      auto p = Project::open(path.toStdString(), OpenMode::ReadWrite);
-      SilentJobContext ctx;
-      embedSequences(*p, EmbedOptions{}, ctx);
-      ClusterOptions co;
-      co.clusters = 12;
-      clusterProject(*p, co, ctx);
-    }
+    embedAndCluster(path, 12);
     QVERIFY(w.setProject(path));
     QVERIFY(w.createClass("branching coral"));
     QVERIFY(w.createClass("sand"));
