@@ -27,6 +27,9 @@ if(REEF_LINKER_COMPRESSES_DEBUG)
   add_link_options("-Wl,--compress-debug-sections=zlib")
 endif()
 
+# What install() puts in the main package (packaging/CMakeLists.txt); the plugin is `torch`.
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME main)
+
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(ReefHelpers)
 
@@ -37,6 +40,20 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 if(REEF_BUILD_GUI)
   find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets Test)
 endif()
+
+# LibTorch is needed by the ResNet18 network and the trainable networks only, and those are built
+# into a plugin opened at run time (core/util/plugin.h): REEF_TORCH says whether it is built. Every
+# program links without LibTorch either way.
+set(REEF_TORCH OFF)
+if(REEF_WITH_TORCH)
+  find_package(Torch QUIET)
+  if(TORCH_FOUND AND TARGET torch)
+    set(REEF_TORCH ON)
+  else()
+    message(WARNING "LibTorch not found (install libtorch-dev): no LibTorch plugin; the resnet18 backend and training are disabled")
+  endif()
+endif()
+set(REEF_TORCH_PLUGIN_DIR "${CMAKE_BINARY_DIR}/lib")
 
 if(REEF_BUILD_TESTS)
   enable_testing()

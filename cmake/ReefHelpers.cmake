@@ -18,10 +18,19 @@ function(reef_add_library name)
   reef_set_warnings(${name})
 endfunction()
 
+# reef_needs_torch_plugin(TARGET): a program that may open the LibTorch plugin (core/util/plugin.h)
+# gets it built first, so that a test run never finds a stale or missing plugin.
+function(reef_needs_torch_plugin target)
+  if(TARGET reefsearch-torch)
+    add_dependencies(${target} reefsearch-torch)
+  endif()
+endfunction()
+
 # reef_add_gtest(NAME SOURCES a_test.cpp ... DEPS lib ... [LABELS l ...] [TIMEOUT s])
 function(reef_add_gtest name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
+  reef_needs_torch_plugin(${name})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     REEF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -39,6 +48,7 @@ endfunction()
 function(reef_add_qtest name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
+  reef_needs_torch_plugin(${name})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} Qt5::Test)
   set_target_properties(${name} PROPERTIES AUTOMOC ON)
   reef_set_warnings(${name})

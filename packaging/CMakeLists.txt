@@ -1,5 +1,10 @@
-# CPack: `ninja -C build package` writes reefsearch_<version>_amd64.deb with both programs, the
-# desktop entry and the icon.
+# CPack: `ninja -C build package` writes two packages:
+#   reefsearch_<version>_amd64.deb        the CLI (reefsearch + its engine), the studio, the desktop
+#                                         entry and the icon; no LibTorch: the classic backend, the
+#                                         workbench, tracking, clustering and search all work;
+#   reefsearch-torch_<version>_amd64.deb  the LibTorch plugin (lib/reefsearch/libreefsearch-torch.so,
+#                                         core/util/plugin.h): the resnet18 backend and training.
+# Without the second, a command that needs it says so and names the package.
 set(CPACK_GENERATOR "DEB")
 set(CPACK_PACKAGE_NAME "reefsearch")
 set(CPACK_PACKAGE_VERSION "${PROJECT_VERSION}")
@@ -9,4 +14,13 @@ set(CPACK_DEBIAN_PACKAGE_SECTION "science")
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_PACKAGING_INSTALL_PREFIX "/usr")
+set(CPACK_DEB_COMPONENT_INSTALL ON)
+set(CPACK_COMPONENTS_ALL main)
+set(CPACK_DEBIAN_MAIN_PACKAGE_NAME "reefsearch")
+if(TARGET reefsearch-torch)
+  list(APPEND CPACK_COMPONENTS_ALL torch)
+  set(CPACK_DEBIAN_TORCH_PACKAGE_NAME "reefsearch-torch")
+  set(CPACK_DEBIAN_TORCH_PACKAGE_DEPENDS "reefsearch (= ${PROJECT_VERSION})")
+  set(CPACK_COMPONENT_TORCH_DESCRIPTION "ReefSearch's LibTorch plugin: the resnet18 backend and training")
+endif()
 include(CPack)

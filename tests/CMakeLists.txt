@@ -28,3 +28,7 @@ endif()
 add_test(NAME layering_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py ${PROJECT_SOURCE_DIR})
 add_test(NAME layering_checker_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.py --self-test)
 set_tests_properties(layering_test layering_checker_test PROPERTIES LABELS "layering" TIMEOUT 60)
+# What the programs link and load: LibTorch only through its plugin, and only for the commands that
+# need a neural network; the light CLI without image codecs (tests/layering/check_binaries.py).
+add_test(NAME binaries_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_binaries.py ${CMAKE_BINARY_DIR})
+set_tests_properties(binaries_test PROPERTIES LABELS "layering" TIMEOUT 300)

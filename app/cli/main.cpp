@@ -1,9 +1,18 @@
 // reefsearch: the command-line front end. Wiring only: every command calls core/project services.
+//
+// Built twice (app/CMakeLists.txt). `reefsearch` runs the light commands itself (help, new, info,
+// linkage, cluster: SQLite, Eigen and OpenCV's core only, so they start at once and Ward keeps its
+// memory) and hands every other command to `reefsearch-engine` with execv (the same process, its
+// arguments, its exit code); REEF_CLI_LIGHT marks that build. The engine runs every command.
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "app/cli/args.h"
 #include "app/cli/commands.h"
@@ -13,31 +22,37 @@ namespace {
 
 struct Command {
   const char* name;
-  int (*run)(int, char**);
+  int (*run)(int, char**);  // nullptr: the engine runs it
   const char* summary;
 };
+
+#ifdef REEF_CLI_LIGHT
+#define REEF_ENGINE(fn) nullptr
+#else
+#define REEF_ENGINE(fn) fn
+#endif
 
 const Command kCommands[] = {
     {"new", reef::cli::cmdNew, "create an empty project file"},
     {"info", reef::cli::cmdInfo, "show what a project holds"},
-    {"synth", reef::cli::cmdSynth, "write a synthetic reef video with ground truth"},
-    {"demo", reef::cli::cmdDemo, "build the demo project (synthetic reef through every stage)"},
-    {"track", reef::cli::cmdTrack, "extract ORB-tracked patch sequences from videos or image folders"},
-    {"import", reef::cli::cmdImport, "import labelled patches: an ImageFolder or a CoralNet point export"},
-    {"describe", reef::cli::cmdDescribe, "raw descriptor grids of images (resnet18 or classic) as .npy"},
-    {"embed", reef::cli::cmdEmbed, "embed every sequence that lacks an embedding for a model"},
-    {"weights", reef::cli::cmdWeights, "fetch and check the official ResNet18 weights (needs internet)"},
+    {"synth", REEF_ENGINE(reef::cli::cmdSynth), "write a synthetic reef video with ground truth"},
+    {"demo", REEF_ENGINE(reef::cli::cmdDemo), "build the demo project (synthetic reef through every stage)"},
+    {"track", REEF_ENGINE(reef::cli::cmdTrack), "extract ORB-tracked patch sequences from videos or image folders"},
+    {"import", REEF_ENGINE(reef::cli::cmdImport), "import labelled patches: an ImageFolder or a CoralNet point export"},
+    {"describe", REEF_ENGINE(reef::cli::cmdDescribe), "raw descriptor grids of images (resnet18 or classic) as .npy"},
+    {"embed", REEF_ENGINE(reef::cli::cmdEmbed), "embed every sequence that lacks an embedding for a model"},
+    {"weights", REEF_ENGINE(reef::cli::cmdWeights), "fetch and check the official ResNet18 weights (needs internet)"},
     {"linkage", reef::cli::cmdLinkage, "Ward linkage of an .npy matrix (scipy format out)"},
     {"cluster", reef::cli::cmdCluster, "Ward over-clustering of a project's sequence embeddings"},
-    {"export", reef::cli::cmdExport, "export the labels of the current clustering (csv, imagefolder, coco)"},
-    {"simulate", reef::cli::cmdSimulate, "count a simulated annotator's actions: paper flow vs workbench"},
-    {"synth-project", reef::cli::cmdSynthProject, "write a large synthetic project (benchmarks, simulate)"},
-    {"train", reef::cli::cmdTrain, "triplet fine-tuning of a model (weak, clusters or sequences mode)"},
-    {"eval", reef::cli::cmdEval, "the paper's tables: few-shot classification and heatmap segmentation"},
-    {"exemplar", reef::cli::cmdExemplar, "add, list, reorder, weight and remove the exemplars of a search"},
-    {"heatmap", reef::cli::cmdHeatmap, "similarity heatmap of an image for a search or exemplar images"},
-    {"pack", reef::cli::cmdPack, "write a dive pack (model, exemplar descriptors, parameters) for the robot"},
-    {"steer", reef::cli::cmdSteer, "replay the steering decisions of a dive pack over a video or image folder"},
+    {"export", REEF_ENGINE(reef::cli::cmdExport), "export the labels of the current clustering (csv, imagefolder, coco)"},
+    {"simulate", REEF_ENGINE(reef::cli::cmdSimulate), "count a simulated annotator's actions: paper flow vs workbench"},
+    {"synth-project", REEF_ENGINE(reef::cli::cmdSynthProject), "write a large synthetic project (benchmarks, simulate)"},
+    {"train", REEF_ENGINE(reef::cli::cmdTrain), "triplet fine-tuning of a model (weak, clusters or sequences mode)"},
+    {"eval", REEF_ENGINE(reef::cli::cmdEval), "the paper's tables: few-shot classification and heatmap segmentation"},
+    {"exemplar", REEF_ENGINE(reef::cli::cmdExemplar), "add, list, reorder, weight and remove the exemplars of a search"},
+    {"heatmap", REEF_ENGINE(reef::cli::cmdHeatmap), "similarity heatmap of an image for a search or exemplar images"},
+    {"pack", REEF_ENGINE(reef::cli::cmdPack), "write a dive pack (model, exemplar descriptors, parameters) for the robot"},
+    {"steer", REEF_ENGINE(reef::cli::cmdSteer), "replay the steering decisions of a dive pack over a video or image folder"},
 
 };
 
@@ -49,6 +64,29 @@ void usage(FILE* out) {
   for (const auto& c : kCommands) std::fprintf(out, "  %-14s %s\n", c.name, c.summary);
   std::fprintf(out, "\nrun 'reefsearch COMMAND --help' for the options of a command.\n"
                     "exit codes: 0 success, 1 failure (reason on stderr), 2 usage error.\n");
+}
+
+std::string directoryOf(const std::string& path) {
+  const auto slash = path.rfind('/');
+  return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+}
+
+// The engine next to this program (the build tree, or a relocated copy), then where `install` puts
+// it (<prefix>/lib/reefsearch/). Replaces this process; returns only when it could not.
+int runEngine(const char* command, char** argv) {
+  std::vector<char> buf(4096);
+  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
+  const std::string dir = n > 0 ? directoryOf(std::string(buf.data(), static_cast<std::size_t>(n))) : directoryOf(argv[0]);
+  const std::string where[] = {dir + "/reefsearch-engine", dir + "/../lib/reefsearch/reefsearch-engine"};
+  int err = ENOENT;
+  for (const auto& path : where) {
+    if (::access(path.c_str(), X_OK) != 0) continue;
+    ::execv(path.c_str(), argv);
+    err = errno;  // found but could not run it
+  }
+  std::fprintf(stderr, "reefsearch %s: the engine that runs this command could not be started (%s; looked at %s and %s); "
+                       "reinstall ReefSearch\n", command, std::strerror(err), where[0].c_str(), where[1].c_str());
+  return 1;
 }
 
 }  // namespace
@@ -69,6 +107,7 @@ int main(int argc, char** argv) {
   }
   for (const auto& c : kCommands) {
     if (name != c.name) continue;
+    if (!c.run) return runEngine(c.name, argv);
     try {
       return c.run(argc - 2, argv + 2);
     } catch (const reef::cli::UsageError& e) {

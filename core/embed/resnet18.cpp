@@ -1,82 +1,27 @@
-// The ResNet18 network in LibTorch: the only translation unit of the module that includes LibTorch
-// (it compiles slowly; keep LibTorch out of every other file).
+// ResNet18Backend without LibTorch: reads and checks the weights, names the model, and runs the
+// network that the LibTorch plugin builds (core/embed/resnet18_net.h). Without the plugin (a build
+// or installation without LibTorch) construction fails with the plugin loader's reason; the classic
+// backend and the weight readers work either way.
 
 #include "core/embed/resnet18.h"
 
-#include <torch/script.h>
+#include <memory>
 
-#include <ATen/Parallel.h>
-
-#include <cstring>
-#include <sstream>
-
+#include "core/embed/resnet18_net.h"
 #include "core/util/error.h"
+#include "core/util/plugin.h"
 
 namespace reef {
 
-bool torchAvailable() { return true; }
-
 namespace {
 
-const float kMean[3] = {0.485f, 0.456f, 0.406f};  // RGB
-const float kStd[3] = {0.229f, 0.224f, 0.225f};
-
-std::string scriptName(const std::string& name) {
-  std::string s = name;
-  for (auto& c : s)
-    if (c == '.') c = '_';
-  return "p_" + s;
-}
-
-// The block structure of resnet18 up to layer4, shared by the eager forward and the TorchScript
-// source generator: calls conv(prefix, stride, pad), bn(prefix), relu(), add the residual.
-struct Block {
-  std::string prefix;
-  int stride;
-  bool downsample;
-};
-std::vector<Block> blocks() {
-  std::vector<Block> b;
-  for (int l = 1; l <= 4; ++l)
-    for (int k = 0; k < 2; ++k)
-      b.push_back({"layer" + std::to_string(l) + "." + std::to_string(k), (l > 1 && k == 0) ? 2 : 1, l > 1 && k == 0});
-  return b;
-}
-
-// TorchScript source of the forward (parameters are attributes named by scriptName()).
-std::string scriptSource() {
-  std::ostringstream s;
-  auto conv = [&](const std::string& in, const std::string& out, const std::string& p, int stride, int pad) {
-    s << "        " << out << " = torch.conv2d(" << in << ", self." << scriptName(p + ".weight") << ", None, ["
-      << stride << ", " << stride << "], [" << pad << ", " << pad << "], [1, 1], 1)\n";
-  };
-  auto bn = [&](const std::string& x, const std::string& p) {
-    s << "        " << x << " = torch.batch_norm(" << x << ", self." << scriptName(p + ".weight") << ", self."
-      << scriptName(p + ".bias") << ", self." << scriptName(p + ".running_mean") << ", self."
-      << scriptName(p + ".running_var") << ", False, 0.1, 1e-05, False)\n";
-  };
-  s << "    def forward(self, x: Tensor) -> Tensor:\n";
-  conv("x", "x", "conv1", 2, 3);
-  bn("x", "bn1");
-  s << "        x = torch.relu(x)\n";
-  s << "        x = torch.max_pool2d(x, [3, 3], [2, 2], [1, 1], [1, 1], False)\n";
-  for (const auto& b : blocks()) {
-    conv("x", "y", b.prefix + ".conv1", b.stride, 1);
-    bn("y", b.prefix + ".bn1");
-    s << "        y = torch.relu(y)\n";
-    conv("y", "y", b.prefix + ".conv2", 1, 1);
-    bn("y", b.prefix + ".bn2");
-    if (b.downsample) {
-      conv("x", "x", b.prefix + ".downsample.0", b.stride, 0);
-      bn("x", b.prefix + ".downsample.1");
-    }
-    s << "        x = torch.relu(y + x)\n";
-  }
-  s << "        return x\n";
-  return s.str();
+NewResNet18NetFn pluginFactory(std::string* why) {
+  return reinterpret_cast<NewResNet18NetFn>(torchPluginSymbol(kNewResNet18NetSymbol, why));
 }
 
 }  // namespace
+
+bool torchAvailable() { return pluginFactory(nullptr) != nullptr; }
 
 struct ResNet18Backend::Impl {
   ResNet18Options options;
@@ -84,98 +29,13 @@ struct ResNet18Backend::Impl {
   std::string sha;       // of the trunk tensors
   std::string fileSha;   // of the weight file ("" for random)
   std::string format;    // of the weight file
-  std::unordered_map<std::string, at::Tensor> params;  // eager modes
-  torch::jit::Module module;                            // script mode
-
-  void setThreads() const {
-    const int n = resolveThreads(options.threads);
-    if (at::get_num_threads() != n) at::set_num_threads(n);
-  }
-
-  const at::Tensor& p(const std::string& name) const {
-    auto it = params.find(name);
-    REEF_CHECK(it != params.end(), "internal: resnet18 parameter ", name);
-    return it->second;
-  }
-  at::Tensor conv(const at::Tensor& x, const std::string& prefix, int stride, int pad) const {
-    return at::conv2d(x, p(prefix + ".weight"), {}, {stride, stride}, {pad, pad});
-  }
-  at::Tensor bn(const at::Tensor& x, const std::string& prefix) const {
-    return at::batch_norm(x, p(prefix + ".weight"), p(prefix + ".bias"), p(prefix + ".running_mean"),
-                          p(prefix + ".running_var"), false, 0.1, 1e-5, false);
-  }
-  at::Tensor eager(at::Tensor x) const {
-    x = bn(conv(x, "conv1", 2, 3), "bn1").relu_();
-    x = at::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
-    for (const auto& b : blocks()) {
-      at::Tensor y = bn(conv(x, b.prefix + ".conv1", b.stride, 1), b.prefix + ".bn1").relu_();
-      y = bn(conv(y, b.prefix + ".conv2", 1, 1), b.prefix + ".bn2");
-      if (b.downsample) x = bn(conv(x, b.prefix + ".downsample.0", b.stride, 0), b.prefix + ".downsample.1");
-      x = y.add_(x).relu_();
-    }
-    return x;
-  }
-
-  void build(const StateDict& weights) {
-    c10::InferenceMode guard(false);  // parameters must be normal tensors for TorchScript
-    const bool channelsLast = options.mode == ResNetMode::ChannelsLast;
-    if (options.mode == ResNetMode::Script) {
-      torch::jit::Module m("ReefResNet18Trunk");
-      for (const auto& spec : resnet18Spec()) {
-        const WeightTensor& t = *weights.find(spec.name);
-        at::Tensor v = at::from_blob(const_cast<float*>(t.data.data()), t.shape, at::kFloat).clone();
-        m.register_parameter(scriptName(spec.name), v, false);
-      }
-      m.define(scriptSource());
-      m.eval();
-      torch::jit::Module frozen = torch::jit::freeze(m);
-      module = torch::jit::optimize_for_inference(frozen);
-    } else {
-      for (const auto& spec : resnet18Spec()) {
-        const WeightTensor& t = *weights.find(spec.name);
-        at::Tensor v = at::from_blob(const_cast<float*>(t.data.data()), t.shape, at::kFloat).clone();
-        if (channelsLast && v.dim() == 4) v = v.contiguous(at::MemoryFormat::ChannelsLast);
-        params.emplace(spec.name, v);
-      }
-    }
-  }
-
-  // BGR uint8 -> normalised RGB float, NCHW or NHWC.
-  at::Tensor input(const std::vector<cv::Mat>& images, std::size_t begin, std::size_t end, bool nhwc) const {
-    const int h = images[begin].rows, w = images[begin].cols;
-    const auto n = static_cast<std::int64_t>(end - begin);
-    at::Tensor t = nhwc ? at::empty({n, 3, h, w}, at::TensorOptions(at::kFloat).memory_format(at::MemoryFormat::ChannelsLast))
-                        : at::empty({n, 3, h, w}, at::kFloat);
-    float* out = t.data_ptr<float>();
-    // (v / 255 - mean) / std in float32, exactly as torchvision's ToTensor + Normalize compute it,
-    // through a lookup table per channel.
-    float lut[3][256];
-    for (int c = 0; c < 3; ++c)
-      for (int v = 0; v < 256; ++v) lut[c][v] = (static_cast<float>(v) / 255.0f - kMean[c]) / kStd[c];
-    const std::size_t plane = static_cast<std::size_t>(h) * w;
-    for (std::size_t i = begin; i < end; ++i) {
-      float* img = out + (i - begin) * plane * 3;
-      for (int y = 0; y < h; ++y) {
-        const unsigned char* row = images[i].ptr<unsigned char>(y);
-        if (nhwc) {
-          float* o = img + static_cast<std::size_t>(y) * w * 3;
-          for (int x = 0; x < w; ++x)
-            for (int c = 0; c < 3; ++c) o[3 * x + c] = lut[c][row[3 * x + (2 - c)]];  // BGR -> RGB
-        } else {
-          for (int c = 0; c < 3; ++c) {
-            float* o = img + c * plane + static_cast<std::size_t>(y) * w;
-            const float* l = lut[c];
-            const int src = 2 - c;  // BGR -> RGB
-            for (int x = 0; x < w; ++x) o[x] = l[row[3 * x + src]];
-          }
-        }
-      }
-    }
-    return t;
-  }
+  std::unique_ptr<ResNet18Net> net;
 };
 
 ResNet18Backend::ResNet18Backend(const ResNet18Options& options) : m_impl(std::make_unique<Impl>()) {
+  std::string why;
+  NewResNet18NetFn factory = pluginFactory(&why);
+  if (!factory) REEF_FAIL("the resnet18 backend is not available: ", why, "; use --backend classic");
   REEF_CHECK(options.batchSize >= 1, "resnet18: batch size must be >= 1");
   m_impl->options = options;
   StateDict weights;
@@ -195,12 +55,7 @@ ResNet18Backend::ResNet18Backend(const ResNet18Options& options) : m_impl(std::m
     weights = std::move(f.tensors);
   }
   m_impl->sha = resnet18WeightsSha256(weights);
-  m_impl->setThreads();
-  try {
-    m_impl->build(weights);
-  } catch (const c10::Error& e) {
-    REEF_FAIL("resnet18: LibTorch failed to build the network: ", e.what_without_backtrace());
-  }
+  m_impl->net.reset(factory(weights, m_impl->options));
 }
 
 ResNet18Backend::~ResNet18Backend() = default;
@@ -245,34 +100,13 @@ Json ResNet18Backend::params() const {
 
 DescriptorBatch ResNet18Backend::describe(const std::vector<cv::Mat>& images) {
   checkDescriptorInput(images);
-  Impl& m = *m_impl;
-  m.setThreads();
-  c10::InferenceMode guard;
   DescriptorBatch out;
   out.n = static_cast<int>(images.size());
   out.channels = 512;
   out.rows = images[0].rows / kCellSize;
   out.cols = images[0].cols / kCellSize;
   out.data.resize(static_cast<std::size_t>(out.n) * out.imageSize());
-  const std::size_t bs = static_cast<std::size_t>(m.options.batchSize);
-  try {
-    for (std::size_t b = 0; b < images.size(); b += bs) {
-      const std::size_t e = std::min(images.size(), b + bs);
-      at::Tensor y;
-      if (m.options.mode == ResNetMode::Script) {
-        y = m.module.forward({m.input(images, b, e, false)}).toTensor();
-      } else {
-        y = m.eager(m.input(images, b, e, m.options.mode == ResNetMode::ChannelsLast));
-      }
-      y = y.contiguous();
-      REEF_CHECK(y.dim() == 4 && y.size(0) == static_cast<std::int64_t>(e - b) && y.size(1) == 512 &&
-                     y.size(2) == out.rows && y.size(3) == out.cols,
-                 "internal: resnet18 output shape");
-      std::memcpy(out.image(static_cast<int>(b)), y.data_ptr<float>(), (e - b) * out.imageSize() * sizeof(float));
-    }
-  } catch (const c10::Error& e) {
-    REEF_FAIL("resnet18: LibTorch failed: ", e.what_without_backtrace());
-  }
+  m_impl->net->describe(images, out);
   return out;
 }
 

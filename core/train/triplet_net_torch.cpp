@@ -1,4 +1,6 @@
-// The trainable networks in LibTorch: the only translation unit of core/train that includes it.
+// The trainable networks in LibTorch: the only translation unit of core/train that includes it. Built
+// into the LibTorch plugin (core/util/plugin.h), never into reef_train: core/train/triplet_net.cpp
+// finds reef_torch_new_triplet_net there.
 
 #include "core/train/triplet_net.h"
 
@@ -17,10 +19,9 @@
 #include "core/embed/descriptor.h"
 #include "core/embed/resnet18.h"
 #include "core/util/error.h"
+#include "core/util/plugin.h"
 
 namespace reef {
-
-bool trainingAvailable() { return true; }
 
 namespace {
 
@@ -401,18 +402,25 @@ class HeadNet : public NetBase {
   int m_out = kClassicChannels;
 };
 
-}  // namespace
-
-std::unique_ptr<TripletNet> createTripletNet(const TripletNetOptions& options) {
+TripletNet* newTripletNet(const TripletNetOptions& options) {
   REEF_CHECK(options.lr > 0 && options.lr < 1, "training: learning rate must be in (0, 1), got ", options.lr);
   REEF_CHECK(options.margin > 0 && options.margin <= 2, "training: margin must be in (0, 2], got ", options.margin);
   try {
-    if (options.backend == "resnet18") return std::make_unique<ResNetNet>(options);
-    if (options.backend == "classic") return std::make_unique<HeadNet>(options);
+    if (options.backend == "resnet18") return new ResNetNet(options);
+    if (options.backend == "classic") return new HeadNet(options);
   } catch (const c10::Error& e) {
     REEF_FAIL("training: LibTorch failed to build the network: ", e.what_without_backtrace());
   }
   REEF_FAIL("training: unknown backend '", options.backend, "' (resnet18 or classic)");
 }
 
+}  // namespace
 }  // namespace reef
+
+// The plugin's entries (core/util/plugin.h, core/train/triplet_net.h): reef::Error passes through.
+extern "C" __attribute__((visibility("default"))) reef::TripletNet* reef_torch_new_triplet_net(
+    const reef::TripletNetOptions& options) {
+  return reef::newTripletNet(options);
+}
+
+extern "C" __attribute__((visibility("default"))) const char* reef_torch_plugin_abi() { return reef::torchPluginAbi(); }

@@ -11,8 +11,8 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(WARNING "REEF_FUZZ=ON needs clang (CXX=clang++); the fuzz targets are not built")
   return()
 endif()
-if(REEF_EMBED_TORCH OR TARGET torch)
-  message(WARNING "REEF_FUZZ=ON: configure with -DREEF_WITH_TORCH=OFF so the fuzz targets do not link LibTorch")
+if(REEF_TORCH)
+  message(WARNING "REEF_FUZZ=ON: configure with -DREEF_WITH_TORCH=OFF so the LibTorch plugin is not built with the fuzzer flags")
 endif()
 
 # Coverage + sanitizers for the code under test: every reef library these targets link is

@@ -5,7 +5,9 @@ Rules:
   1. core/ never includes Qt.
   2. A module of core/ includes only the modules below it (ALLOWED); no engine module includes
      core/project. core/ never includes ui/ or app/.
-  3. LibTorch (torch/, ATen/, c10/) is included only by .cpp files, never by a header.
+  3. LibTorch (torch/, ATen/, c10/) is included only by .cpp files, never by a header; in core/,
+     only by the sources of the LibTorch plugin (TORCH_PLUGIN_SOURCES, core/train/CMakeLists.txt),
+     which no program links (core/util/plugin.h opens it at run time).
   4. ui/ holds no SQL: no prepare()/exec()/queryInt() of a statement, and no connection of its own
      (no Database constructed); widgets read through core/project's typed queries (queries.h) and
      services, and open a project with Project::open.
@@ -15,6 +17,8 @@ Prints every violation with its file and line; exit 1 when there is one.
 import pathlib
 import re
 import sys
+
+TORCH_PLUGIN_SOURCES = {"core/embed/resnet18_net.cpp", "core/train/triplet_net_torch.cpp"}
 
 ALLOWED = {
     "util": set(),
@@ -64,6 +68,8 @@ def check(root: pathlib.Path) -> list:
                         bad.append(f"{where}: core/{module} may not include core/{target} ({inc})")
                 if re.match(r"(torch|ATen|c10)/", inc) and path.suffix != ".cpp":
                     bad.append(f"{where}: LibTorch in a header ({inc}); keep it in the .cpp")
+                elif re.match(r"(torch|ATen|c10)/", inc) and top == "core" and rel.as_posix() not in TORCH_PLUGIN_SOURCES:
+                    bad.append(f"{where}: LibTorch outside the plugin's sources ({inc}); programs must not link it")
                 if top == "ui" and inc.startswith("app/"):
                     bad.append(f"{where}: the GUI includes the CLI ({inc})")
                 if top == "app" and len(rel.parts) > 1 and rel.parts[1] == "cli" and inc.startswith("ui/"):
@@ -84,7 +90,8 @@ def self_test() -> int:
         files = {
             "core/train/a.cpp": '#include "core/project/project.h"\n',
             "core/util/b.h": "#include <QString>\n#include <torch/torch.h>\n",
-            "core/embed/ok.cpp": '#include <torch/torch.h>\n#include "core/util/error.h"\n',
+            "core/embed/resnet18_net.cpp": '#include <torch/torch.h>\n#include "core/util/error.h"\n',
+            "core/embed/c.cpp": '#include <torch/script.h>\n',
             "ui/w.cpp": 'auto& q = db.prepare(\n    "SELECT 1");\nauto c = std::make_unique<Database>(p);\n#include "app/cli/args.h"\n',
             "app/cli/c.cpp": '#include "ui/workbench.h"\n',
         }
@@ -93,9 +100,10 @@ def self_test() -> int:
             (root / name).write_text(body)
         bad = check(root)
         want = ["core/train may not include core/project", "core/ includes Qt", "LibTorch in a header", "SQL in ui/",
+                "LibTorch outside the plugin's sources",
                 "opens its own database connection", "the GUI includes the CLI", "the CLI includes the GUI"]
         missing = [w for w in want if not any(w in b for b in bad)]
-        wrong = [b for b in bad if b.startswith("core/embed/ok.cpp")]
+        wrong = [b for b in bad if b.startswith("core/embed/resnet18_net.cpp")]
         if missing or wrong or len(bad) != len(want):
             print("self-test failed; found:", *bad, "missing:", *missing, sep="\n  ")
             return 1

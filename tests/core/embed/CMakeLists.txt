@@ -15,6 +15,7 @@ reef_add_gtest(embed_service_test SOURCES ${_embed_service_sources} DEPS reef_pr
 # The CLI commands of app/cli/cmd_embed.cpp, through a small stand-in main (cli_driver.cpp).
 add_executable(embed_cli_driver cli_driver.cpp ${PROJECT_SOURCE_DIR}/app/cli/cmd_embed.cpp
   ${PROJECT_SOURCE_DIR}/app/cli/args.cpp ${PROJECT_SOURCE_DIR}/app/cli/progress.cpp)
+reef_needs_torch_plugin(embed_cli_driver)
 if(NOT "embed_service.cpp" IN_LIST _reef_project_sources)
   target_sources(embed_cli_driver PRIVATE ${PROJECT_SOURCE_DIR}/core/project/embed_service.cpp)
 endif()

@@ -10,6 +10,7 @@ reef_add_gtest(search_service_test SOURCES search_service_test.cpp
 # The CLI commands of app/cli/cmd_search.cpp, through a small stand-in main (cli_driver.cpp).
 add_executable(search_cli_driver cli_driver.cpp ${PROJECT_SOURCE_DIR}/app/cli/cmd_search.cpp
   ${PROJECT_SOURCE_DIR}/app/cli/args.cpp ${PROJECT_SOURCE_DIR}/app/cli/progress.cpp)
+reef_needs_torch_plugin(search_cli_driver)
 target_include_directories(search_cli_driver PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(search_cli_driver PRIVATE reef_project reef_search reef_embed)
 reef_set_warnings(search_cli_driver)
