@@ -17,6 +17,7 @@
 #include "app/cli/args.h"
 #include "app/cli/commands.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace {
 
@@ -108,6 +109,9 @@ int main(int argc, char** argv) {
   for (const auto& c : kCommands) {
     if (name != c.name) continue;
     if (!c.run) return runEngine(c.name, argv);
+#ifndef REEF_CLI_LIGHT
+    reef::keepFreedMemory();  // per-frame and per-batch buffers are reused (core/util/memory.h)
+#endif
     try {
       return c.run(argc - 2, argv + 2);
     } catch (const reef::cli::UsageError& e) {

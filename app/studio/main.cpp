@@ -11,12 +11,14 @@
 
 #include <cstdio>
 
+#include "core/util/memory.h"
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
 #include "ui/preview_view.h"
 #include "ui/search_panel.h"
 
 int main(int argc, char** argv) {
+  reef::keepFreedMemory();  // the preview's per-frame buffers (core/util/memory.h)
   QApplication app(argc, argv);
   Q_INIT_RESOURCE(resources);
   QApplication::setWindowIcon(QIcon(QStringLiteral(":/reefsearch/reefsearch.png")));

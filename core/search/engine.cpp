@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "core/util/error.h"
+#include "core/util/memory.h"
 #include "core/util/fileio.h"
 
 namespace reef {
@@ -91,6 +92,7 @@ Json StageTimings::toJson() const {
 SearchEngine::SearchEngine(std::shared_ptr<DescriptorBackend> backend, std::vector<ExemplarGrid> exemplars,
                            const EngineSettings& settings)
     : m_backend(std::move(backend)), m_settings(settings) {
+  keepFreedMemory();  // a frame's buffers are reused, not faulted in again (core/util/memory.h)
   REEF_CHECK(m_backend != nullptr, "search engine: no descriptor backend");
   m_settings.check();
   setExemplars(std::move(exemplars));

@@ -1,5 +1,5 @@
 reef_add_library(reef_util
-  SOURCES npy.cpp fileio.cpp json.cpp csv.cpp plugin.cpp
+  SOURCES npy.cpp fileio.cpp json.cpp csv.cpp plugin.cpp memory.cpp
   DEPS Threads::Threads ${CMAKE_DL_LIBS})
 # plugin.cpp: the ABI string the LibTorch plugin must match, and where the build tree keeps it.
 set_property(SOURCE plugin.cpp APPEND PROPERTY COMPILE_DEFINITIONS REEF_VERSION_STRING="${PROJECT_VERSION}")

@@ -7,9 +7,11 @@ usage: /usr/bin/python3 tests/bench/startup/bench_startup.py [--build build] [--
 Each program runs --runs times under /usr/bin/time (wall seconds and peak RSS of the whole
 process; the median and the range are printed). In the same run, as references:
   - the sqlite3 shell opening a new database (the floor: one process with SQLite and libc);
-  - reefsearch-engine --help, the program every command ran in before the split (everything but
-    LibTorch linked), and the same with the LibTorch plugin loaded (describe --backend resnet18 on
-    one 32x32 image): what `reefsearch --help` cost when the CLI linked LibTorch.
+  - reefsearch-engine --help, the program every command other than the light ones runs in (all
+    of OpenCV's modules used, no LibTorch);
+  - an empty C++ program linked with LibTorch and the same OpenCV modules, built here: what every
+    command paid at start when the CLI linked LibTorch;
+  - describe --backend resnet18 on one 32x32 image: the LibTorch plugin loaded and one forward.
 The studio: `reefsearch-studio --screenshot` (offscreen: its window built, shown, grabbed, exit).
 Ward: `reefsearch linkage` on ward-n x ward-d float32, a 50-centre Gaussian mixture and a plain
 Gaussian, peak RSS of the whole process, heights checked against fastcluster.linkage_vector (the
@@ -22,6 +24,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
@@ -30,13 +33,16 @@ from bench_common import cpu  # noqa: E402
 
 
 def timed(cmd, env=None):
-    """(wall seconds, peak RSS MB) of one run under /usr/bin/time; raises on failure."""
+    """(wall seconds, peak RSS MB) of one run: the wall clock around the process (perf_counter; the
+    few hundred microseconds of /usr/bin/time's own start included), peak RSS from /usr/bin/time."""
+    t0 = time.perf_counter()
     p = subprocess.run(["/usr/bin/time", "-f", "TIME %e %M"] + cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                        text=True, env=env)
+    wall = time.perf_counter() - t0
     if p.returncode != 0:
         raise RuntimeError(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
     m = re.findall(r"TIME ([\d.]+) (\d+)", p.stderr)[-1]
-    return float(m[0]), int(m[1]) / 1024.0
+    return wall, int(m[1]) / 1024.0
 
 
 def series(name, make_cmd, runs, env=None):
@@ -88,6 +94,16 @@ def main():
     rows.append(series("reefsearch info", lambda i: [R, "info", proj], a.runs))
     rows.append(series("reefsearch track --help (execs the engine)", lambda i: [R, "track", "--help"], a.runs))
     rows.append(series("reefsearch-engine --help (every command before the split)", lambda i: [E, "--help"], a.runs))
+    # What every command paid when the CLI linked LibTorch: an empty program linked the same way.
+    hello = os.path.join(work, "hello_torch")
+    src = hello + ".cpp"
+    with open(src, "w") as f:
+        f.write("int main() { return 0; }\n")
+    libs = ["-lsqlite3", "-lopencv_core", "-lopencv_imgproc", "-lopencv_imgcodecs", "-lopencv_videoio",
+            "-lopencv_features2d", "-lopencv_calib3d", "-ltorch_cpu", "-lc10"]
+    if subprocess.run(["c++", src, "-o", hello, "-Wl,--no-as-needed"] + libs, stderr=subprocess.DEVNULL).returncode == 0:
+        rows.append(series("an empty program linked with LibTorch + those OpenCV modules (the CLI before)",
+                           lambda i: [hello], a.runs))
     plugin = os.path.join(build, "lib", "libreefsearch-torch.so")
     if os.path.exists(plugin):
         rows.append(series("describe --backend resnet18, one 32x32 image (LibTorch loaded)",

@@ -1,5 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <cstddef>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <cstdlib>
 #include <fstream>
 #include <random>
@@ -8,6 +13,7 @@
 #include "core/util/fileio.h"
 #include "core/util/job.h"
 #include "core/util/json.h"
+#include "core/util/memory.h"
 #include "core/util/npy.h"
 
 using namespace reef;
@@ -159,3 +165,27 @@ TEST(JsonStrict, RandomInputNeverCrashes) {
   }
 }
 
+
+// keepFreedMemory (core/util/memory.h): a freed frame-sized block stays with the process (on the
+// heap, reusable) instead of going back to the kernel, so the next frame does not fault it in.
+#if defined(__GLIBC__)
+TEST(Memory, KeepFreedMemoryKeepsAFreedFrameBufferOnTheHeap) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer replaces glibc's allocator";
+#endif
+  const std::size_t frame = 1920u * 1080u * sizeof(float);  // an 8 MB 1080p float map
+  reef::keepFreedMemory();
+  reef::keepFreedMemory();  // idempotent
+  const struct mallinfo2 before = mallinfo2();
+  {
+    std::vector<float> map(frame / sizeof(float), 1.0f);
+    const struct mallinfo2 during = mallinfo2();
+    EXPECT_LT(during.hblkhd, before.hblkhd + frame) << "the block was mmap'd, not put on the heap";
+  }
+  const struct mallinfo2 after = mallinfo2();
+  EXPECT_GE(after.fordblks, frame) << "the freed block was trimmed away";
+  // The next frame reuses it: the heap does not grow.
+  std::vector<float> again(frame / sizeof(float), 2.0f);
+  EXPECT_LE(mallinfo2().arena, after.arena);
+}
+#endif
