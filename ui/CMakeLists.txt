@@ -14,7 +14,7 @@ add_library(reef_ui STATIC
   train_dialog.cpp train_dialog.h train_curve_view.cpp train_curve_view.h
   import_labels_dialog.cpp import_labels_dialog.h
   main_window.cpp main_window.h
-  widget_actions.h)
+  widget_actions.h compute_settings.h)
 set_target_properties(reef_ui PROPERTIES AUTOMOC ON)
 target_include_directories(reef_ui PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(reef_ui PUBLIC QT_NO_KEYWORDS)

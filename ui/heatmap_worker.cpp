@@ -16,6 +16,7 @@
 #include "core/search/overlay.h"
 #include "core/util/error.h"
 #include "core/video/frame_source.h"
+#include "ui/compute_settings.h"
 
 namespace reef::ui {
 
@@ -270,12 +271,15 @@ void HeatmapWorker::run() {
         REEF_CHECK(std::any_of(exemplars.begin(), exemplars.end(), [](const Exemplar& e) { return !e.negative; }),
                    "search '", search, "' has only negative exemplars: add a positive one");
         const SearchSpec spec = loadSearchSpec(*project, search);
-        if (!backend || backendModel != spec.model.name) {
+        BackendOptions runtime;
+        runtime.precision = precisionSetting();  // Tools > ResNet18 precision
+        const std::string wanted = spec.model.name + "@" + runtime.precision;
+        if (!backend || backendModel != wanted) {
           backend.reset();
           backendModel.clear();
           descriptor.reset();
-          backend = openSearchBackend(*project, spec.model, BackendOptions{});
-          backendModel = spec.model.name;
+          backend = openSearchBackend(*project, spec.model, runtime);
+          backendModel = wanted;
         }
         engine = std::make_unique<SearchEngine>(backend, describeExemplars(*backend, spec.inputs()), spec.engineSettings());
         engineModel = QString::fromStdString(spec.model.name);

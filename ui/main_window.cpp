@@ -30,6 +30,7 @@
 #include "core/project/project.h"
 #include "core/project/queries.h"
 #include "core/util/job.h"
+#include "ui/compute_settings.h"
 #include "ui/eval_report.h"
 #include "ui/import_labels_dialog.h"
 #include "ui/job_panel.h"
@@ -277,6 +278,7 @@ void MainWindow::buildMenus() {
     dialog->show();
   });
   evaluate->setObjectName(QStringLiteral("evaluate"));
+  addPrecisionChoices(tools->addMenu(tr("ResNet18 &precision")));
   QMenu* help = menuBar()->addMenu(tr("&Help"));
   help->addAction(m_workbench->action(QStringLiteral("help")));
   help->addAction(tr("&About ReefSearch"), this, [this] {
@@ -437,11 +439,13 @@ void MainWindow::embedSequences(const QString& backend, const QString& weights) 
     return;
   }
   std::string project = m_projectPath.toStdString(), b = backend.toStdString(), w = weights.toStdString();
-  bool started = m_runner->start(tr("Embedding sequences (%1)").arg(backend), [project, b, w](JobContext& ctx) {
+  const std::string precision = precisionSetting();
+  bool started = m_runner->start(tr("Embedding sequences (%1)").arg(backend), [project, b, w, precision](JobContext& ctx) {
     auto p = Project::open(project, OpenMode::ReadWrite);
     EmbedOptions o;
     o.backend.backend = b;
     o.backend.weights = w;
+    o.backend.precision = precision;
     runRecordedJob(*p, "embed", o.toJson(), [&] {
       EmbedReport r = reef::embedSequences(*p, o, ctx);
       ctx.note("embedded " + std::to_string(r.embedded) + " sequences with " + r.modelName +

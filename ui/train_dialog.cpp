@@ -35,6 +35,7 @@
 #include "core/train/train_data.h"
 #include "core/util/error.h"
 #include "core/util/job.h"
+#include "ui/compute_settings.h"
 #include "ui/job_runner.h"
 
 namespace reef::ui {
@@ -351,6 +352,7 @@ TrainOptions TrainDialog::options() const {
   o.patience = m_patience->value();
   o.inputSize = m_size->value();
   o.threads = m_threads->value();
+  o.precision = precisionSetting();  // Tools > ResNet18 precision
   o.augment = m_augment->checkState() == Qt::PartiallyChecked ? -1 : m_augment->checkState() == Qt::Checked ? 1 : 0;
   o.restart = m_restart->isChecked();
   o.reembed = m_reembed->isChecked();

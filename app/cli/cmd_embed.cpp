@@ -40,6 +40,10 @@ void declareBackendOptions(Args& args) {
   args.option("threads", "T", "compute threads (0 = all cores)", std::to_string(d.threads));
   args.option("batch", "N", "images per forward pass", std::to_string(d.batchSize));
   args.option("mode", "M", "resnet18 execution: script (fastest), channels_last or eager", d.mode);
+  args.option("precision", "P",
+              std::string("resnet18 arithmetic: auto (bf16 where the CPU has bf16 instructions; here ") +
+                  (cpuHasBf16() ? "bf16" : "fp32") + "), fp32 or bf16",
+              "auto");
   args.option("seed", "S", "random-initialisation seed (resnet18 without weights)", "0");
 }
 
@@ -50,6 +54,7 @@ BackendOptions backendOptionsFrom(const Args& args) {
   o.threads = static_cast<int>(args.getInt("threads"));
   o.batchSize = static_cast<int>(args.getInt("batch"));
   o.mode = args.get("mode");
+  o.precision = args.get("precision");
   o.randomSeed = static_cast<std::uint64_t>(args.getInt("seed"));
   try {
     o.check();

@@ -67,6 +67,7 @@ void declareDescriptorOptions(Args& args) {
   args.option("threads", "T", "compute threads (0 = all cores)", std::to_string(d.threads));
   args.option("batch", "N", "images per forward pass", std::to_string(d.batchSize));
   args.option("mode", "M", "resnet18 execution: script, channels_last or eager", d.mode);
+  args.option("precision", "P", "resnet18 arithmetic: auto (bf16 where the CPU has it), fp32 or bf16", "auto");
   args.option("shots", "N[,N...]", "exemplars per class", "1,5,10");
   args.option("seed", "S", "seed of the exemplar draws", "0");
   args.option("json", "", "print the results as JSON");
@@ -77,6 +78,7 @@ std::vector<EvalModelSpec> descriptorSpecs(const Args& args) {
   runtime.threads = static_cast<int>(args.getInt("threads"));
   runtime.batchSize = static_cast<int>(args.getInt("batch"));
   runtime.mode = args.get("mode");
+  runtime.precision = args.get("precision");
   runtime.weights = args.get("weights");
   runtime.randomSeed = static_cast<std::uint64_t>(args.getInt("init-seed"));
   std::vector<EvalModelSpec> specs;

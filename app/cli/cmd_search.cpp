@@ -46,15 +46,21 @@ long long positiveId(const std::string& s, const char* what) {
   return v;
 }
 
-void declareRuntime(Args& args) {
+void declareRuntime(Args& args, const char* precisionDefault = "auto") {
   args.option("threads", "T", "compute threads (0 = all cores)", "0");
   args.option("mode", "M", "resnet18 execution: script (fastest), channels_last or eager", "script");
+  args.option("precision", "P",
+              std::string("resnet18 arithmetic: auto (bf16 where the CPU has bf16 instructions; here ") +
+                  (cpuHasBf16() ? "bf16" : "fp32") + "), fp32 or bf16" +
+                  (*precisionDefault ? "" : "; default: what the pack says"),
+              precisionDefault);
 }
 
 BackendOptions runtimeFrom(const Args& args) {
   BackendOptions o;
   o.threads = static_cast<int>(args.getInt("threads"));
   o.mode = args.get("mode");
+  o.precision = args.get("precision");
   o.batchSize = 16;
   try {
     o.check();
@@ -493,13 +499,21 @@ int cmdSteer(int argc, char** argv) {
   args.option("overlay", "VIDEO", "write an overlay video (.avi or .mp4)");
   args.option("hold", "S", "replace the pack's hold time (seconds)");
   args.option("max-frames", "N", "stop after N frames (0 = all)", "0");
-  declareRuntime(args);
+  declareRuntime(args, "");
   args.option("json", "", "print the report as JSON");
   if (!args.parse(argc, argv)) return 0;
   if (args.has("video") == args.has("images")) throw UsageError("give either --video V or --images DIR");
   RuntimeOptions ro;
   ro.threads = static_cast<int>(args.getInt("threads"));
   ro.mode = args.get("mode");
+  ro.precision = args.get("precision");
+  if (!ro.precision.empty()) {
+    try {
+      resolvePrecision(ro.precision);
+    } catch (const Error& e) {
+      throw UsageError(e.what());
+    }
+  }
   if (args.has("hold")) {
     ro.holdSeconds = args.getDouble("hold");
     if (!(ro.holdSeconds > 0)) throw UsageError("--hold must be > 0 seconds");

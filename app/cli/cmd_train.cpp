@@ -81,6 +81,10 @@ int cmdTrain(int argc, char** argv) {
   args.option("val-triplets", "N", "fixed validation triplets", std::to_string(d.valTriplets));
   args.option("size", "N", "patch input size in pixels", std::to_string(d.inputSize));
   args.option("threads", "T", "compute threads (0 = all cores)", "0");
+  args.option("precision", "P",
+              "resnet18 trunk arithmetic: auto (bf16 autocast where the CPU has bf16 instructions), fp32 or bf16 "
+              "(fp32 master weights and Adam state either way; the classic head trains in fp32)",
+              "auto");
   args.option("eval-folder", "DIR", "also report few-shot accuracy on labelled images DIR/<class>/<image>");
   args.option("eval-per-class", "N", "at most N images per class of --eval-folder (0 = all)", "0");
   args.option("name", "NAME", "name of the new model (default <mode>-<trainable>-run<id>)");
@@ -125,6 +129,7 @@ int cmdTrain(int argc, char** argv) {
   o.valTriplets = static_cast<int>(args.getInt("val-triplets"));
   o.inputSize = static_cast<int>(args.getInt("size"));
   o.threads = static_cast<int>(args.getInt("threads"));
+  o.precision = args.get("precision");
   o.evalFolder = args.get("eval-folder");
   o.evalPerClass = static_cast<int>(args.getInt("eval-per-class"));
   o.name = args.get("name");

@@ -3,6 +3,10 @@
 #include <cstdlib>
 #include <thread>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
+
 #include "core/embed/classic.h"
 #include "core/embed/resnet18.h"
 #include "core/util/error.h"
@@ -17,6 +21,7 @@ void BackendOptions::check() const {
   REEF_CHECK(threads >= 0 && threads <= 256, "threads must be in [0, 256] (0 = all cores), got ", threads);
   REEF_CHECK(batchSize >= 1 && batchSize <= 4096, "batch size must be in [1, 4096], got ", batchSize);
   parseResNetMode(mode);
+  resolvePrecision(precision);
   REEF_CHECK(backend == "resnet18" || weights.empty(), "--weights applies to the resnet18 backend only");
 }
 
@@ -27,7 +32,35 @@ Json BackendOptions::toJson() const {
       .set("random_seed", static_cast<std::int64_t>(randomSeed))
       .set("threads", threads)
       .set("batch", batchSize)
-      .set("mode", mode);
+      .set("mode", mode)
+      .set("precision", precision);
+}
+
+const char* precisionName(Precision p) { return p == Precision::BF16 ? "bf16" : "fp32"; }
+
+Precision resolvePrecision(const std::string& name) {
+  if (name == "fp32") return Precision::FP32;
+  if (name == "bf16") return Precision::BF16;
+  if (name == "auto") return cpuHasBf16() ? Precision::BF16 : Precision::FP32;
+  REEF_FAIL("unknown precision '", name, "' (auto, fp32 or bf16)");
+}
+
+bool cpuHasBf16() {
+  if (const char* e = std::getenv("REEF_CPU_BF16"); e && (*e == '0' || *e == '1') && !e[1]) return *e == '1';
+#if defined(__x86_64__) || defined(__i386__)
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return false;
+  const bool avx512f = (b >> 16) & 1u, amxBf16 = (d >> 22) & 1u;
+  unsigned a1 = 0, b1 = 0, c1 = 0, d1 = 0;
+  const bool avx512Bf16 = __get_cpuid_count(7, 1, &a1, &b1, &c1, &d1) && ((a1 >> 5) & 1u);
+  // The OS must save the AVX-512 state (XCR0 bits 5-7, with SSE/AVX 1-2) for either to be usable.
+  unsigned xlo = 0, xhi = 0;
+  if (__get_cpuid(1, &a, &b, &c, &d) && ((c >> 27) & 1u)) __asm__("xgetbv" : "=a"(xlo), "=d"(xhi) : "c"(0));
+  const bool osAvx512 = (xlo & 0xE6u) == 0xE6u;
+  return osAvx512 && avx512f && (avx512Bf16 || amxBf16);
+#else
+  return false;
+#endif
 }
 
 int resolveThreads(int threads) {
@@ -75,6 +108,7 @@ std::unique_ptr<DescriptorBackend> createBackend(const BackendOptions& options, 
     o.threads = options.threads;
     o.batchSize = options.batchSize;
     o.mode = parseResNetMode(options.mode);
+    o.precision = resolvePrecision(options.precision);
     o.randomSeed = options.randomSeed;
     if (options.weights == "random") {
       o.weightsPath.clear();
@@ -87,6 +121,9 @@ std::unique_ptr<DescriptorBackend> createBackend(const BackendOptions& options, 
     backend = std::make_unique<ResNet18Backend>(o);
   }
   if (ctx && !backend->warning().empty()) ctx->note(backend->warning());
+  if (ctx && options.backend == "resnet18" && options.precision == "bf16" && !cpuHasBf16())
+    ctx->note("resnet18: bf16 was asked for on a CPU without bf16 instructions (avx512_bf16 or AMX); LibTorch "
+              "emulates it, slower than fp32 (--precision auto picks fp32 here)");
   return backend;
 }
 

@@ -61,6 +61,18 @@ class DescriptorBackend {
   virtual DescriptorBatch describe(const std::vector<cv::Mat>& images) = 0;
 };
 
+// The arithmetic of the resnet18 backend (the classic backend always computes in fp32). bf16: the
+// trunk's weights and activations in bfloat16 on NHWC tensors (oneDNN's bf16 kernels, fp32
+// accumulation), the layer4 output returned as fp32; cosine >= 0.999 to fp32 per cell
+// (tests/core/embed/precision_test.cpp), about 1.6x faster where the CPU has bf16 instructions.
+enum class Precision { FP32, BF16 };
+const char* precisionName(Precision p);  // "fp32" or "bf16"
+// "auto" (bf16 where cpuHasBf16(), else fp32), "fp32" or "bf16"; reef::Error otherwise.
+Precision resolvePrecision(const std::string& name);
+// Whether this CPU has native bf16 arithmetic that oneDNN uses: AVX512_BF16, or AMX-BF16 (with
+// AVX-512 enabled by the OS). $REEF_CPU_BF16=0 or 1 overrides it (tests, and a CPU it misjudges).
+bool cpuHasBf16();
+
 struct BackendOptions {
   std::string backend = "classic";  // "classic" or "resnet18"
   // resnet18 only: a .pth / .safetensors file; "" = the file `reefsearch weights fetch` writes
@@ -73,6 +85,9 @@ struct BackendOptions {
   // resnet18 only: "script" (TorchScript, frozen and optimised for inference; fastest),
   // "channels_last" (eager, NHWC) or "eager" (eager, NCHW; the plain reference).
   std::string mode = "script";
+  // resnet18 only: "auto", "fp32" or "bf16" (resolvePrecision). The library's default is fp32;
+  // the CLI's and the GUI's is auto.
+  std::string precision = "fp32";
 
   // Throws reef::Error naming the bad field.
   void check() const;

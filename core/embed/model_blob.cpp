@@ -112,6 +112,7 @@ std::unique_ptr<DescriptorBackend> createBackendFromBlob(const ModelBlob& blob, 
   o.threads = rt.threads;
   o.batchSize = rt.batchSize;
   o.mode = parseResNetMode(rt.mode);
+  o.precision = resolvePrecision(rt.precision);
   StateDict trunk;
   if (blob.weights.empty()) {
     o.randomSeed = randomSeedOf(blob);

@@ -35,7 +35,7 @@ struct ModelBlob {
   std::string weights;  // .safetensors bytes, "" as described above
 };
 
-// Builds the backend a blob describes. From `runtime` only threads, batchSize and mode are used.
+// Builds the backend a blob describes. From `runtime` only threads, batchSize, mode and precision are used.
 // Throws reef::Error (naming the model) for an unknown backend, weights that fail the trunk check
 // (names, shapes, finite values), or a projection of the wrong shape.
 std::unique_ptr<DescriptorBackend> createBackendFromBlob(const ModelBlob& blob, const BackendOptions& runtime);

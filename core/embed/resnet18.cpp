@@ -65,9 +65,11 @@ bool ResNet18Backend::randomWeights() const { return m_impl->random; }
 const std::string& ResNet18Backend::weightsSha256() const { return m_impl->sha; }
 
 std::string ResNet18Backend::modelName() const {
-  if (m_impl->random) return "resnet18-random-seed" + std::to_string(m_impl->options.randomSeed);
-  if (m_impl->fileSha.rfind(kResNet18ImageNetSha256Prefix, 0) == 0) return "resnet18-imagenet";
-  return "resnet18-" + m_impl->sha.substr(0, 12);
+  // bf16 numbers differ from fp32 ones in the third decimal: their embeddings are another model.
+  const std::string suffix = m_impl->options.precision == Precision::BF16 ? "-bf16" : "";
+  if (m_impl->random) return "resnet18-random-seed" + std::to_string(m_impl->options.randomSeed) + suffix;
+  if (m_impl->fileSha.rfind(kResNet18ImageNetSha256Prefix, 0) == 0) return "resnet18-imagenet" + suffix;
+  return "resnet18-" + m_impl->sha.substr(0, 12) + suffix;
 }
 
 std::string ResNet18Backend::warning() const {
@@ -95,6 +97,7 @@ Json ResNet18Backend::params() const {
                      .set("mean", Json::array().push(0.485).push(0.456).push(0.406))
                      .set("std", Json::array().push(0.229).push(0.224).push(0.225)));
   j.set("mode", resNetModeName(o.mode));
+  if (o.precision == Precision::BF16) j.set("precision", "bf16");  // fp32 params stay as they were
   return j;
 }
 

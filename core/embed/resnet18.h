@@ -43,6 +43,8 @@ struct ResNet18Options {
   int threads = 0;             // 0 = hardware concurrency; applied to LibTorch on every describe()
   int batchSize = 16;
   ResNetMode mode = ResNetMode::Script;
+  // BF16: eager NHWC in bfloat16 whatever `mode` says (the descriptor.h Precision note).
+  Precision precision = Precision::FP32;
 };
 
 // One tensor of the trunk (what a weight file must provide).

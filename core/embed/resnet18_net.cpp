@@ -111,6 +111,47 @@ class TorchResNet18 final : public ResNet18Net {
     return at::batch_norm(x, p(prefix + ".weight"), p(prefix + ".bias"), p(prefix + ".running_mean"),
                           p(prefix + ".running_var"), false, 0.1, 1e-5, false);
   }
+  // bf16: every convolution with its batch norm folded in (in fp32, before the cast: w * g / sqrt(v +
+  // eps), b - m * g / sqrt(v + eps)), so a block is two convolutions with bias and no norm pass.
+  at::Tensor convBn(const at::Tensor& x, const std::string& conv, int stride, int pad) const {
+    return at::conv2d(x, p(conv + ".weight"), p(conv + ".bias"), {stride, stride}, {pad, pad});
+  }
+  at::Tensor folded(at::Tensor x) const {
+    x = convBn(x, "conv1", 2, 3).relu_();
+    x = at::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
+    for (const auto& b : blocks()) {
+      at::Tensor y = convBn(x, b.prefix + ".conv1", b.stride, 1).relu_();
+      y = convBn(y, b.prefix + ".conv2", 1, 1);
+      if (b.downsample) x = convBn(x, b.prefix + ".downsample.0", b.stride, 0);
+      x = y.add_(x).relu_();
+    }
+    return x;
+  }
+  // The batch norm that follows a convolution (torchvision's names).
+  static std::string normOf(const std::string& conv) {
+    if (conv == "conv1") return "bn1";
+    const auto dot = conv.rfind('.');
+    const std::string last = conv.substr(dot + 1), head = conv.substr(0, dot);
+    if (last == "conv1") return head + ".bn1";
+    if (last == "conv2") return head + ".bn2";
+    return head + ".1";  // downsample.0 -> downsample.1
+  }
+  void buildFolded(const StateDict& weights) {
+    auto tensor = [&](const std::string& name) {
+      const WeightTensor& t = *weights.find(name);
+      return at::from_blob(const_cast<float*>(t.data.data()), t.shape, at::kFloat).clone();
+    };
+    for (const auto& spec : resnet18Spec()) {
+      if (spec.shape.size() != 4) continue;  // convolutions only; their norms are folded in
+      const std::string conv = spec.name.substr(0, spec.name.size() - std::string(".weight").size());
+      const std::string bn = normOf(conv);
+      const at::Tensor scale = tensor(bn + ".weight") / (tensor(bn + ".running_var") + 1e-5).sqrt();
+      const at::Tensor w = tensor(spec.name) * scale.reshape({-1, 1, 1, 1});
+      const at::Tensor b = tensor(bn + ".bias") - tensor(bn + ".running_mean") * scale;
+      params.emplace(conv + ".weight", w.to(at::kBFloat16).contiguous(at::MemoryFormat::ChannelsLast));
+      params.emplace(conv + ".bias", b.to(at::kBFloat16));
+    }
+  }
   at::Tensor eager(at::Tensor x) const {
     x = bn(conv(x, "conv1", 2, 3), "bn1").relu_();
     x = at::max_pool2d(x, {3, 3}, {2, 2}, {1, 1});
@@ -123,10 +164,16 @@ class TorchResNet18 final : public ResNet18Net {
     return x;
   }
 
+  bool bf16() const { return options.precision == Precision::BF16; }
+
   void build(const StateDict& weights) {
     c10::InferenceMode guard(false);  // parameters must be normal tensors for TorchScript
+    // bf16: eager NHWC in bfloat16, batch norms folded into the convolutions (buildFolded; oneDNN's
+    // bf16 convolutions with fp32 accumulation, the residual adds in bf16).
     const bool channelsLast = options.mode == ResNetMode::ChannelsLast;
-    if (options.mode == ResNetMode::Script) {
+    if (bf16()) {
+      buildFolded(weights);
+    } else if (options.mode == ResNetMode::Script) {
       torch::jit::Module m("ReefResNet18Trunk");
       for (const auto& spec : resnet18Spec()) {
         const WeightTensor& t = *weights.find(spec.name);
@@ -191,7 +238,9 @@ void TorchResNet18::describe(const std::vector<cv::Mat>& images, DescriptorBatch
     for (std::size_t b = 0; b < images.size(); b += bs) {
       const std::size_t e = std::min(images.size(), b + bs);
       at::Tensor y;
-      if (m.options.mode == ResNetMode::Script) {
+      if (m.bf16()) {
+        y = m.folded(m.input(images, b, e, true).to(at::kBFloat16)).to(at::kFloat);
+      } else if (m.options.mode == ResNetMode::Script) {
         y = m.module.forward({m.input(images, b, e, false)}).toTensor();
       } else {
         y = m.eager(m.input(images, b, e, m.options.mode == ResNetMode::ChannelsLast));

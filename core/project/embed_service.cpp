@@ -55,7 +55,11 @@ std::string modelKey(const DescriptorBackend& backend) {
   Json p = backend.params();
   std::string text = p.dump();
   Json v = Json::parse(text, "backend params");
-  if (const Json* sha = v.find("weights_sha256")) return backend.backendName() + ":" + sha->asString("weights_sha256");
+  // bf16 embeddings are another model than the fp32 ones of the same weights (core/embed/descriptor.h).
+  const Json* precision = v.find("precision");
+  const std::string suffix = precision ? ":" + precision->asString("precision") : std::string();
+  if (const Json* sha = v.find("weights_sha256"))
+    return backend.backendName() + ":" + sha->asString("weights_sha256") + suffix;
   if (const Json* ver = v.find("version")) return backend.backendName() + ":" + ver->asString("version");
   return backend.backendName() + ":" + backend.modelName();
 }

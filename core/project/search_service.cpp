@@ -511,6 +511,10 @@ DivePack makeDivePack(Project& project, const std::string& search, const std::st
   std::unique_ptr<DescriptorBackend> backend = createBackendFromBlob(pack.model, rt);
   if (ctx && !backend->warning().empty()) ctx->note(backend->warning());
   pack.exemplars = describeExemplars(*backend, spec.inputs());
+  // What the robot should run, as asked (auto stays auto: the robot's CPU decides), and what the
+  // exemplars were described with here (the classic backend always computes in fp32).
+  pack.precision = runtime.precision;
+  pack.exemplarPrecision = pack.model.backend == "resnet18" ? precisionName(resolvePrecision(runtime.precision)) : "fp32";
   pack.engine = spec.engineSettings();
   pack.steer.holdSeconds = spec.settings.holdSeconds;
   Json prov = Json::object();

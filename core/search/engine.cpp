@@ -129,17 +129,36 @@ void SearchEngine::setExemplars(std::vector<ExemplarGrid> exemplars) {
     m_uniformGrid = m_uniformGrid && g.rows == m_exemplars.front().rows && g.cols == m_exemplars.front().cols;
 }
 
-FrameDescriptor SearchEngine::describeFrame(const cv::Mat& frame) {
+FittedFrame SearchEngine::fitFrame(const cv::Mat& frame, double decodeMs) const {
   REEF_CHECK(!frame.empty() && frame.type() == CV_8UC3, "search engine: the frame must be a non-empty BGR image");
+  FittedFrame f;
+  const auto t0 = Clock::now();
+  f.fit = FrameFit::make(frame.cols, frame.rows, m_settings.size, m_settings.fit);
+  f.square = f.fit.apply(frame);
+  f.fitMs = msSince(t0);
+  f.decodeMs = decodeMs;
+  return f;
+}
+
+FrameDescriptor SearchEngine::describeFitted(const FittedFrame& fitted) {
+  REEF_CHECK(fitted.square.type() == CV_8UC3 && fitted.square.rows == m_settings.size &&
+                 fitted.square.cols == m_settings.size,
+             "search engine: the fitted frame is not this engine's ", m_settings.size, "x", m_settings.size, " square");
   FrameDescriptor fd;
-  auto t0 = Clock::now();
-  fd.fit = FrameFit::make(frame.cols, frame.rows, m_settings.size, m_settings.fit);
-  cv::Mat square = fd.fit.apply(frame);
-  fd.timings.fitMs = msSince(t0);
-  t0 = Clock::now();
-  fd.grid = m_backend->describe({square});
+  fd.fit = fitted.fit;
+  fd.timings.fitMs = fitted.fitMs;
+  const auto t0 = Clock::now();
+  fd.grid = m_backend->describe({fitted.square});
   fd.timings.descriptorMs = msSince(t0);
   return fd;
+}
+
+FrameDescriptor SearchEngine::describeFrame(const cv::Mat& frame) { return describeFitted(fitFrame(frame)); }
+
+HeatmapResult SearchEngine::heatmap(const FittedFrame& fitted) {
+  HeatmapResult r = heatmap(describeFitted(fitted));
+  r.timings.decodeMs = fitted.decodeMs;
+  return r;
 }
 
 HeatmapResult SearchEngine::heatmap(const FrameDescriptor& frame) const {

@@ -78,6 +78,15 @@ struct StageTimings {
 };
 
 // A frame's descriptor grid in the square, with how the frame was fitted.
+// A frame fitted into the engine's square, before the descriptor: what a pipeline's reader thread
+// prepares (SearchEngine::fitFrame is const and needs no backend) while the backend describes
+// the previous frame.
+struct FittedFrame {
+  FrameFit fit;
+  cv::Mat square;      // BGR CV_8UC3, size x size
+  double decodeMs = 0, fitMs = 0;
+};
+
 struct FrameDescriptor {
   FrameFit fit;
   DescriptorBatch grid;  // n = 1
@@ -108,6 +117,12 @@ class SearchEngine {
 
   // Fit + descriptor of a BGR CV_8UC3 frame of any size (reef::Error for an empty or non-BGR frame).
   FrameDescriptor describeFrame(const cv::Mat& frame);
+  // The two halves: the fit alone (const, thread-safe: call it from another thread while the
+  // backend runs) and the descriptor of a fitted frame.
+  FittedFrame fitFrame(const cv::Mat& frame, double decodeMs = 0) const;
+  FrameDescriptor describeFitted(const FittedFrame& fitted);
+  // Everything for a fitted frame (its decode and fit times carried into the timings).
+  HeatmapResult heatmap(const FittedFrame& fitted);
   // Sliding, fusion and upsampling for a described frame (cheap; no backend call).
   HeatmapResult heatmap(const FrameDescriptor& frame) const;
   // Everything for one frame; timings.decodeMs = decodeMs (what the caller spent decoding it).

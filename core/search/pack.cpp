@@ -57,6 +57,9 @@ std::string serializePack(const DivePack& pack) {
   Json steer = Json::object();
   steer.set("hold_seconds", pack.steer.holdSeconds);
   header.set("steer", steer);
+  resolvePrecision(pack.precision);  // checks the name
+  resolvePrecision(pack.exemplarPrecision);
+  header.set("precision", Json::object().set("run", pack.precision).set("exemplars", pack.exemplarPrecision));
   Json model = Json::object();
   model.set("name", pack.model.name).set("backend", pack.model.backend);
   header.set("model", model);
@@ -162,6 +165,16 @@ DivePack parseSections(const std::string& bytes, std::size_t jsonAt, std::uint64
   pack.steer.holdSeconds = header["steer"]["hold_seconds"].asDouble(what + " steer.hold_seconds");
   pack.steer.check();
   if (const Json* p = header.find("provenance")) pack.provenance = *p;
+  if (const Json* p = header.find("precision")) {
+    pack.precision = (*p)["run"].asString(what + " precision.run");
+    pack.exemplarPrecision = (*p)["exemplars"].asString(what + " precision.exemplars");
+    try {
+      resolvePrecision(pack.precision);
+      resolvePrecision(pack.exemplarPrecision);
+    } catch (const Error& e) {
+      REEF_FAIL(what, ": ", e.what());
+    }
+  }
   pack.model = parseModelBlob(bytes.substr(modelAt, M), what + " model");
   const Json& mj = header["model"];
   REEF_CHECK(mj["name"].asString(what + " model.name") == pack.model.name &&
@@ -217,6 +230,7 @@ Json packSummary(const DivePack& pack) {
   j.set("model_weights_bytes", static_cast<std::int64_t>(pack.model.weights.size()));
   j.set("engine", pack.engine.toJson());
   j.set("hold_seconds", pack.steer.holdSeconds);
+  j.set("precision", pack.precision).set("exemplar_precision", pack.exemplarPrecision);
   Json ex = Json::array();
   for (const auto& g : pack.exemplars) {
     Json e = Json::object();

@@ -45,6 +45,12 @@ struct DivePack {
   EngineSettings engine;
   SteerOptions steer;
   std::vector<ExemplarGrid> exemplars;  // fusion weights final (rank x user weight)
+  // The resnet18 arithmetic the robot should run ("auto", "fp32" or "bf16"; DiveRuntime falls back
+  // to fp32, and says so, where the CPU has no bf16) and the one the exemplars were described with.
+  // Packs from before precision existed read as "fp32" (what they ran); `reefsearch pack` writes
+  // what --precision says (auto by default).
+  std::string precision = "fp32";
+  std::string exemplarPrecision = "fp32";
   Json provenance = Json::object();     // project, exemplar ids, rank rule, created_at, ...
 };
 

@@ -1,13 +1,24 @@
 #include "core/search/runtime.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <atomic>
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <exception>
+#include <limits>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 #include "core/search/overlay.h"
 #include "core/util/error.h"
@@ -46,6 +57,16 @@ DiveRuntime::DiveRuntime(DivePack pack, const RuntimeOptions& options)
   runtime.threads = options.threads;
   runtime.mode = options.mode;
   runtime.batchSize = 1;
+  const std::string asked = options.precision.empty() ? m_pack.precision : options.precision;
+  Precision run = resolvePrecision(asked);
+  if (m_pack.model.backend != "resnet18") {
+    run = Precision::FP32;
+  } else if (run == Precision::BF16 && !cpuHasBf16()) {
+    run = Precision::FP32;
+    m_precisionNote = "this CPU has no bf16 instructions (avx512_bf16 or AMX): the pack asks for bf16, fp32 runs";
+  }
+  m_precision = precisionName(run);
+  runtime.precision = m_precision;
   std::shared_ptr<DescriptorBackend> backend = createBackendFromBlob(m_pack.model, runtime);
   m_engine = std::make_unique<SearchEngine>(backend, m_pack.exemplars, m_pack.engine);
 }
@@ -54,20 +75,26 @@ HeatmapResult DiveRuntime::heatmap(const cv::Mat& bgr) { return m_engine->heatma
 
 RuntimeOutput DiveRuntime::process(const cv::Mat& bgr, double timestamp) {
   REEF_CHECK(!bgr.empty() && bgr.type() == CV_8UC3, "dive runtime: the frame must be a non-empty BGR image");
+  const bool wants = m_steering.wantsMap(timestamp) || m_options.heatmapWhileHeld;
+  return wants ? process(m_engine->fitFrame(bgr), timestamp) : process(FittedFrame{}, timestamp);
+}
+
+RuntimeOutput DiveRuntime::process(const FittedFrame& fitted, double timestamp) {
   RuntimeOutput out;
   const bool wants = m_steering.wantsMap(timestamp);
-  if (wants || m_options.heatmapWhileHeld) {
-    HeatmapResult r = m_engine->heatmap(bgr);
+  if ((wants || m_options.heatmapWhileHeld) && !fitted.square.empty()) {
+    HeatmapResult r = m_engine->heatmap(fitted);
     out.heatmap = r.map;
     out.timings = r.timings;
   }
+  REEF_CHECK(!wants || !out.heatmap.empty(), "dive runtime: a frame to evaluate came without its fitted image");
   out.decision = wants ? m_steering.update(timestamp, out.heatmap) : m_steering.updateWith(timestamp, Roll::None);
   return out;
 }
 
 Json ReplayReport::toJson() const {
   Json j = Json::object();
-  j.set("source", source).set("frames", frames).set("evaluated", evaluated);
+  j.set("source", source).set("precision", precision).set("frames", frames).set("evaluated", evaluated);
   Json d = Json::object();
   d.set("left", left).set("none", none).set("right", right);
   j.set("decisions", d);
@@ -136,6 +163,8 @@ ReplayReport replay(DiveRuntime& runtime, const std::string& source, const Repla
   FrameSource src(source, fo);
   ReplayReport rep;
   rep.source = source;
+  rep.precision = runtime.precision();
+  if (!runtime.precisionNote().empty()) ctx.note(runtime.precisionNote());
   const double fps = src.info().fps > 0 ? src.info().fps : options.folderFps;
   std::ostringstream csv;
   csv << steerCsvHeader() << "\n";
@@ -144,25 +173,88 @@ ReplayReport replay(DiveRuntime& runtime, const std::string& source, const Repla
   if (overlay) writer = openOverlayWriter(options.overlayPath, options.overlayFps > 0 ? options.overlayFps : fps, src.frameSize());
   const auto t0 = Clock::now();
   std::int64_t computed = 0;
+  // Two stages overlap: a reader thread decodes and fits the next frames (at most kAhead ahead)
+  // while this thread describes the current one. The reader fits only frames that will be
+  // evaluated (or all, for an overlay); the steering's hold is published to it after each frame.
+  constexpr std::size_t kAhead = 2;
+  struct Item {
+    Frame frame;
+    FittedFrame fitted;  // empty when the reader skipped the fit (a held frame)
+    double decodeMs = 0;
+  };
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<Item> queue;
+  bool done = false, stop = false;
+  std::exception_ptr readerError;
+  std::atomic<double> fitFrom{-std::numeric_limits<double>::infinity()};
+  const SearchEngine& engine = runtime.engine();
+  std::thread reader([&] {
+    // Below the descriptor's threads: on a machine whose cores the backend's thread team fills, the
+    // reader works in their gaps instead of descheduling one of them (a team waits for its slowest).
+    ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
+    try {
+      while (true) {
+        {
+          std::unique_lock<std::mutex> lock(mu);
+          cv.wait(lock, [&] { return stop || queue.size() < kAhead; });
+          if (stop) break;
+        }
+        Item it;
+        const auto td = Clock::now();
+        if (!src.read(it.frame)) break;
+        it.decodeMs = std::chrono::duration<double, std::milli>(Clock::now() - td).count();
+        const double t = static_cast<double>(it.frame.index) / fps;
+        if (overlay || t >= fitFrom.load()) it.fitted = engine.fitFrame(it.frame.image, it.decodeMs);
+        std::lock_guard<std::mutex> lock(mu);
+        queue.push_back(std::move(it));
+        cv.notify_all();
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      readerError = std::current_exception();
+    }
+    std::lock_guard<std::mutex> lock(mu);
+    done = true;
+    cv.notify_all();
+  });
+  auto stopReader = [&] {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      stop = true;
+      cv.notify_all();
+    }
+    reader.join();
+  };
   try {
-    Frame f;
     while (true) {
       ctx.checkCancelled();
-      auto td = Clock::now();
-      if (!src.read(f)) break;
-      const double decodeMs = std::chrono::duration<double, std::milli>(Clock::now() - td).count();
+      Item it;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        cv.wait(lock, [&] { return done || !queue.empty(); });
+        if (queue.empty()) break;  // the reader is done (at the end, or on an error rethrown below)
+        it = std::move(queue.front());
+        queue.pop_front();
+        cv.notify_all();
+      }
+      const Frame& f = it.frame;
       const double t = static_cast<double>(f.index) / fps;
+      const bool held = !runtime.steering().wantsMap(t);
+      if ((overlay || !held) && it.fitted.square.empty()) it.fitted = engine.fitFrame(f.image, it.decodeMs);
       RuntimeOutput out;
-      if (overlay && !runtime.steering().wantsMap(t)) {
+      if (overlay && held) {
         // Held frame: still show its heatmap in the overlay video.
-        HeatmapResult r = runtime.heatmap(f.image);
-        out = runtime.process(f.image, t);
+        HeatmapResult r = runtime.engine().heatmap(it.fitted);
+        out = runtime.process(FittedFrame{}, t);
         out.heatmap = r.map;
       } else {
-        out = runtime.process(f.image, t);
+        out = runtime.process(held ? FittedFrame{} : it.fitted, t);
       }
+      fitFrom.store(out.decision.decision != Roll::None ? out.decision.holdUntil
+                                                         : -std::numeric_limits<double>::infinity());
       if (!out.heatmap.empty() && out.decision.evaluated) {
-        out.timings.decodeMs = decodeMs;
+        out.timings.decodeMs = it.decodeMs;
         rep.meanTimings += out.timings;
         ++computed;
       }
@@ -175,7 +267,10 @@ ReplayReport replay(DiveRuntime& runtime, const std::string& source, const Repla
       if (overlay) writer.write(steeringOverlay(f.image, out.heatmap, out.decision));
       ctx.report(rep.frames, src.expectedSamples(), "steering");
     }
+    stopReader();
+    if (readerError) std::rethrow_exception(readerError);
   } catch (...) {
+    if (reader.joinable()) stopReader();
     if (overlay) {
       writer.release();
       std::remove(options.overlayPath.c_str());

@@ -36,6 +36,7 @@ class JobContext;
 struct RuntimeOptions {
   int threads = 0;              // compute threads (0 = all cores)
   std::string mode = "script";  // resnet18 execution mode (script, channels_last, eager)
+  std::string precision;        // "auto", "fp32", "bf16"; "" = what the pack says
   double holdSeconds = 0;       // > 0 replaces the pack's hold time
   bool heatmapWhileHeld = false;  // compute heatmaps of held frames too (for overlays)
 };
@@ -55,6 +56,9 @@ class DiveRuntime {
   // One camera frame at `timestamp` seconds (non-decreasing). reef::Error for an empty/non-BGR
   // frame or a timestamp going backwards.
   RuntimeOutput process(const cv::Mat& bgr, double timestamp);
+  // The same for a frame already fitted (engine().fitFrame, e.g. on a reader thread while the
+  // previous frame was described): what replay() does, so decode and fit overlap the descriptor.
+  RuntimeOutput process(const FittedFrame& fitted, double timestamp);
   // The heatmap alone (no steering state change).
   HeatmapResult heatmap(const cv::Mat& bgr);
 
@@ -62,12 +66,17 @@ class DiveRuntime {
   SearchEngine& engine() { return *m_engine; }
   Steering& steering() { return m_steering; }
   const RuntimeOptions& options() const { return m_options; }
+  // The resnet18 arithmetic that runs ("fp32" or "bf16"; always "fp32" for classic packs), and why
+  // it is not what was asked when it is not ("" otherwise).
+  const std::string& precision() const { return m_precision; }
+  const std::string& precisionNote() const { return m_precisionNote; }
 
  private:
   DivePack m_pack;
   RuntimeOptions m_options;
   std::unique_ptr<SearchEngine> m_engine;
   Steering m_steering;
+  std::string m_precision, m_precisionNote;
 };
 
 struct ReplayOptions {
@@ -80,6 +89,7 @@ struct ReplayOptions {
 
 struct ReplayReport {
   std::string source;
+  std::string precision;     // what ran (DiveRuntime::precision)
   std::int64_t frames = 0, evaluated = 0;
   std::int64_t left = 0, none = 0, right = 0;  // decisions taken on evaluated frames
   bool truncated = false;    // the video ended before the frame count in its header

@@ -35,6 +35,7 @@ void TrainOptions::check() const {
              tripletsPerEpoch);
   REEF_CHECK(batch >= 2 && batch <= 1024, "batch must be in [2, 1024] triplets, got ", batch);
   REEF_CHECK(lr > 0 && lr < 1, "learning rate must be in (0, 1), got ", lr);
+  resolvePrecision(precision);
   REEF_CHECK(margin > 0 && margin <= 2, "margin must be in (0, 2], got ", margin);
   REEF_CHECK(valFraction > 0 && valFraction < 1, "validation fraction must be in (0, 1), got ", valFraction);
   REEF_CHECK(valTriplets >= 10 && valTriplets <= 100000, "validation triplets must be in [10, 100000], got ", valTriplets);
@@ -77,6 +78,13 @@ Json TrainOptions::toJson() const {
       .set("few_shot_repeats", fewShotEpisodes)
       .set("select", select)
       .set("selection", "best validation few-shot accuracy (eval classify's rule), else triplet accuracy");
+}
+
+// bf16 runs say so; fp32 runs keep the keys they had before precision existed.
+Json trainOptionsKeyJson(const TrainOptions& o) {
+  Json j = o.toJson();
+  if (o.precision == "bf16") j.set("precision", "bf16");
+  return j;
 }
 
 Json TrainOptions::headWidthsJson() const {
@@ -346,7 +354,7 @@ void trainingStatistics(const TrainData& d, const TrainOptions& o, std::vector<f
 }
 
 std::string runKey(const TrainOptions& o, const TrainStart& s, const TrainData& d) {
-  Json k = o.toJson();
+  Json k = trainOptionsKeyJson(o);
   // What does not change the result stays out of the key (threads, reembed, evaluation folder, name).
   k.set("start", s.identity).set("start_backend", s.blob.backend).set("data", d.summary());
   return sha256Hex(k.dump());
@@ -416,6 +424,7 @@ TrainOptions withTrainDefaults(TrainOptions o) {
   if (o.augment < 0) o.augment = head ? 0 : 1;
   if (o.epochs == 0) o.epochs = head ? 20 : 10;
   if (o.patience == 0) o.patience = head ? 5 : 3;
+  o.precision = head ? "fp32" : precisionName(resolvePrecision(o.precision));
   return o;
 }
 
@@ -435,6 +444,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
   no.lr = o.lr;
   no.margin = o.margin;
   no.threads = o.threads;
+  no.precision = start.blob.backend == "resnet18" ? resolvePrecision(o.precision) : Precision::FP32;
   if (start.blob.backend == "classic" && start.tensors.empty()) {
     trainingStatistics(data, o, &no.inputMean, &no.inputInvStd);
     no.headWidths = o.headWidths;
@@ -481,7 +491,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
                    .set("val_few_shot", Evaluator::selectionScore(fs)));
     best = net->weights();
     Json params = Json::object()
-                      .set("options", o.toJson())
+                      .set("options", o.toJson().set("precision", o.precision))
                       .set("start", Json::object().set("name", start.blob.name).set("model_id", start.modelId).set("sha256", start.identity))
                       .set("data", data.summary())
                       .set("before", before);
@@ -630,7 +640,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
       .set("sequence_normalisation", "each patch descriptor flattened and L2-normalised; mean; L2-normalised")
       .set("training", Json::object()
                            .set("run_id", r.runId)
-                           .set("options", o.toJson())
+                           .set("options", o.toJson().set("precision", o.precision))
                            .set("start", Json::object().set("name", start.blob.name).set("model_id", start.modelId))
                            .set("data", data.summary())
                            .set("best_epoch", bestEpoch)

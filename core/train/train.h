@@ -62,6 +62,10 @@ struct TrainOptions {
   // What picks the best epoch: "few-shot" (validation few-shot accuracy by eval classify's rule),
   // "triplet" (validation triplet accuracy), "auto" = few-shot when the validation side has classes.
   std::string select = "auto";
+  // The trunk's arithmetic (resnet18): "fp32", "bf16" (autocast: bf16 convolutions, fp32 master
+  // weights, loss and Adam state) or "auto" (bf16 where the CPU has it). withTrainDefaults resolves
+  // it; the classic head always trains in fp32. Part of the run's key: a bf16 run resumes as bf16.
+  std::string precision = "fp32";
   std::vector<int> headWidths = {128, 64};  // a new classic head's layers (ReLU between)
   std::string name;                 // the new model's name; "" = "<mode>-<trainable>-run<id>"
 

@@ -26,6 +26,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/embed/descriptor.h"
 #include "core/embed/weights.h"
 
 namespace reef {
@@ -42,6 +43,9 @@ struct TripletNetOptions {
   double lr = 6e-4;
   double margin = 0.5;
   int threads = 0;                   // 0 = all cores
+  // resnet18: BF16 runs the forward under CPU autocast (bf16 convolutions) with fp32 master
+  // weights, fp32 loss and fp32 Adam state; the classic head ignores it.
+  Precision precision = Precision::FP32;
   bool allowCuda = true;             // use CUDA when LibTorch has it
 };
 

@@ -8,6 +8,7 @@
 #include <torch/script.h>
 
 #include <ATen/Parallel.h>
+#include <ATen/autocast_mode.h>
 
 #include <cmath>
 #include <cstring>
@@ -240,6 +241,33 @@ class NetBase : public TripletNet {
   std::int64_t m_step = 0;
 };
 
+// CPU autocast to bf16 for one forward (PyTorch's torch.autocast('cpu', torch.bfloat16)): the
+// convolutions run in bf16 on bf16 copies of the fp32 weights (cached for the region), gradients
+// flow back to the fp32 weights. Off: nothing happens.
+class CpuAutocast {
+ public:
+  explicit CpuAutocast(bool on) : m_on(on) {
+    if (!m_on) return;
+    m_was = at::autocast::is_cpu_enabled();
+    m_dtype = at::autocast::get_autocast_cpu_dtype();
+    at::autocast::set_cpu_enabled(true);
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    at::autocast::increment_nesting();
+  }
+  ~CpuAutocast() {
+    if (!m_on) return;
+    if (at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
+    at::autocast::set_cpu_enabled(m_was);
+    at::autocast::set_autocast_cpu_dtype(m_dtype);
+  }
+  CpuAutocast(const CpuAutocast&) = delete;
+  CpuAutocast& operator=(const CpuAutocast&) = delete;
+
+ private:
+  bool m_on = false, m_was = false;
+  at::ScalarType m_dtype = at::kBFloat16;
+};
+
 class ResNetNet : public NetBase {
  public:
   explicit ResNetNet(const TripletNetOptions& o) : NetBase(o) {
@@ -247,6 +275,7 @@ class ResNetNet : public NetBase {
                o.trainable, "'");
     checkResNet18Weights(o.start, "the starting model");
     m_last = o.trainable == "last";
+    m_bf16 = o.precision == Precision::BF16;
     for (const auto& spec : resnet18Spec()) {
       const bool stat = spec.name.find("running_") != std::string::npos;
       const bool late = spec.name.rfind("layer3.", 0) == 0 || spec.name.rfind("layer4.", 0) == 0;
@@ -275,6 +304,10 @@ class ResNetNet : public NetBase {
     return at::relu(y + x);
   }
   at::Tensor forward(const std::vector<cv::Mat>& images, bool train) override {
+    CpuAutocast autocast(m_bf16 && m_device.is_cpu());
+    return trunk(images, train).to(at::kFloat);  // the loss and the distances in fp32
+  }
+  at::Tensor trunk(const std::vector<cv::Mat>& images, bool train) {
     at::Tensor x = input(images).to(m_device);
     const auto bl = blocks();
     std::size_t i = 0;
@@ -312,6 +345,7 @@ class ResNetNet : public NetBase {
 
  private:
   bool m_last = true;
+  bool m_bf16 = false;
 };
 
 // A new head: PyTorch's default initialisation of Conv2d / Linear (weight and bias uniform in

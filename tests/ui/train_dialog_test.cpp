@@ -187,6 +187,34 @@ class TrainDialogTest : public QObject {
     QVERIFY(d.startBox()->currentData().toString() != QLatin1String("file"));  // no weights file for a head
   }
 
+  // Tools > ResNet18 precision: three exclusive choices, remembered, and what the dialog trains with.
+  void precisionChoiceIsRememberedAndUsed() {
+    QSettings().remove(QStringLiteral("compute/precision"));
+    MainWindow w;
+    QAction* autoA = w.findChild<QAction*>(QStringLiteral("precision_auto"));
+    QAction* bf16 = w.findChild<QAction*>(QStringLiteral("precision_bf16"));
+    QAction* fp32 = w.findChild<QAction*>(QStringLiteral("precision_fp32"));
+    QVERIFY(autoA && bf16 && fp32);
+    QVERIFY(autoA->isChecked() && !bf16->isChecked());
+    QVERIFY(autoA->text().contains(cpuHasBf16() ? QStringLiteral("bf16") : QStringLiteral("fp32")));
+    const std::string path = testing::labelledReefCopy(m_dir);
+    JobRunner runner;
+    {
+      TrainDialog d(&runner, QString::fromStdString(path));
+      QCOMPARE(QString::fromStdString(d.options().precision), QStringLiteral("auto"));
+    }
+    fp32->trigger();
+    QVERIFY(fp32->isChecked() && !autoA->isChecked());
+    QCOMPARE(QSettings().value(QStringLiteral("compute/precision")).toString(), QStringLiteral("fp32"));
+    {
+      TrainDialog d(&runner, QString::fromStdString(path));
+      QCOMPARE(QString::fromStdString(d.options().precision), QStringLiteral("fp32"));
+    }
+    MainWindow again;  // a new window shows the remembered choice
+    QVERIFY(again.findChild<QAction*>(QStringLiteral("precision_fp32"))->isChecked());
+    QSettings().remove(QStringLiteral("compute/precision"));
+  }
+
   void anotherJobOfTheSharedRunnerBlocksTraining() {
     const std::string path = testing::labelledReefCopy(m_dir);
     JobRunner runner;

@@ -104,13 +104,30 @@ TEST(EmbedCli, DescribeResNet18MatchesTorchvision) {
     files += f + " ";
   }
   for (const char* weights : {"resnet18_random.pth", "resnet18_random.safetensors"}) {
-    Result r = run("describe " + files + "--backend resnet18 --weights " + refPath(weights) + " --out " + dir + "/d.npy --json");
+    Result r = run("describe " + files + "--backend resnet18 --precision fp32 --weights " + refPath(weights) + " --out " +
+                   dir + "/d.npy --json");
     ASSERT_EQ(r.code, 0) << r.output;
     NpyArray got = readNpy(dir + "/d.npy"), want = readNpy(refPath("layer4_p128.npy"));
     ASSERT_EQ(got.shape, want.shape);
     double diff = 0;
     for (size_t i = 0; i < got.data.size(); ++i) diff = std::max(diff, std::fabs(got.data[i] - want.data[i]));
     EXPECT_LE(diff, 1e-4) << weights;
+  }
+  // bf16 (what --precision auto runs on a CPU with bf16 instructions) against torchvision's fp32:
+  // every image's descriptor within cosine 0.999.
+  if (cpuHasBf16()) {
+    Result r = run("describe " + files + "--backend resnet18 --precision bf16 --weights " +
+                   refPath("resnet18_random.safetensors") + " --out " + dir + "/b.npy");
+    ASSERT_EQ(r.code, 0) << r.output;
+    NpyArray got = readNpy(dir + "/b.npy"), want = readNpy(refPath("layer4_p128.npy"));
+    ASSERT_EQ(got.shape, want.shape);
+    const std::size_t per = got.data.size() / static_cast<std::size_t>(got.shape[0]);
+    for (std::int64_t i = 0; i < got.shape[0]; ++i) {
+      double dot = 0, na = 0, nb = 0;
+      for (std::size_t k = static_cast<std::size_t>(i) * per; k < static_cast<std::size_t>(i + 1) * per; ++k)
+        dot += got.data[k] * want.data[k], na += got.data[k] * got.data[k], nb += want.data[k] * want.data[k];
+      EXPECT_GE(dot / std::sqrt(na * nb), 0.999) << "image " << i;
+    }
   }
   // Random weights: it works, and says so loudly.
   Result r = run("describe " + files + "--backend resnet18 --weights random --out " + dir + "/r.npy");

@@ -20,3 +20,6 @@ add_dependencies(search_cli_test search_cli_driver)
 target_compile_definitions(search_cli_test PRIVATE REEF_SEARCH_CLI="$<TARGET_FILE:search_cli_driver>")
 reef_add_gtest(search_real_test SOURCES search_real_test.cpp
   DEPS reef_search reef_video reef_embed reef_util LABELS search real_data TIMEOUT 600)
+# bf16 against fp32 (skips without LibTorch or bf16 instructions) and the pack's precision.
+reef_add_gtest(precision_test SOURCES precision_test.cpp
+  DEPS reef_search reef_synth reef_embed reef_util LABELS search embed TIMEOUT 600)

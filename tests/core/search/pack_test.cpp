@@ -260,9 +260,21 @@ TEST(DiveRuntime, ReplayWritesCsvAndOverlayAndSaysWhenAVideoEndsEarly) {
   std::string line;
   std::getline(csv, line);
   EXPECT_EQ(line, steerCsvHeader());
-  int rows = 0;
-  while (std::getline(csv, line)) ++rows;
-  EXPECT_EQ(rows, 40);
+  std::vector<std::string> lines;
+  while (std::getline(csv, line)) lines.push_back(line);
+  EXPECT_EQ(lines.size(), 40u);
+  // replay() decodes and fits on a reader thread while the runtime describes: its decisions are
+  // exactly those of feeding the frames one by one through process().
+  {
+    DiveRuntime sequential(p);
+    cv::VideoCapture in(video);
+    cv::Mat frame;
+    for (int i = 0; in.read(frame); ++i) {
+      const RuntimeOutput out = sequential.process(frame, i / 10.0);
+      ASSERT_LT(static_cast<std::size_t>(i), lines.size());
+      EXPECT_EQ(lines[static_cast<std::size_t>(i)], steerCsvLine(i, out.decision)) << "frame " << i;
+    }
+  }
   cv::VideoCapture cap(o.overlayPath);
   ASSERT_TRUE(cap.isOpened());
   EXPECT_EQ(static_cast<int>(cap.get(cv::CAP_PROP_FRAME_COUNT)), 40);

@@ -243,8 +243,12 @@ TEST_F(TrainTest, ResNetLastBlocksImprovesOverRandomInitAndReembeds) {
   EXPECT_EQ(db.queryInt("SELECT parent_id FROM models WHERE id = ?1", r2.modelId), r.modelId);
 }
 
-TEST_F(TrainTest, ResumeAfterCancelEqualsUninterruptedRun) {
+// Cancel after the first checkpoint, resume as a new process would, compare with the uninterrupted
+// run; in fp32 and, where the CPU has bf16 instructions, with bf16 autocast (fp32 master weights and
+// Adam state: the resume is as exact). Returns the uninterrupted run's weights.
+StateDict resumeEqualsUninterrupted(const std::string& dir, const std::string& precision) {
   TrainOptions o;
+  o.precision = precision;
   o.mode = "weak";
   o.trainable = "last";
   o.weights = "random";
@@ -261,7 +265,7 @@ TEST_F(TrainTest, ResumeAfterCancelEqualsUninterruptedRun) {
   auto a = Project::open(testing::labelledReefCopy(dir));
   SilentJobContext quiet;
   TrainReport ra = trainModel(*a, o, quiet);
-  ASSERT_EQ(ra.epochsRun, 3);
+  EXPECT_EQ(ra.epochsRun, 3);
 
   const std::string pathB = testing::labelledReefCopy(dir);
   auto b = Project::open(pathB);
@@ -293,6 +297,21 @@ TEST_F(TrainTest, ResumeAfterCancelEqualsUninterruptedRun) {
     EXPECT_DOUBLE_EQ(ra.curve[e]["val_triplet_accuracy"].asDouble(), rb.curve[e]["val_triplet_accuracy"].asDouble()) << e;
   // The run is finished: nothing unfinished is left.
   EXPECT_EQ(b->db().queryInt("SELECT count(*) FROM train_runs WHERE state = 'unfinished'"), 0);
+  const ModelBlob blob = loadModelBlob(a->db(), ra.modelId);
+  EXPECT_EQ(blob.params["training"]["options"]["precision"].asString(), precision);
+  return wa;
+}
+
+TEST_F(TrainTest, ResumeAfterCancelEqualsUninterruptedRun) {
+  const StateDict fp32 = resumeEqualsUninterrupted(dir, "fp32");
+  if (!cpuHasBf16()) {
+    std::printf("bf16 training: this CPU has no bf16 instructions; only fp32 checked\n");
+    return;
+  }
+  const StateDict bf16 = resumeEqualsUninterrupted(dir, "bf16");
+  const double diff = maxAbsDiff(fp32, bf16);
+  std::printf("bf16 vs fp32 training, same seed: max |weight difference| = %g\n", diff);
+  EXPECT_GT(diff, 0.0) << "the bf16 run gave the fp32 weights: autocast did not run";
 }
 
 }  // namespace
