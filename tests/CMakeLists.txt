@@ -32,3 +32,6 @@ set_tests_properties(layering_test layering_checker_test PROPERTIES LABELS "laye
 # need a neural network; the light CLI without image codecs (tests/layering/check_binaries.py).
 add_test(NAME binaries_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_binaries.py ${CMAKE_BINARY_DIR})
 set_tests_properties(binaries_test PROPERTIES LABELS "layering" TIMEOUT 300)
+# The .debs: the main package works without LibTorch, the torch package adds the plugin.
+add_test(NAME package_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/packaging/check_package.py ${CMAKE_BINARY_DIR})
+set_tests_properties(package_test PROPERTIES LABELS "packaging" TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -14,6 +14,9 @@
 #ifndef REEF_TORCH_PLUGIN_BUILD_PATH
 #define REEF_TORCH_PLUGIN_BUILD_PATH ""
 #endif
+#ifndef REEF_BUILD_DIR
+#define REEF_BUILD_DIR ""
+#endif
 
 namespace reef {
 
@@ -43,7 +46,10 @@ std::vector<std::string> candidates() {
     c.push_back(dir + "/../lib/reefsearch/" + kPluginFile);
     c.push_back(dir + "/" + kPluginFile);
   }
-  if (*REEF_TORCH_PLUGIN_BUILD_PATH) c.emplace_back(REEF_TORCH_PLUGIN_BUILD_PATH);
+  // The build tree's plugin, for programs run from that build tree only (an installed or packaged
+  // copy must not pick up a developer's build).
+  if (*REEF_TORCH_PLUGIN_BUILD_PATH && *REEF_BUILD_DIR && dir.rfind(REEF_BUILD_DIR, 0) == 0)
+    c.emplace_back(REEF_TORCH_PLUGIN_BUILD_PATH);
   return c;
 }
 

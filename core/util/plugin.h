@@ -6,7 +6,8 @@
 // call it through symbols looked up here; nothing else needs to know.
 //
 // Where it is looked for, first found wins: $REEF_TORCH_PLUGIN (a path), the installed
-// <exe dir>/../lib/reefsearch/, the executable's own folder, then the build tree it was built in.
+// <exe dir>/../lib/reefsearch/, the executable's own folder, then, for a program that runs from the
+// build tree it was built in, that tree's plugin.
 // A file that is not our plugin, or one from another build (its ABI string differs), is refused
 // with a message that names it; nothing is half-loaded.
 

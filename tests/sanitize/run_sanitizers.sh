@@ -38,6 +38,7 @@ if [ -f tests/sanitize/lsan.supp ]; then
 fi
 export QT_QPA_PLATFORM=offscreen
 
-# -LE embed: the embed tests need LibTorch (off here); window: the real-window test runs in stage 1.
+# -LE embed: the embed tests need LibTorch (off here); window and packaging: the real-window test and
+# the package check run in stage 1 (packaging sanitizer builds is no check of the packages).
 cd "$BUILD_DIR"
-ctest -LE "embed|window" --output-on-failure -j"$JOBS" "$@"
+ctest -LE "embed|window|packaging" --output-on-failure -j"$JOBS" "$@"
