@@ -139,7 +139,7 @@ def main():
         run([R, "track", tracked, seq])
     print("\n| DiveRuntime (steer over 48 PNG frames of 512x512, decode overlapped) | ms per frame (wall / frames) | "
           "descriptor ms | PyTorch fp32 forward / period |")
-    print("|---|---|---|")
+    print("|---|---|---|---|")
     if have_sea:
         r18 = run_json([R, "embed", tracked, "--backend", "resnet18", "--weights", "random", "--precision", "fp32",
                         "--json"])["model"]

@@ -22,4 +22,4 @@ reef_add_gtest(search_real_test SOURCES search_real_test.cpp
   DEPS reef_search reef_video reef_embed reef_util LABELS search real_data TIMEOUT 600)
 # bf16 against fp32 (skips without LibTorch or bf16 instructions) and the pack's precision.
 reef_add_gtest(precision_test SOURCES precision_test.cpp
-  DEPS reef_search reef_synth reef_embed reef_util LABELS search embed TIMEOUT 600)
+  DEPS reef_eval reef_search reef_synth reef_embed reef_util LABELS search embed TIMEOUT 600)

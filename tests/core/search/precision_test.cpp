@@ -11,7 +11,15 @@
 #include <string>
 #include <vector>
 
+#include <sys/stat.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <map>
+
 #include "core/embed/descriptor.h"
+#include "core/eval/classify.h"
+#include "core/util/job.h"
 #include "core/embed/model_blob.h"
 #include "core/embed/resnet18.h"
 #include "core/search/engine.h"
@@ -129,6 +137,43 @@ TEST(Precision, Bf16HeatmapWithin002OfFp32WithTheSamePeakCell) {
     cv::minMaxLoc(r[0].windows, nullptr, nullptr, nullptr, &p0);
     cv::minMaxLoc(r[1].windows, nullptr, nullptr, nullptr, &p1);
     EXPECT_EQ(p0, p1) << "the fused map's peak cell moved";
+  }
+}
+
+// eval classify's rule on an ImageFolder of synthetic seabed patches (each labelled by the class
+// covering >= 70% of it, at most 50 per class), fp32 against bf16: the accuracy moves <= 0.5 points.
+TEST(Precision, Bf16EvalClassifyAccuracyWithinHalfAPointOfFp32) {
+  REEF_SKIP_WITHOUT_BF16();
+  const std::string dir = test::tempDir("precision_eval");
+  cv::Mat classes;
+  const cv::Mat world = test::seabed({0, 0}, {2048, 1536}, 7, &classes);
+  std::map<int, int> written;
+  for (int y = 0; y + 128 <= world.rows; y += 64)
+    for (int x = 0; x + 128 <= world.cols; x += 64) {
+      const cv::Rect r(x, y, 128, 128);
+      std::map<int, int> hist;
+      for (int v = r.y; v < r.y + r.height; ++v)
+        for (int u = r.x; u < r.x + r.width; ++u) ++hist[classes.at<std::uint8_t>(v, u)];
+      const auto top = std::max_element(hist.begin(), hist.end(), [](auto a, auto b) { return a.second < b.second; });
+      if (top->second < 0.7 * 128 * 128 || written[top->first] >= 50) continue;
+      const std::string cls = dir + "/class" + std::to_string(top->first);
+      ::mkdir(cls.c_str(), 0755);
+      cv::imwrite(cls + "/p" + std::to_string(written[top->first]++) + ".png", world(r));
+    }
+  int kept = 0;
+  for (const auto& [c, n] : written) kept += n >= 11;
+  ASSERT_GE(kept, 2) << "the synthetic seabed gave too few pure patches";
+  ClassifyOptions co;
+  SilentJobContext ctx;
+  ClassifyResult res[2];
+  int i = 0;
+  for (Precision p : {Precision::FP32, Precision::BF16}) res[i++] = evaluateClassification(dir, "", *resnet(p), co, ctx);
+  ASSERT_EQ(res[0].results.size(), res[1].results.size());
+  for (std::size_t k = 0; k < res[0].results.size(); ++k) {
+    const double a = res[0].results[k].accuracy.mean, b = res[1].results[k].accuracy.mean;
+    std::printf("eval classify, %d-shot, %lld patches: fp32 %.4f, bf16 %.4f (%+.2f points)\n", res[0].results[k].shots,
+                static_cast<long long>(res[0].patches), a, b, 100 * (b - a));
+    EXPECT_LE(std::abs(b - a), 0.005) << res[0].results[k].shots << "-shot";
   }
 }
 
