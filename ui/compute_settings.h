@@ -33,7 +33,7 @@ inline void addPrecisionChoices(QMenu* menu) {
   } choices[] = {
       {"auto", QMenu::tr("&Auto (bf16 where the CPU has it; here %1)").arg(QString::fromStdString(here))},
       {"fp32", QMenu::tr("&fp32 (exact)")},
-      {"bf16", QMenu::tr("&bf16 (about 1.6x faster on CPUs with bf16; emulated, slower, elsewhere)")},
+      {"bf16", QMenu::tr("&bf16 (about 1.5x faster where the CPU has bf16; emulated, slower, elsewhere)")},
   };
   auto* group = new QActionGroup(menu);
   group->setExclusive(true);

@@ -64,7 +64,7 @@ class DescriptorBackend {
 // The arithmetic of the resnet18 backend (the classic backend always computes in fp32). bf16: the
 // trunk's weights and activations in bfloat16 on NHWC tensors (oneDNN's bf16 kernels, fp32
 // accumulation), the layer4 output returned as fp32; cosine >= 0.999 to fp32 per cell
-// (tests/core/embed/precision_test.cpp), about 1.6x faster where the CPU has bf16 instructions.
+// (tests/core/search/precision_test.cpp), about 1.5x faster where the CPU has bf16 instructions.
 enum class Precision { FP32, BF16 };
 const char* precisionName(Precision p);  // "fp32" or "bf16"
 // "auto" (bf16 where cpuHasBf16(), else fp32), "fp32" or "bf16"; reef::Error otherwise.
