@@ -73,20 +73,31 @@ std::string directoryOf(const std::string& path) {
 }
 
 // The engine next to this program (the build tree, or a relocated copy), then where `install` puts
-// it (<prefix>/lib/reefsearch/). Replaces this process; returns only when it could not.
+// it (<prefix>/lib/reefsearch/). Without /proc, only the configured install location is tried (never
+// the current folder). Replaces this process; returns only when it could not.
 int runEngine(const char* command, char** argv) {
   std::vector<char> buf(4096);
   const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  const std::string dir = n > 0 ? directoryOf(std::string(buf.data(), static_cast<std::size_t>(n))) : directoryOf(argv[0]);
-  const std::string where[] = {dir + "/reefsearch-engine", dir + "/../lib/reefsearch/reefsearch-engine"};
+  std::vector<std::string> where;
+  if (n > 0) {
+    const std::string dir = directoryOf(std::string(buf.data(), static_cast<std::size_t>(n)));
+    where = {dir + "/reefsearch-engine", dir + "/../lib/reefsearch/reefsearch-engine"};
+  } else {
+    where = {std::string(REEF_INSTALL_PREFIX) + "/lib/reefsearch/reefsearch-engine"};
+  }
   int err = ENOENT;
   for (const auto& path : where) {
-    if (::access(path.c_str(), X_OK) != 0) continue;
+    if (::access(path.c_str(), X_OK) != 0) {
+      if (errno != ENOENT) err = errno;  // there, but not runnable (permissions)
+      continue;
+    }
     ::execv(path.c_str(), argv);
     err = errno;  // found but could not run it
   }
-  std::fprintf(stderr, "reefsearch %s: the engine that runs this command could not be started (%s; looked at %s and %s); "
-                       "reinstall ReefSearch\n", command, std::strerror(err), where[0].c_str(), where[1].c_str());
+  std::string looked;
+  for (const auto& w : where) looked += (looked.empty() ? "" : ", ") + w;
+  std::fprintf(stderr, "reefsearch %s: the engine that runs this command could not be started (%s; looked at %s); "
+                       "reinstall ReefSearch\n", command, std::strerror(err), looked.c_str());
   return 1;
 }
 

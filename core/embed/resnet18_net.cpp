@@ -81,8 +81,8 @@ class TorchResNet18 final : public ResNet18Net {
  public:
   TorchResNet18(const StateDict& weights, const ResNet18Options& o) : options(o) {
     options.weights = nullptr;
-    setThreads();
     try {
+      setThreads();
       build(weights);
     } catch (const c10::Error& e) {
       REEF_FAIL("resnet18: LibTorch failed to build the network: ", e.what_without_backtrace());
@@ -231,10 +231,10 @@ class TorchResNet18 final : public ResNet18Net {
 
 void TorchResNet18::describe(const std::vector<cv::Mat>& images, DescriptorBatch& out) {
   TorchResNet18& m = *this;
-  m.setThreads();
   c10::InferenceMode guard;
   const std::size_t bs = static_cast<std::size_t>(m.options.batchSize);
   try {
+    m.setThreads();
     for (std::size_t b = 0; b < images.size(); b += bs) {
       const std::size_t e = std::min(images.size(), b + bs);
       at::Tensor y;

@@ -4,6 +4,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -62,8 +63,13 @@ DiveRuntime::DiveRuntime(DivePack pack, const RuntimeOptions& options)
   if (m_pack.model.backend != "resnet18") {
     run = Precision::FP32;
   } else if (run == Precision::BF16 && !cpuHasBf16()) {
-    run = Precision::FP32;
-    m_precisionNote = "this CPU has no bf16 instructions (avx512_bf16 or AMX): the pack asks for bf16, fp32 runs";
+    if (options.precision.empty()) {  // the pack's wish: this robot cannot, so fp32
+      run = Precision::FP32;
+      m_precisionNote = "this CPU has no bf16 instructions (avx512_bf16 or AMX): the pack asks for bf16, fp32 runs";
+    } else {  // asked for here: honoured, as createBackend does
+      m_precisionNote = "this CPU has no bf16 instructions (avx512_bf16 or AMX): bf16 as asked, emulated by LibTorch "
+                        "(slower than fp32)";
+    }
   }
   m_precision = precisionName(run);
   runtime.precision = m_precision;
@@ -189,6 +195,10 @@ ReplayReport replay(DiveRuntime& runtime, const std::string& source, const Repla
   std::exception_ptr readerError;
   std::atomic<double> fitFrom{-std::numeric_limits<double>::infinity()};
   const SearchEngine& engine = runtime.engine();
+  const std::int64_t expected = src.expectedSamples();  // read here: the reader may update the source
+  // OpenCV's worker pool is made by the first parallel loop and its threads inherit that thread's
+  // priority: make it here, at normal priority, before the reader (nice 10) can.
+  cv::parallel_for_(cv::Range(0, 2), [](const cv::Range&) {});
   std::thread reader([&] {
     // Below the descriptor's threads: on a machine whose cores the backend's thread team fills, the
     // reader works in their gaps instead of descheduling one of them (a team waits for its slowest).
@@ -265,7 +275,7 @@ ReplayReport replay(DiveRuntime& runtime, const std::string& source, const Repla
       }
       csv << steerCsvLine(f.index, out.decision) << "\n";
       if (overlay) writer.write(steeringOverlay(f.image, out.heatmap, out.decision));
-      ctx.report(rep.frames, src.expectedSamples(), "steering");
+      ctx.report(rep.frames, expected, "steering");
     }
     stopReader();
     if (readerError) std::rethrow_exception(readerError);

@@ -36,7 +36,9 @@ class JobContext;
 struct RuntimeOptions {
   int threads = 0;              // compute threads (0 = all cores)
   std::string mode = "script";  // resnet18 execution mode (script, channels_last, eager)
-  std::string precision;        // "auto", "fp32", "bf16"; "" = what the pack says
+  // "auto", "fp32", "bf16"; "" = what the pack says (a pack's bf16 runs fp32 on a CPU without bf16;
+  // a bf16 asked for here is honoured, emulated, with a note).
+  std::string precision;
   double holdSeconds = 0;       // > 0 replaces the pack's hold time
   bool heatmapWhileHeld = false;  // compute heatmaps of held frames too (for overlays)
 };

@@ -15,8 +15,9 @@
 
 namespace reef {
 
-// The plugin's ABI string: project version and compiler. The plugin exports the same string as
-// reef_torch_plugin_abi(); a mismatch refuses the file.
+// The plugin's ABI string: project version, the commit configured, and compiler. The plugin exports
+// the same string as reef_torch_plugin_abi(); a mismatch refuses the file. (Reconfigure to refresh
+// the commit; a build tree always builds its programs and its plugin from one configuration.)
 const char* torchPluginAbi();
 
 // Loads the plugin once (thread-safe) and returns the address of `symbol`, or nullptr with the reason

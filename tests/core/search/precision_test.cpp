@@ -202,6 +202,11 @@ TEST(Precision, PackRecordsItAndTheRuntimeFallsBackToFp32WithoutBf16) {
     DiveRuntime rt(p, ro);
     EXPECT_EQ(rt.precision(), "fp32");
     EXPECT_NE(rt.precisionNote().find("no bf16"), std::string::npos) << rt.precisionNote();
+    RuntimeOptions asked = ro;  // bf16 asked for on the robot itself: honoured (emulated), and said
+    asked.precision = "bf16";
+    DiveRuntime emulated(p, asked);
+    EXPECT_EQ(emulated.precision(), "bf16");
+    EXPECT_NE(emulated.precisionNote().find("emulated"), std::string::npos) << emulated.precisionNote();
   }
   {
     ScopedEnv on("REEF_CPU_BF16", "1");
