@@ -1,6 +1,10 @@
 """Shared helpers of the Python benchmarks (tests/bench/*/*.py): the CPU line every figure carries,
-and the paper's few-shot rule with eval classify's exclusions."""
+running the CLI, removing a project file, and the paper's few-shot rule with eval classify's
+exclusions."""
+import json
 import os
+import subprocess
+import sys
 
 import numpy as np
 
@@ -18,6 +22,27 @@ def cpu():
     except OSError:
         pass
     return model, " ".join(f for f in flags if f.startswith(("avx", "amx", "fma"))), os.cpu_count()
+
+
+def run(cmd, env=None):
+    """stdout of a command; exits the benchmark with its stderr when it fails."""
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    if p.returncode != 0:
+        sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-3000:]}")
+    return p.stdout
+
+
+def run_json(cmd, env=None):
+    """The JSON object a `--json` command prints (text around it ignored)."""
+    t = run(cmd, env)
+    return json.loads(t[t.index("{"):t.rindex("}") + 1])
+
+
+def remove_project(path):
+    """A project file and its WAL/SHM companions, where they exist."""
+    for suffix in ("", "-wal", "-shm"):
+        if os.path.exists(path + suffix):
+            os.remove(path + suffix)
 
 
 def fewshot(E, y, groups, shots, repeats=10, seed=0):

@@ -24,28 +24,14 @@ values, parity is measured on the same weights in both precisions). Two threads,
 Prints the CPU (model, flags) first; the ratios are what the goals compare.
 """
 import argparse
-import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu  # noqa: E402
-
-
-def run(cmd, env=None):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    if p.returncode != 0:
-        sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-3000:]}")
-    return p.stdout
-
-
-def run_json(cmd):
-    t = run(cmd)
-    return json.loads(t[t.index("{"):t.rindex("}") + 1])
+from bench_common import cpu, remove_project, run, run_json  # noqa: E402
 
 
 def median_ms(fn, x, repeat):
@@ -113,9 +99,7 @@ def main():
         cv2.imwrite(p, img[(k * 37) % 384:(k * 37) % 384 + 128, (k * 53) % 384:(k * 53) % 384 + 128])
         exemplars.append(p)
     proj = os.path.join(work, "search.reef")
-    for s in ("", "-wal", "-shm"):
-        if os.path.exists(proj + s):
-            os.remove(proj + s)
+    remove_project(proj)
     run([R, "new", proj])
     rows = []
     for prec in ("fp32", "bf16"):
@@ -132,9 +116,7 @@ def main():
     seq = os.path.join(data, "seathru_d3", "sequence")
     have_sea = os.path.isdir(seq)
     if have_sea:
-        for s in ("", "-wal", "-shm"):
-            if os.path.exists(tracked + s):
-                os.remove(tracked + s)
+        remove_project(tracked)
         run([R, "new", tracked])
         run([R, "track", tracked, seq])
     print("\n| DiveRuntime (steer over 48 PNG frames of 512x512, decode overlapped) | ms per frame (wall / frames) | "

@@ -21,7 +21,6 @@ import collections
 import csv
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -30,14 +29,7 @@ import numpy as np
 from sklearn.metrics import roc_auc_score
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu  # noqa: E402
-
-
-def run(cmd):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if p.returncode != 0:
-        sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
-    return p.stdout
+from bench_common import cpu, run  # noqa: E402
 
 
 def cut(img, y, x, s=128):

@@ -15,7 +15,6 @@ VideoCapture decode of the same clip, cv2.resize to 512x288 (INTER_AREA), and cv
 16x16 float map to 1920x1080 (INTER_LINEAR) per frame. Prints the CPU with every figure.
 """
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -24,15 +23,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu  # noqa: E402
-
-
-def run_json(cmd, env=None):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    if p.returncode != 0:
-        sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
-    t = p.stdout
-    return json.loads(t[t.index("{"):t.rindex("}") + 1])
+from bench_common import cpu, remove_project, run_json  # noqa: E402
 
 
 def main():
@@ -53,9 +44,7 @@ def main():
     model, flags, ncpu = cpu()
     print(f"CPU: {model}, {ncpu} cores; flags: {flags}")
     proj = os.path.join(work, "p.reef")
-    for s in ("", "-wal", "-shm"):
-        if os.path.exists(proj + s):
-            os.remove(proj + s)
+    remove_project(proj)
     subprocess.run([R, "new", proj], check=True, stdout=subprocess.DEVNULL)
     for k in range(a.exemplars):
         x, y = 200 + 150 * k, 300 + 40 * (k % 5)

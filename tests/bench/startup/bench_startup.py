@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu  # noqa: E402
+from bench_common import cpu, remove_project  # noqa: E402
 
 
 def timed(cmd, env=None):
@@ -81,9 +81,7 @@ def main():
 
     def fresh(i):
         p = os.path.join(work, f"new{i}.reef")
-        for s in ("", "-wal", "-shm"):
-            if os.path.exists(p + s):
-                os.remove(p + s)
+        remove_project(p)
         return p
 
     rows = []

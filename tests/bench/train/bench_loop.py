@@ -32,7 +32,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu  # noqa: E402
+from bench_common import cpu, remove_project  # noqa: E402
 
 
 def run(cmd):
@@ -66,9 +66,7 @@ def main():
     model, flags, ncpu = cpu()
     print(f"CPU: {model}, {ncpu} cores; flags: {flags}")
     proj = os.path.join(out, "sea.reef")
-    for suffix in ("", "-wal", "-shm"):
-        if os.path.exists(proj + suffix):
-            os.remove(proj + suffix)
+    remove_project(proj)
     run([R, "new", proj])
     _, t_track = run([R, "track", proj, seq_dir])
     _, t_embed = run([R, "embed", proj])
