@@ -11,7 +11,7 @@ BUILD_DEPS=(
 )
 # Test references and headless GUI checks (only for the test command and benchmarks).
 TEST_DEPS=(
-  python3 python3-numpy python3-scipy python3-sklearn python3-torchvision python3-fastcluster
+  python3 python3-numpy python3-scipy python3-sklearn python3-torchvision python3-fastcluster python3-opencv
   xvfb xauth sqlite3 time openbox xdotool imagemagick
 )
 

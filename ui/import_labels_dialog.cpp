@@ -12,6 +12,8 @@
 #include <QStackedWidget>
 #include <QVBoxLayout>
 
+#include <algorithm>
+
 #include "core/util/error.h"
 
 namespace reef::ui {
@@ -48,6 +50,8 @@ ImportLabelsDialog::ImportLabelsDialog(QWidget* parent) : QDialog(parent) {
   m_kind = new QComboBox(this);
   m_kind->addItem(tr("ImageFolder: DIR/<class>/<image>"));
   m_kind->addItem(tr("CoralNet annotation export (CSV) and its images"));
+  m_kind->addItem(tr("VIAME CSV tracks (DIVE) on a video or image folder"));
+  m_kind->addItem(tr("BIIGLE annotation CSV report on a video or image folder"));
   top->addRow(tr("Labels:"), m_kind);
   v->addLayout(top);
 
@@ -85,6 +89,37 @@ ImportLabelsDialog::ImportLabelsDialog(QWidget* parent) : QDialog(parent) {
   note->setWordWrap(true);
   f2->addRow(note);
   m_pages->addWidget(coralPage);
+
+  // VIAME and BIIGLE share one page: the annotation file and the media it is on.
+  auto* trackPage = new QWidget(m_pages);
+  auto* f3 = new QFormLayout(trackPage);
+  m_trackCsv = new QLineEdit(trackPage);
+  f3->addRow(tr("Annotations:"), withBrowse(m_trackCsv, this, false, tr("VIAME or BIIGLE CSV"), tr("CSV files (*.csv);;All files (*)")));
+  m_media = new QLineEdit(trackPage);
+  auto* mediaRow = new QWidget(trackPage);
+  auto* mh = new QHBoxLayout(mediaRow);
+  mh->setContentsMargins(0, 0, 0, 0);
+  mh->addWidget(m_media, 1);
+  auto* videoButton = new QPushButton(tr("Video..."), mediaRow);
+  auto* folderButton = new QPushButton(tr("Folder..."), mediaRow);
+  mh->addWidget(videoButton);
+  mh->addWidget(folderButton);
+  connect(videoButton, &QPushButton::clicked, this, [this] {
+    const QString p = QFileDialog::getOpenFileName(this, tr("The annotated video"), m_media->text(),
+                                                   tr("Videos (*.mp4 *.avi *.mov *.mkv *.m4v);;All files (*)"));
+    if (!p.isEmpty()) m_media->setText(p);
+  });
+  connect(folderButton, &QPushButton::clicked, this, [this] {
+    const QString p = QFileDialog::getExistingDirectory(this, tr("The folder of the annotated images"), m_media->text());
+    if (!p.isEmpty()) m_media->setText(p);
+  });
+  f3->addRow(tr("Video or images:"), mediaRow);
+  auto* trackNote = new QLabel(tr("Every track (VIAME) or annotation (BIIGLE) becomes one labelled sequence of its "
+                                  "boxes, cut from the frames; its class is its best-scoring species or its label."),
+                               trackPage);
+  trackNote->setWordWrap(true);
+  f3->addRow(trackNote);
+  m_pages->addWidget(trackPage);
   v->addWidget(m_pages);
 
   auto* bottom = new QFormLayout;
@@ -103,10 +138,10 @@ ImportLabelsDialog::ImportLabelsDialog(QWidget* parent) : QDialog(parent) {
   connect(m_buttons, &QDialogButtonBox::accepted, this, &QDialog::accept);
   connect(m_buttons, &QDialogButtonBox::rejected, this, &QDialog::reject);
   connect(m_kind, QOverload<int>::of(&QComboBox::currentIndexChanged), this, [this](int i) {
-    m_pages->setCurrentIndex(i);
+    m_pages->setCurrentIndex(std::min(i, 2));
     updateState();
   });
-  for (QLineEdit* e : {m_folder, m_groupBy, m_csv, m_images}) connect(e, &QLineEdit::textChanged, this, [this] { updateState(); });
+  for (QLineEdit* e : {m_folder, m_groupBy, m_csv, m_images, m_trackCsv, m_media}) connect(e, &QLineEdit::textChanged, this, [this] { updateState(); });
   updateState();
 }
 
@@ -115,6 +150,9 @@ LabelImportOptions ImportLabelsDialog::options() const {
   if (m_kind->currentIndex() == 0) {
     o.imageFolder = m_folder->text().trimmed().toStdString();
     o.groupBy = m_groupBy->text().toStdString();
+  } else if (m_kind->currentIndex() >= 2) {
+    (m_kind->currentIndex() == 2 ? o.viame : o.biigle) = m_trackCsv->text().trimmed().toStdString();
+    o.media = m_media->text().trimmed().toStdString();
   } else {
     o.coralnet = m_csv->text().trimmed().toStdString();
     o.images = m_images->text().trimmed().toStdString();
@@ -139,9 +177,18 @@ void ImportLabelsDialog::setCoralNet(const QString& csv, const QString& images, 
   m_border->setCurrentIndex(pad ? 1 : 0);
 }
 
+void ImportLabelsDialog::setTracks(bool biigle, const QString& csv, const QString& media) {
+  m_kind->setCurrentIndex(biigle ? 3 : 2);
+  m_trackCsv->setText(csv);
+  m_media->setText(media);
+}
+
 QString ImportLabelsDialog::problem() const {
   const LabelImportOptions o = options();
-  if (o.imageFolder.empty() && o.coralnet.empty())
+  if (m_kind->currentIndex() >= 2 && m_trackCsv->text().trimmed().isEmpty())
+    return m_kind->currentIndex() == 2 ? tr("Choose the VIAME CSV.") : tr("Choose the BIIGLE CSV report.");
+  if (m_kind->currentIndex() >= 2 && o.media.empty()) return tr("Choose the video or image folder the annotations are on.");
+  if (o.imageFolder.empty() && o.coralnet.empty() && m_kind->currentIndex() < 2)
     return m_kind->currentIndex() == 0 ? tr("Choose the ImageFolder.") : tr("Choose the CoralNet CSV.");
   if (!o.coralnet.empty() && o.images.empty()) return tr("Choose the folder of the annotated images.");
   try {

@@ -1,6 +1,6 @@
 #pragma once
 // File > Import labelled patches...: the options of core/project/label_import.h (an ImageFolder,
-// or a CoralNet annotation export with its images). The dialog only collects and checks the
+// a CoralNet annotation export with its images, or a VIAME / BIIGLE CSV with its video or images). The dialog only collects and checks the
 // options (LabelImportOptions::check, the core's own message); MainWindow runs the import as a job.
 
 #include <QDialog>
@@ -24,13 +24,15 @@ class ImportLabelsDialog : public QDialog {
   // For tests: fill the fields as a person would.
   void setImageFolder(const QString& dir, const QString& groupBy = QString());
   void setCoralNet(const QString& csv, const QString& images, int patchSize = 128, bool pad = false);
+  void setTracks(bool biigle, const QString& csv, const QString& media);  // VIAME (false) or BIIGLE
   QString problem() const;  // the core's message for the current fields, empty when they are fine
 
  private:
   void updateState();
   QComboBox* m_kind = nullptr;
   QStackedWidget* m_pages = nullptr;
-  QLineEdit *m_folder = nullptr, *m_groupBy = nullptr, *m_csv = nullptr, *m_images = nullptr;
+  QLineEdit *m_folder = nullptr, *m_groupBy = nullptr, *m_csv = nullptr, *m_images = nullptr, *m_trackCsv = nullptr,
+            *m_media = nullptr;
   QSpinBox* m_patchSize = nullptr;
   QComboBox* m_border = nullptr;
   QComboBox* m_encoding = nullptr;

@@ -212,14 +212,31 @@ void MainWindow::buildActions() {
   connect(m_exportAction, &QAction::triggered, this, [this] {
     if (!m_project) return;
     bool ok = false;
-    QString fmt = QInputDialog::getItem(this, tr("Export labels"), tr("Format:"),
-                                        {QStringLiteral("csv"), QStringLiteral("coco"), QStringLiteral("imagefolder")}, 0, false, &ok);
+    const QStringList formats = {tr("csv: one row per patch"), tr("coco: COCO detection JSON"),
+                                 tr("imagefolder: <class>/<patch> images"), tr("coralnet: CoralNet annotations CSV"),
+                                 tr("viame: VIAME CSV tracks for DIVE"), tr("biigle: BIIGLE annotation CSV report")};
+    QString choice = QInputDialog::getItem(this, tr("Export labels"), tr("Format:"), formats, 0, false, &ok);
     if (!ok) return;
+    const QString fmt = choice.section(QLatin1Char(':'), 0, 0);
     QString out = fmt == QLatin1String("imagefolder")
                       ? QFileDialog::getExistingDirectory(this, tr("Empty folder for the ImageFolder tree"))
                       : QFileDialog::getSaveFileName(this, tr("Export to"), QString(),
-                                                     fmt == QLatin1String("csv") ? tr("CSV (*.csv)") : tr("COCO JSON (*.json)"));
-    if (!out.isEmpty()) exportLabels(fmt, out);
+                                                     fmt == QLatin1String("coco") ? tr("COCO JSON (*.json)") : tr("CSV (*.csv)"));
+    if (out.isEmpty()) return;
+    ExportOptions options;
+    if (fmt == QLatin1String("coralnet")) {
+      options.withSuggestions =
+          QMessageBox::question(this, tr("CoralNet export"),
+                                tr("Add the operator's five most likely classes for every point (Machine suggestion "
+                                   "and confidence columns)?")) == QMessageBox::Yes;
+      if (QMessageBox::question(this, tr("CoralNet export"),
+                                tr("Also write every frame the CSV names as an image, so that the folder can be "
+                                   "uploaded to CoralNet with it?")) == QMessageBox::Yes) {
+        options.framesDir = QFileDialog::getExistingDirectory(this, tr("New or empty folder for the frames")).toStdString();
+        if (options.framesDir.empty()) return;
+      }
+    }
+    exportLabels(fmt, out, options);
   });
   m_quitAction = new QAction(tr("&Quit"), this);
   m_quitAction->setShortcut(QKeySequence::Quit);
@@ -456,13 +473,18 @@ void MainWindow::embedSequences(const QString& backend, const QString& weights) 
   updateActions();
 }
 
-void MainWindow::exportLabels(const QString& format, const QString& out) {
+void MainWindow::exportLabels(const QString& format, const QString& out, const ExportOptions& options) {
   if (!m_project) return;
   std::string project = m_projectPath.toStdString(), f = format.toStdString(), o = out.toStdString();
-  bool started = m_runner->start(tr("Exporting labels (%1)").arg(format), [project, f, o](JobContext& ctx) {
+  bool started = m_runner->start(tr("Exporting labels (%1)").arg(format), [project, f, o, options](JobContext& ctx) {
     auto p = Project::open(project, OpenMode::ReadOnly);
-    ExportReport r = reef::exportLabels(*p, parseExportFormat(f), o, ctx);
-    ctx.note("exported to " + o + ": " + r.toJson().dump());
+    ExportReport r = reef::exportLabels(*p, parseExportFormat(f), o, options, ctx);
+    std::string files;
+    for (const auto& file : r.files) files += (files.empty() ? "" : ", ") + file;
+    ctx.note("exported " + std::to_string(r.patches) + " patches of " + std::to_string(r.sequences) + " sequences (" +
+             std::to_string(r.classes) + " classes) to " + files +
+             (r.framesWritten ? ", " + std::to_string(r.framesWritten) + " frames to " + options.framesDir : std::string()) +
+             (r.noFrames ? "; " + std::to_string(r.noFrames) + " imported ImageFolder patches left out (no frame)" : std::string()));
   });
   if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
   updateActions();

@@ -8,6 +8,8 @@
 
 #include <memory>
 
+#include "core/project/export.h"
+
 class QAction;
 class QLabel;
 class QMenu;
@@ -40,14 +42,14 @@ class MainWindow : public QMainWindow {
   void buildDemo(const QString& dir, bool rebuild);
   // Imports sources (videos or image folders) on a worker thread.
   void importSources(const QStringList& paths);
-  // Imports labelled patches (an ImageFolder or a CoralNet export) on a worker thread.
+  // Imports labels (an ImageFolder, a CoralNet export, VIAME tracks, a BIIGLE report) on a worker thread.
   void importLabels(const LabelImportOptions& options);
   // Embeds the sequences that lack an embedding ("classic" or "resnet18"), on a worker thread.
   void embedSequences(const QString& backend, const QString& weights = QString());
   // Ward over-clustering into k clusters (0 = the default count), on a worker thread.
   void clusterSequences(int k);
-  // Exports the labels ("csv", "coco", "imagefolder") on a worker thread.
-  void exportLabels(const QString& format, const QString& out);
+  // Exports the labels ("csv", "coco", "imagefolder", "coralnet", "viame", "biigle") on a worker thread.
+  void exportLabels(const QString& format, const QString& out, const ExportOptions& options = {});
 
   QString projectPath() const { return m_projectPath; }
   // The last error shown to the user (for tests; empty when none).

@@ -21,7 +21,9 @@ int cmdSimulate(int argc, char** argv);
 int cmdSynthProject(int argc, char** argv);
 
 int cmdExport(int argc, char** argv) {
-  Args args("export", "PROJECT.reef --format csv|imagefolder|coco --out PATH [--json]",
+  Args args("export",
+            "PROJECT.reef --format csv|imagefolder|coco|coralnet|viame|biigle --out PATH [--with-suggestions] "
+            "[--frames-dir DIR] [--labelset FILE] [--json]",
             "Exports the labels of the current clustering: every patch of every sequence whose cluster\n"
             "has a class (junk clusters skipped).\n"
             "  csv          one row per patch: sequence_id, patch_id, class, cluster_id, source,\n"
@@ -29,10 +31,19 @@ int cmdExport(int argc, char** argv) {
             "  imagefolder  PATH/<class>/<sequence>_<patch>.jpg|png, the stored image bytes as they are;\n"
             "               PATH must be new or an empty folder\n"
             "  coco         COCO detection JSON of the labelled boxes on their source frames\n"
+            "  coralnet     CoralNet annotations CSV (Name,Row,Column,Label: a point at every patch centre)\n"
+            "               and its labelset file (PATH's stem + _labelset.csv); --with-suggestions adds\n"
+            "               Machine suggestion/confidence 1..5; --frames-dir DIR writes the frames named\n"
+            "  viame        VIAME CSV for DIVE: every sequence a track (one file per source)\n"
+            "  biigle       BIIGLE video annotation CSV (a rectangle per sequence, key frames in seconds);\n"
+            "               image-folder sources as BIIGLE's image annotation CSV\n"
             "Files are written atomically: a failure leaves no half export.");
   args.positionals("PROJECT.reef", 1, 1, "the project");
-  args.option("format", "F", "csv, imagefolder or coco", "csv");
+  args.option("format", "F", "csv, imagefolder, coco, coralnet, viame or biigle", "csv");
   args.option("out", "PATH", "the file (csv, coco) or folder (imagefolder) to write");
+  args.option("with-suggestions", "", "coralnet: add the operator's five most likely classes with confidences");
+  args.option("frames-dir", "DIR", "coralnet: write every frame the CSV names into DIR (new or empty)");
+  args.option("labelset", "FILE", "coralnet: the labelset file (default: PATH's stem + _labelset.csv)");
   args.option("json", "", "print the results as JSON");
   if (!args.parse(argc, argv)) return 0;
   if (!args.has("out") || args.get("out").empty()) throw UsageError("--out PATH is required");
@@ -45,7 +56,13 @@ int cmdExport(int argc, char** argv) {
   auto project = Project::open(args.positional()[0], OpenMode::ReadOnly);
   const bool json = args.has("json");
   TerminalProgress progress(json);  // also routes Ctrl-C to cancel
-  ExportReport r = exportLabels(*project, format, args.get("out"), progress);
+  ExportOptions options;
+  options.withSuggestions = args.has("with-suggestions");
+  options.framesDir = args.get("frames-dir");
+  options.labelset = args.get("labelset");
+  if (format != ExportFormat::CoralNet && (options.withSuggestions || !options.framesDir.empty() || !options.labelset.empty()))
+    throw UsageError("--with-suggestions, --frames-dir and --labelset go with --format coralnet");
+  ExportReport r = exportLabels(*project, format, args.get("out"), options, progress);
   progress.finish();
   if (json) {
     std::cout << r.toJson().dump(2) << "\n";
@@ -54,8 +71,13 @@ int cmdExport(int argc, char** argv) {
   std::printf("%s: %lld patches of %lld sequences in %lld clusters, %lld classes", r.path.c_str(),
               static_cast<long long>(r.patches), static_cast<long long>(r.sequences), static_cast<long long>(r.clusters),
               static_cast<long long>(r.classes));
-  if (format == ExportFormat::Coco) std::printf(", %lld images", static_cast<long long>(r.images));
+  if (r.images) std::printf(", %lld images", static_cast<long long>(r.images));
   std::printf("\n  %.1f MB in %.2f s\n", static_cast<double>(r.bytes) / 1e6, r.seconds);
+  if (r.files.size() > 1)
+    for (const auto& f : r.files) std::printf("  wrote %s\n", f.c_str());
+  if (r.framesWritten) std::printf("  %lld frames written to %s\n", static_cast<long long>(r.framesWritten), options.framesDir.c_str());
+  if (r.noFrames)
+    std::printf("  left out %lld patches of imported ImageFolders (they have no source frame)\n", static_cast<long long>(r.noFrames));
   return 0;
 }
 

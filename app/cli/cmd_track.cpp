@@ -93,7 +93,8 @@ int cmdImport(int argc, char** argv) {
   LabelImportOptions d;
   Args args("import",
             "PROJECT.reef (--imagefolder DIR [--group-by REGEX] | --coralnet annotations.csv --images DIR "
-            "[--patch-size N] [--border skip|pad]) [--encoding jpg|png] [--json]",
+            "[--patch-size N] [--border skip|pad] | --viame tracks.csv --media VIDEO|DIR | --biigle report.csv "
+            "--media VIDEO|DIR) [--encoding jpg|png] [--json]",
             "Imports labels you already have as labelled one-patch sequences, their classes and a new current\n"
             "clustering (the previous one's clusters carried over, plus one reviewed cluster per class), so the\n"
             "workbench shows them and 'train --mode weak' trains on them.\n"
@@ -102,13 +103,20 @@ int cmdImport(int argc, char** argv) {
             "    cut from; a group is kept whole on one side of the training split. Default: each image alone.\n"
             "  --coralnet CSV --images DIR: CoralNet's annotation export (Name, Row = pixel y, Column =\n"
             "    pixel x, Label or Label code; other columns ignored): a patch centred on every point.\n"
-            "Bad input (a missing column, a missing or unreadable image, a point outside its image, no labels)\n"
-            "is refused with nothing stored.");
+            "  --viame CSV --media VIDEO|DIR: the tracks of a VIAME CSV (DIVE), each a labelled sequence of\n"
+            "    its boxes cut from the video's frames or the folder's images; class = best-scoring species.\n"
+            "  --biigle CSV --media VIDEO|DIR: a BIIGLE video annotation report (rectangles and circles,\n"
+            "    key frames at their times) or image annotation report (one patch per annotation).\n"
+            "Bad input (a missing column, a missing or unreadable image, a point or box outside its image, a\n"
+            "malformed row, no labels) is refused with the file and line named and nothing stored.");
   args.positionals("PROJECT.reef", 1, 1, "the project");
   args.option("imagefolder", "DIR", "an ImageFolder of labelled patches: DIR/<class>/<image>");
   args.option("group-by", "REGEX", "group pattern for --imagefolder (as eval classify --group-by)");
   args.option("coralnet", "CSV", "a CoralNet annotation export (Name, Row, Column, Label)");
   args.option("images", "DIR", "the folder of the images the CoralNet CSV names");
+  args.option("viame", "CSV", "a VIAME CSV of tracks (as DIVE exports them)");
+  args.option("biigle", "CSV", "a BIIGLE video or image annotation CSV report");
+  args.option("media", "PATH", "--viame/--biigle: the video file or image folder the annotations are on");
   args.option("patch-size", "N", "CoralNet: patch side in pixels, centred on each point", std::to_string(d.patchSize));
   args.option("border", "B", "CoralNet: a point closer than half a patch to the border: skip or pad (reflect)", d.border);
   args.option("encoding", "E", "stored patch encoding: jpg (quality 95) or png", d.encoding);
@@ -119,6 +127,9 @@ int cmdImport(int argc, char** argv) {
   o.groupBy = args.get("group-by");
   o.coralnet = args.get("coralnet");
   o.images = args.get("images");
+  o.viame = args.get("viame");
+  o.biigle = args.get("biigle");
+  o.media = args.get("media");
   o.patchSize = static_cast<int>(args.getInt("patch-size"));
   o.border = args.get("border");
   o.encoding = args.get("encoding");
@@ -142,6 +153,12 @@ int cmdImport(int argc, char** argv) {
               static_cast<long long>(r.clusteringId));
   for (const auto& [name, n] : r.perClass) std::printf("  %-24s %lld\n", name.c_str(), static_cast<long long>(n));
   if (r.skippedBorder) std::printf("  skipped %lld points too close to the border (--border pad keeps them)\n", static_cast<long long>(r.skippedBorder));
+  if (r.tracks) std::printf("  %lld tracks over %lld frames\n", static_cast<long long>(r.tracks), static_cast<long long>(r.groups));
+  if (r.clipped) std::printf("  clipped %lld boxes to their frame\n", static_cast<long long>(r.clipped));
+  if (r.unlabelledTracks) std::printf("  skipped %lld tracks without a species\n", static_cast<long long>(r.unlabelledTracks));
+  if (r.skippedShapes) std::printf("  skipped %lld annotations that are neither rectangles nor circles\n", static_cast<long long>(r.skippedShapes));
+  if (r.extraLabels) std::printf("  %lld further labels of annotations ignored (each takes its first)\n", static_cast<long long>(r.extraLabels));
+  if (r.otherMedia) std::printf("  skipped %lld annotations on other videos\n", static_cast<long long>(r.otherMedia));
   if (r.padded) std::printf("  padded %lld patches at the border\n", static_cast<long long>(r.padded));
   std::printf("  classes: %zu new, %zu reused; %lld clusters carried over\n", r.newClasses.size(), r.reusedClasses.size(),
               static_cast<long long>(r.keptClusters));

@@ -52,20 +52,28 @@ namespace {
 const std::string kImageFolderTag = "#imagefolder";
 }  // namespace
 
+std::string sourceMediaPath(const std::string& sourcePath) {
+  if (pathExists(sourcePath)) return sourcePath;
+  for (const char* tag : {"#coralnet:", "#viame:", "#biigle:"}) {
+    const std::size_t at = sourcePath.rfind(tag);
+    if (at != std::string::npos) return sourcePath.substr(0, at);
+  }
+  return sourcePath;
+}
+
 bool sourceHasFrames(const std::string& path) {
   return pathExists(path) || path.size() <= kImageFolderTag.size() ||
          path.compare(path.size() - kImageFolderTag.size(), kImageFolderTag.size(), kImageFolderTag) != 0;
 }
 
 cv::Mat readSourceFrame(const std::string& sourcePath, const std::string& kind, std::int64_t frameIndex) {
-  // A labelled import's source is "FOLDER#coralnet:CSV" (its frames are FOLDER's images) or
-  // "ROOT#imagefolder" (core/project/label_import.h: patches without a frame).
+  // A labelled import's source is "MEDIA#coralnet:CSV", "MEDIA#viame:CSV", "MEDIA#biigle:CSV" (its
+  // frames are MEDIA's) or "ROOT#imagefolder" (core/project/label_import.h: patches without a frame).
   std::string path = sourcePath;
   if (!sourceHasFrames(path))
     REEF_FAIL(path.substr(0, path.size() - kImageFolderTag.size()),
               ": an imported labelled patch is its own image; it has no source frame to show");
-  const std::size_t tag = path.rfind("#coralnet:");
-  if (!pathExists(path) && tag != std::string::npos) path = path.substr(0, tag);
+  path = sourceMediaPath(path);
   REEF_CHECK(pathExists(path), path, ": the source is no longer there (moved or deleted?)");
   REEF_CHECK(frameIndex >= 0, path, ": bad frame index ", frameIndex);
   if (kind == "image_folder") {

@@ -29,6 +29,9 @@ std::vector<std::string> listImageNames(const std::string& dir);
 // Reads frame `frameIndex` of a source at its original resolution (BGR). Throws reef::Error naming
 // the file when it has gone, cannot be decoded, or has fewer frames.
 cv::Mat readSourceFrame(const std::string& path, const std::string& kind, std::int64_t frameIndex);
+// The video file or image folder that holds a source's frames: the path itself, or for a labelled
+// import "MEDIA#coralnet:CSV" / "MEDIA#viame:CSV" / "MEDIA#biigle:CSV" its MEDIA.
+std::string sourceMediaPath(const std::string& sourcePath);
 // False for the source of an ImageFolder import ("ROOT#imagefolder"): its patches are their own
 // images and it has no frames to show (readSourceFrame refuses it in words; lists skip it).
 bool sourceHasFrames(const std::string& path);

@@ -1,12 +1,16 @@
 #include "core/project/label_import.h"
 
+#include <sys/stat.h>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <set>
 #include <tuple>
@@ -14,12 +18,14 @@
 #include "core/eval/classify.h"
 #include "core/project/frames.h"
 #include "core/project/import.h"
+#include "core/project/interchange.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
 #include "core/util/fileio.h"
 #include "core/util/job.h"
+#include "core/video/frame_source.h"
 
 namespace reef {
 
@@ -29,12 +35,23 @@ const char* kPalette[] = {"#e6194b", "#3cb44b", "#ffe119", "#4363d8", "#f58231",
                           "#46f0f0", "#f032e6", "#bcf60c", "#fabebe", "#008080", "#e6beff"};
 
 // One labelled patch, ready to store.
-struct Item {
-  std::string label;
-  std::int64_t frame = 0;  // the group
+struct Patch {
+  std::int64_t frame = 0;  // the group (ImageFolder), the image's place (CoralNet), the frame (tracks)
   cv::Rect box;            // in the source image
   std::vector<unsigned char> bytes;
 };
+// One labelled sequence: a single patch (ImageFolder, CoralNet) or a track's boxes in frame order.
+struct Item {
+  std::string label;
+  std::vector<Patch> patches;
+};
+
+Item onePatch(std::string label, std::int64_t frame, cv::Rect box, std::vector<unsigned char> bytes) {
+  Item it;
+  it.label = std::move(label);
+  it.patches.push_back(Patch{frame, box, std::move(bytes)});
+  return it;
+}
 
 std::vector<unsigned char> encodePatch(const cv::Mat& bgr, const std::string& encoding, const std::string& what) {
   std::vector<unsigned char> out;
@@ -55,29 +72,6 @@ cv::Mat readImage(const std::string& path, const std::string& what) {
   return img;
 }
 
-std::string lower(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
-  std::size_t a = 0;  // (a UTF-8 byte-order mark is already gone: csvRecords skips it)
-  while (a < s.size() && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
-  return s.substr(a);
-}
-
-bool parseInt(const std::string& text, long long* v) {
-  std::string t = text;
-  while (!t.empty() && std::isspace(static_cast<unsigned char>(t.back()))) t.pop_back();
-  std::size_t a = 0;
-  while (a < t.size() && std::isspace(static_cast<unsigned char>(t[a]))) ++a;
-  t = t.substr(a);
-  if (t.empty()) return false;
-  char* end = nullptr;
-  errno = 0;
-  const long long x = std::strtoll(t.c_str(), &end, 10);
-  if (errno || *end != '\0') return false;
-  *v = x;
-  return true;
-}
-
 std::vector<Item> readImageFolderItems(const LabelImportOptions& o, JobContext& ctx, std::int64_t* groups) {
   const PatchSet set = readImageFolder(o.imageFolder, o.groupBy, &ctx);
   std::vector<Item> items;
@@ -87,12 +81,8 @@ std::vector<Item> readImageFolderItems(const LabelImportOptions& o, JobContext& 
     if (i % 64 == 0) ctx.report(static_cast<std::int64_t>(i), static_cast<std::int64_t>(set.size()), "reading labelled patches");
     const std::string path = set.root + "/" + set.paths[i];
     cv::Mat img = readImage(path, o.imageFolder);
-    Item it;
-    it.label = set.classes[static_cast<std::size_t>(set.labels[i])];
-    it.frame = set.groups[i];
-    it.box = cv::Rect(0, 0, img.cols, img.rows);
-    it.bytes = encodePatch(img, o.encoding, path);
-    items.push_back(std::move(it));
+    items.push_back(onePatch(set.classes[static_cast<std::size_t>(set.labels[i])], set.groups[i],
+                             cv::Rect(0, 0, img.cols, img.rows), encodePatch(img, o.encoding, path)));
   }
   *groups = static_cast<std::int64_t>(set.groupNames.size());
   return items;
@@ -103,17 +93,8 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
   REEF_CHECK(pathExists(csv), csv, ": no such file");
   auto records = csvRecords(readFile(csv), csv);
   REEF_CHECK(!records.empty(), csv, ": empty; expected CoralNet's header Name,Row,Column,Label and one row per point");
-  const auto& header = records[0].second;
-  int cName = -1, cRow = -1, cCol = -1, cLabel = -1, cCode = -1;
-  for (int i = 0; i < static_cast<int>(header.size()); ++i) {
-    const std::string h = lower(header[static_cast<std::size_t>(i)]);
-    if (h == "name") cName = i;
-    else if (h == "row") cRow = i;
-    else if (h == "column") cCol = i;
-    else if (h == "label") cLabel = i;
-    else if (h == "label code") cCode = i;
-  }
-  if (cLabel < 0) cLabel = cCode;
+  const auto col = findColumns(records[0].second, {"name", "row", "column", "label", "label code"});
+  const int cName = col[0], cRow = col[1], cCol = col[2], cLabel = col[3] >= 0 ? col[3] : col[4];
   std::string missing;
   for (const auto& [col, name] : {std::pair<int, const char*>{cName, "Name"}, {cRow, "Row"}, {cCol, "Column"},
                                   {cLabel, "Label (or Label code)"}})
@@ -129,7 +110,7 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
   struct Point {
     int line;
     std::string name, label;
-    long long row, col;
+    std::int64_t row, col;
   };
   std::vector<Point> points;
   const int need = std::max({cName, cRow, cCol, cLabel}) + 1;
@@ -143,9 +124,9 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
     while (!p.label.empty() && std::isspace(static_cast<unsigned char>(p.label.back()))) p.label.pop_back();
     REEF_CHECK(!p.name.empty(), csv, ":", line, ": empty image Name");
     REEF_CHECK(!p.label.empty(), csv, ":", line, ": empty label");
-    REEF_CHECK(parseInt(f[static_cast<std::size_t>(cRow)], &p.row), csv, ":", line, ": Row '",
+    REEF_CHECK(parseWholeNumber(f[static_cast<std::size_t>(cRow)], &p.row), csv, ":", line, ": Row '",
                f[static_cast<std::size_t>(cRow)], "' is not a whole number of pixels");
-    REEF_CHECK(parseInt(f[static_cast<std::size_t>(cCol)], &p.col), csv, ":", line, ": Column '",
+    REEF_CHECK(parseWholeNumber(f[static_cast<std::size_t>(cCol)], &p.col), csv, ":", line, ": Column '",
                f[static_cast<std::size_t>(cCol)], "' is not a whole number of pixels");
     REEF_CHECK(frameOf.count(p.name), csv, ":", line, ": image '", p.name, "' is not in ", o.images);
     points.push_back(std::move(p));
@@ -175,7 +156,7 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
                p.row, ", column ", p.col, ") is outside ", p.name, " (", img.cols, "x", img.rows, ")");
     // A point on the far edge (row == height, column == width: rounding in a downscaled export) is
     // the last pixel.
-    const long long row = std::min<long long>(p.row, img.rows - 1), col = std::min<long long>(p.col, img.cols - 1);
+    const std::int64_t row = std::min<std::int64_t>(p.row, img.rows - 1), col = std::min<std::int64_t>(p.col, img.cols - 1);
     if (row != p.row || col != p.col) ++r.onEdge;
     const int x0 = static_cast<int>(col) - half, y0 = static_cast<int>(row) - half;
     cv::Rect box(x0, y0, o.patchSize, o.patchSize);
@@ -192,13 +173,8 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
       ++r.skippedBorder;
       continue;
     }
-    Item it;
-    it.label = p.label;
-    it.frame = frameOf[p.name];
-    it.box = box;
-    it.bytes = encodePatch(patch.clone(), o.encoding, csv + ":" + std::to_string(p.line));
-    groups.insert(it.frame);
-    items.push_back(std::move(it));
+    groups.insert(frameOf[p.name]);
+    items.push_back(onePatch(p.label, frameOf[p.name], box, encodePatch(patch.clone(), o.encoding, csv + ":" + std::to_string(p.line))));
   }
   r.groups = static_cast<std::int64_t>(groups.size());
   r.frames = static_cast<std::int64_t>(listing.size());
@@ -207,11 +183,151 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
   return items;
 }
 
+
+// The media a VIAME or BIIGLE file's tracks are on: its size, frame rate and frame count, and, for
+// an image folder, its listing.
+struct Media {
+  bool video = false;
+  std::string path;
+  std::vector<std::string> images;  // image folder: natural order (frame index = place)
+  int width = 0, height = 0;
+  double fps = 0;
+  std::int64_t frames = 0;
+};
+
+Media openMedia(const std::string& path) {
+  Media m;
+  m.path = path;
+  REEF_CHECK(pathExists(path), path, ": no such video or image folder (--media)");
+  struct stat st {};
+  m.video = ::stat(path.c_str(), &st) == 0 && !S_ISDIR(st.st_mode);
+  if (m.video) {
+    cv::VideoCapture cap;
+    REEF_CHECK(openVideoFile(cap, path), path, ": cannot open the video");
+    m.width = static_cast<int>(cap.get(cv::CAP_PROP_FRAME_WIDTH));
+    m.height = static_cast<int>(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
+    m.fps = cap.get(cv::CAP_PROP_FPS);
+    m.frames = static_cast<std::int64_t>(cap.get(cv::CAP_PROP_FRAME_COUNT));
+  } else {
+    m.images = listImageNames(path);
+    m.frames = static_cast<std::int64_t>(m.images.size());
+  }
+  return m;
+}
+
+std::string baseName(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
+// The boxes of a VIAME or BIIGLE file, cut from the frames of `media`.
+std::vector<Item> readTrackItems(const LabelImportOptions& o, const Media& media, JobContext& ctx, LabelImportReport& r) {
+  const bool viame = !o.viame.empty();
+  const std::string& file = viame ? o.viame : o.biigle;
+  REEF_CHECK(pathExists(file), file, ": no such file");
+  InterchangeFile parsed = viame ? parseViameCsv(readFile(file), file) : parseBiigleCsv(readFile(file), file);
+  r.rowsRead = parsed.rows;
+  r.unlabelledTracks = parsed.unlabelledTracks;
+  r.skippedShapes = parsed.skippedShapes;
+  r.extraLabels = parsed.extraLabels;
+  REEF_CHECK(parsed.rows > 0, file, ": no labels at all (no data rows)");
+  if (!viame) {
+    REEF_CHECK(parsed.video == media.video, file, ": a BIIGLE ", parsed.video ? "video" : "image",
+               " report needs --media ", parsed.video ? "VIDEO (the annotated video file)" : "DIR (the folder of its images)");
+  }
+  REEF_CHECK(media.video || !media.images.empty(), media.path, ": the folder holds no images");
+  std::map<std::string, std::int64_t> frameOf;
+  for (std::size_t i = 0; i < media.images.size(); ++i) frameOf[media.images[i]] = static_cast<std::int64_t>(i);
+  const std::string mediaName = baseName(media.path);
+  double fps = media.fps > 0 ? media.fps : parsed.fps;
+  // Where each box is: (frame, item, patch), sorted by frame so every frame is decoded once.
+  struct Cut {
+    std::int64_t frame;
+    std::size_t item, patch;
+    int line;
+  };
+  std::vector<Item> items;
+  std::vector<Cut> cuts;
+  for (auto& t : parsed.tracks) {
+    if (!viame && parsed.video && t.boxes.front().image != mediaName) {
+      ++r.otherMedia;
+      continue;
+    }
+    Item it;
+    it.label = t.label;
+    for (const auto& b : t.boxes) {
+      const std::string at = file + ":" + std::to_string(b.line);
+      std::int64_t frame = b.frame;
+      if (!media.video) {
+        if (!b.image.empty()) {
+          auto f = frameOf.find(b.image);
+          REEF_CHECK(f != frameOf.end(), at, ": image '", b.image, "' is not in ", media.path);
+          frame = f->second;
+        }
+        REEF_CHECK(frame >= 0 && frame < media.frames, at, ": frame ", frame, " is not an image of ", media.path, " (",
+                   media.frames, " images)");
+      } else if (b.seconds >= 0) {
+        REEF_CHECK(fps > 0, media.path, ": the video reports no frame rate, so BIIGLE's times cannot be placed");
+        frame = static_cast<std::int64_t>(std::llround(b.seconds * fps));
+      }
+      REEF_CHECK(!media.video || media.frames <= 0 || frame < media.frames, at, ": frame ", frame, " is past the end of ",
+                 media.path, " (", media.frames, " frames)");
+      cuts.push_back(Cut{frame, items.size(), it.patches.size(), b.line});
+      it.patches.push_back(Patch{frame, b.box, {}});
+    }
+    items.push_back(std::move(it));
+  }
+  REEF_CHECK(!items.empty(), file, ": no labelled track on ", media.path,
+             r.otherMedia ? " (every annotation is on another video; --media must be the video the report names)" : "");
+  std::stable_sort(cuts.begin(), cuts.end(), [](const Cut& a, const Cut& b) { return a.frame < b.frame; });
+  cv::VideoCapture cap;
+  std::int64_t at = 0;  // video: the next frame read() returns
+  if (media.video) REEF_CHECK(openVideoFile(cap, media.path), media.path, ": cannot open the video");
+  cv::Mat img;
+  std::int64_t current = -1;
+  for (std::size_t n = 0; n < cuts.size(); ++n) {
+    const Cut& c = cuts[n];
+    ctx.checkCancelled();
+    if (n % 64 == 0) ctx.report(static_cast<std::int64_t>(n), static_cast<std::int64_t>(cuts.size()), "cutting the tracks' boxes");
+    const std::string where = file + ":" + std::to_string(c.line);
+    if (c.frame != current) {
+      if (media.video) {
+        for (; at < c.frame; ++at) REEF_CHECK(cap.grab(), where, ": ", media.path, " ends before frame ", c.frame);
+        REEF_CHECK(cap.read(img) && !img.empty(), where, ": cannot decode frame ", c.frame, " of ", media.path);
+        ++at;
+      } else {
+        img = readImage(media.path + "/" + media.images[static_cast<std::size_t>(c.frame)], where);
+      }
+      current = c.frame;
+    }
+    Patch& p = items[c.item].patches[c.patch];
+    const cv::Rect inside = p.box & cv::Rect(0, 0, img.cols, img.rows);
+    REEF_CHECK(inside.area() > 0, where, ": the box (", p.box.x, ", ", p.box.y, ", ", p.box.width, "x", p.box.height,
+               ") is outside frame ", c.frame, " (", img.cols, "x", img.rows, ")");
+    if (inside != p.box) ++r.clipped;
+    p.box = inside;
+    p.bytes = encodePatch(img(inside).clone(), o.encoding, where);
+  }
+  for (auto& it : items)
+    std::stable_sort(it.patches.begin(), it.patches.end(), [](const Patch& a, const Patch& b) { return a.frame < b.frame; });
+  std::set<std::int64_t> frames;
+  for (const auto& c : cuts) frames.insert(c.frame);
+  r.groups = static_cast<std::int64_t>(frames.size());
+  r.frames = media.frames;
+  r.tracks = static_cast<std::int64_t>(items.size());
+  return items;
+}
+
 }  // namespace
 
 void LabelImportOptions::check() const {
-  const bool folder = !imageFolder.empty(), coral = !coralnet.empty();
-  REEF_CHECK(folder != coral, "import: give either --imagefolder DIR or --coralnet annotations.csv --images DIR");
+  const bool folder = !imageFolder.empty(), coral = !coralnet.empty(), tracks = !viame.empty() || !biigle.empty();
+  REEF_CHECK(int(folder) + int(coral) + int(!viame.empty()) + int(!biigle.empty()) == 1,
+             "import: give one of --imagefolder DIR, --coralnet annotations.csv --images DIR, --viame tracks.csv --media "
+             "VIDEO|DIR or --biigle report.csv --media VIDEO|DIR");
+  REEF_CHECK(!tracks || !media.empty(), "import: --", viame.empty() ? "biigle" : "viame",
+             " needs --media VIDEO|DIR (the video file or image folder the annotations are on)");
+  REEF_CHECK(tracks || media.empty(), "import: --media goes with --viame or --biigle");
   REEF_CHECK(!coral || !images.empty(), "import: --coralnet needs --images DIR (the folder of the annotated images)");
   REEF_CHECK(coral || images.empty(), "import: --images goes with --coralnet");
   REEF_CHECK(folder || groupBy.empty(), "import: --group-by goes with --imagefolder (CoralNet points are grouped by image)");
@@ -223,6 +339,8 @@ void LabelImportOptions::check() const {
 Json LabelImportOptions::toJson() const {
   Json j = Json::object().set("encoding", encoding);
   if (!imageFolder.empty()) j.set("imagefolder", imageFolder).set("group_by", groupBy);
+  else if (!viame.empty()) j.set("viame", viame).set("media", media);
+  else if (!biigle.empty()) j.set("biigle", biigle).set("media", media);
   else j.set("coralnet", coralnet).set("images", images).set("patch_size", patchSize).set("border", border);
   return j;
 }
@@ -244,6 +362,12 @@ Json LabelImportReport::toJson() const {
       .set("skipped_border", skippedBorder)
       .set("padded", padded)
       .set("on_far_edge", onEdge)
+      .set("tracks", tracks)
+      .set("clipped", clipped)
+      .set("unlabelled_tracks", unlabelledTracks)
+      .set("skipped_shapes", skippedShapes)
+      .set("extra_labels", extraLabels)
+      .set("other_media", otherMedia)
       .set("per_class", classes)
       .set("new_classes", created)
       .set("reused_classes", reused)
@@ -257,40 +381,50 @@ LabelImportReport importLabelledPatches(Project& project, const LabelImportOptio
   Database& db = project.db();
   LabelImportReport r;
   std::vector<Item> items;
-  const bool folder = !o.imageFolder.empty();
-  r.kind = folder ? "imagefolder" : "coralnet";
-  const std::string& input = folder ? o.imageFolder : o.coralnet;
+  const bool folder = !o.imageFolder.empty(), coral = !o.coralnet.empty();
+  r.kind = folder ? "imagefolder" : coral ? "coralnet" : !o.viame.empty() ? "viame" : "biigle";
+  const std::string& input = folder ? o.imageFolder : coral ? o.coralnet : !o.viame.empty() ? o.viame : o.biigle;
   REEF_CHECK(pathExists(input), input, folder ? ": no such folder" : ": no such file");
-  r.sourcePath = folder ? canonicalSourcePath(o.imageFolder) + "#imagefolder"
-                        : canonicalSourcePath(o.images) + "#coralnet:" + canonicalSourcePath(o.coralnet);
+  Media media;  // VIAME / BIIGLE: the video or image folder
+  if (folder) r.sourcePath = canonicalSourcePath(o.imageFolder) + "#imagefolder";
+  else if (coral) r.sourcePath = canonicalSourcePath(o.images) + "#coralnet:" + canonicalSourcePath(o.coralnet);
+  else r.sourcePath = canonicalSourcePath(o.media) + "#" + r.kind + ":" + canonicalSourcePath(input);
   REEF_CHECK(db.queryInt("SELECT COUNT(*) FROM sources WHERE path = ?", r.sourcePath) == 0, r.sourcePath,
              ": imported into this project already");
   if (folder) {
     items = readImageFolderItems(o, ctx, &r.groups);
     r.rowsRead = static_cast<std::int64_t>(items.size());
-  } else {
+  } else if (coral) {
     items = readCoralNetItems(o, ctx, r);
+  } else {
+    media = openMedia(o.media);
+    items = readTrackItems(o, media, ctx, r);
   }
   REEF_CHECK(!items.empty(), input, ": no labelled patch to import");
-  for (const auto& it : items) ++r.perClass[it.label];
+  for (const auto& it : items) r.perClass[it.label] += static_cast<std::int64_t>(it.patches.size());
   ctx.checkCancelled();
-  ctx.report(0, 0, "storing " + std::to_string(items.size()) + " labelled patches");
+  std::size_t patchCount = 0;
+  for (const auto& it : items) patchCount += it.patches.size();
+  ctx.report(0, 0, "storing " + std::to_string(patchCount) + " labelled patches" +
+                       (patchCount != items.size() ? " of " + std::to_string(items.size()) + " tracks" : std::string()));
 
-  int width = 0, height = 0;
-  for (const auto& it : items) {
-    width = std::max(width, it.box.x + it.box.width);
-    height = std::max(height, it.box.y + it.box.height);
-  }
+  int width = media.width, height = media.height;
+  for (const auto& it : items)
+    for (const auto& p : it.patches) {
+      width = std::max(width, p.box.x + p.box.width);
+      height = std::max(height, p.box.y + p.box.height);
+    }
   Transaction tx(db);
   {
     auto& s = db.prepare(
         "INSERT INTO sources(path, kind, width, height, fps, frame_count, frames_read, frames_sampled, params) VALUES "
-        "(?, 'image_folder', ?, ?, 0, ?, ?, ?, ?)");
+        "(?, ?, ?, ?, ?, ?, ?, ?, ?)");
     // CoralNet: the frames are the folder's images (frame index = place in its listing); an
-    // ImageFolder import: its groups.
+    // ImageFolder import: its groups; VIAME / BIIGLE: the media's frames.
     const std::int64_t frames = r.frames > 0 ? r.frames : r.groups;
-    s.bind(1, r.sourcePath).bind(2, width).bind(3, height).bind(4, frames).bind(5, frames).bind(6, frames);
-    s.bind(7, o.toJson().set("import", r.kind).dump()).run();
+    s.bind(1, r.sourcePath).bind(2, media.video ? "video" : "image_folder").bind(3, width).bind(4, height);
+    s.bind(5, media.fps > 0 ? media.fps : 0.0).bind(6, frames).bind(7, frames).bind(8, frames);
+    s.bind(9, o.toJson().set("import", r.kind).dump()).run();
     r.sourceId = db.lastInsertId();
   }
   // Classes: reused by name, else created with the next palette colour.
@@ -368,20 +502,24 @@ LabelImportReport importLabelledPatches(Project& project, const LabelImportOptio
     }
   }
   {
-    auto& seq = db.prepare("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (?, 'tracked', ?, ?, 1)");
+    auto& seq = db.prepare("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (?, 'tracked', ?, ?, ?)");
     auto& patch = db.prepare(
-        "INSERT INTO patches(sequence_id, ord, frame_index, x, y, w, h, encoding, image) VALUES (?, 0, ?, ?, ?, ?, ?, ?, ?)");
+        "INSERT INTO patches(sequence_id, ord, frame_index, x, y, w, h, encoding, image) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
     auto& member = db.prepare("INSERT INTO cluster_members(clustering_id, sequence_id, cluster_id) VALUES (?, ?, ?)");
     for (const auto& it : items) {
-      seq.bind(1, r.sourceId).bind(2, it.frame).bind(3, it.frame).run();
+      const auto n = static_cast<std::int64_t>(it.patches.size());
+      seq.bind(1, r.sourceId).bind(2, it.patches.front().frame).bind(3, it.patches.back().frame).bind(4, n).run();
       const std::int64_t sid = db.lastInsertId();
-      patch.bind(1, sid).bind(2, it.frame).bind(3, it.box.x).bind(4, it.box.y).bind(5, it.box.width).bind(6, it.box.height);
-      patch.bind(7, o.encoding).bindBlob(8, it.bytes.data(), it.bytes.size()).run();
+      for (std::int64_t k = 0; k < n; ++k) {
+        const Patch& p = it.patches[static_cast<std::size_t>(k)];
+        patch.bind(1, sid).bind(2, k).bind(3, p.frame).bind(4, p.box.x).bind(5, p.box.y).bind(6, p.box.width);
+        patch.bind(7, p.box.height).bind(8, o.encoding).bindBlob(9, p.bytes.data(), p.bytes.size()).run();
+      }
       member.bind(1, r.clusteringId).bind(2, sid).bind(3, clusterOf.at(it.label)).run();
     }
   }
   tx.commit();
-  r.patches = static_cast<std::int64_t>(items.size());
+  r.patches = static_cast<std::int64_t>(patchCount);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

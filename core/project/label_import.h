@@ -1,7 +1,9 @@
 #pragma once
-// Importing the labels scientists already have: an ImageFolder of labelled patches, or a CoralNet
-// point-annotation export with its images. Every labelled patch becomes a one-patch sequence of a
-// new source; the classes are created (or reused by name) and a new current clustering holds the
+// Importing the labels scientists already have: an ImageFolder of labelled patches, a CoralNet
+// point-annotation export with its images, or the tracks of a VIAME CSV (DIVE) or a BIIGLE CSV
+// report with their video or image folder (core/project/interchange.h reads the files). Every
+// labelled patch of an ImageFolder or CoralNet import becomes a one-patch sequence, every VIAME
+// track or BIIGLE annotation one sequence of its boxes, of a new source; the classes are created (or reused by name) and a new current clustering holds the
 // previous current clustering's clusters (with their classes, flags and members) plus one reviewed
 // cluster per imported class, so the workbench shows the labelled set and `train --mode weak`
 // trains on it.
@@ -18,6 +20,15 @@
 //    the image reflected at its border (counted). A point at row == height or column == width (the
 //    far edge, as rounding in a downscaled export gives) is the last pixel (counted). Each image is a group; the frame index is the
 //    image's place in DIR's natural-order listing, so the workbench's "show the frame" works.
+//  - VIAME (`--viame tracks.csv --media VIDEO|DIR`): each track's boxes are cut from the frames
+//    they name (a video: column 3, the frame number; an image folder: column 2, the image name, or
+//    column 3 as its place in DIR's listing when the name is empty); the track's class is its
+//    highest-scoring species. Tracks without a species are skipped (counted).
+//  - BIIGLE (`--biigle report.csv --media VIDEO|DIR`): a video report's annotations on the video
+//    named like VIDEO (others skipped, counted), each key frame at round(time x fps); an image
+//    report's annotations on the images of DIR, one patch each.
+//    A box partly outside its frame is clipped to it (counted); wholly outside, it is an error.
+//    The source is "MEDIA#viame:CSV" / "MEDIA#biigle:CSV" (its frames are MEDIA's).
 //
 // Everything is read and checked before anything is written; one transaction stores it all. Bad
 // input is a reef::Error naming the file (and CSV line) with nothing stored: a missing column, an
@@ -41,6 +52,9 @@ struct LabelImportOptions {
   std::string groupBy;      // with it: group pattern (std::regex, as eval classify --group-by)
   std::string coralnet;     // CoralNet annotations CSV, with
   std::string images;       // the folder of the images it names
+  std::string viame;        // a VIAME CSV (DIVE), or
+  std::string biigle;       // a BIIGLE video or image annotation CSV report, each with
+  std::string media;        // the video file or image folder the tracks are on
   int patchSize = 128;      // CoralNet: the patch cut around each point (pixels)
   std::string border = "skip";    // CoralNet: points near the border: skip | pad
   std::string encoding = "jpg";   // stored patch encoding: jpg (quality 95) | png
@@ -49,13 +63,19 @@ struct LabelImportOptions {
 };
 
 struct LabelImportReport {
-  std::string kind;  // "imagefolder" | "coralnet"
+  std::string kind;  // "imagefolder" | "coralnet" | "viame" | "biigle"
   std::string sourcePath;
   std::int64_t sourceId = 0, clusteringId = 0;
   std::int64_t patches = 0, groups = 0, rowsRead = 0;
   std::int64_t frames = 0;  // CoralNet: images in the folder (the source's frames)
   std::int64_t skippedBorder = 0, padded = 0;
   std::int64_t onEdge = 0;  // points at row == height or column == width, taken as the last pixel
+  std::int64_t tracks = 0;            // VIAME / BIIGLE: sequences made (one per track or annotation)
+  std::int64_t clipped = 0;           // boxes partly outside their frame, clipped to it
+  std::int64_t unlabelledTracks = 0;  // VIAME tracks without a species
+  std::int64_t skippedShapes = 0;     // BIIGLE annotations that are neither rectangles nor circles
+  std::int64_t extraLabels = 0;       // BIIGLE labels beyond an annotation's first
+  std::int64_t otherMedia = 0;        // BIIGLE video annotations on another video than --media
   std::map<std::string, std::int64_t> perClass;
   std::vector<std::string> newClasses, reusedClasses;
   std::int64_t keptClusters = 0;  // clusters carried over from the previous current clustering

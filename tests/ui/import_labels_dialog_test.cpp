@@ -4,6 +4,7 @@
 
 #include <QAction>
 #include <QDir>
+#include <QFile>
 #include <QMenu>
 #include <QMenuBar>
 #include <QSignalSpy>
@@ -76,6 +77,65 @@ class ImportLabelsDialogTest : public QObject {
                               "g.is_current = 1 AND c.reviewed = 1 AND c.class_id IS NOT NULL"),
              std::int64_t(2));
     QCOMPARE(p->db().queryInt("SELECT count(*) FROM patches"), std::int64_t(8));
+  }
+
+  void tracksPageGivesViameOrBiigleWithMedia() {
+    ImportLabelsDialog d;
+    d.setTracks(false, QStringLiteral("/tmp/tracks.csv"), QString());
+    QVERIFY2(d.problem().contains(QStringLiteral("video or image folder")), qPrintable(d.problem()));
+    d.setTracks(true, QStringLiteral("/tmp/report.csv"), QStringLiteral("/tmp/dive.mp4"));
+    QVERIFY2(d.problem().isEmpty(), qPrintable(d.problem()));
+    QCOMPARE(QString::fromStdString(d.options().biigle), QStringLiteral("/tmp/report.csv"));
+    QCOMPARE(QString::fromStdString(d.options().media), QStringLiteral("/tmp/dive.mp4"));
+    QVERIFY(d.options().viame.empty() && d.options().coralnet.empty());
+    d.setTracks(false, QStringLiteral("/tmp/tracks.csv"), QStringLiteral("/tmp/images"));
+    QCOMPARE(QString::fromStdString(d.options().viame), QStringLiteral("/tmp/tracks.csv"));
+    QVERIFY(d.options().biigle.empty());
+  }
+
+  // A DIVE-style VIAME CSV on two images comes in through the main window's job as one two-patch
+  // track and one single; File > Export Labels... in the VIAME format writes them back out.
+  void mainWindowImportsViameTracksAndExportsThem() {
+    QTemporaryDir tmp;
+    QVERIFY(tmp.isValid());
+    const QString images = tmp.path() + QStringLiteral("/images");
+    QDir().mkpath(images);
+    for (int k = 0; k < 2; ++k)
+      cv::imwrite((images + "/img" + QString::number(k) + ".png").toStdString(), cv::Mat(120, 160, CV_8UC3, cv::Scalar(20, 60 * k, 90)));
+    const QString csv = tmp.path() + QStringLiteral("/tracks.csv");
+    QFile f(csv);
+    QVERIFY(f.open(QIODevice::WriteOnly));
+    f.write("# 1: Detection or Track-id,2: Video or Image Identifier,3: Unique Frame Identifier\n"
+            "4,img0.png,0,10,10,50,50,1,-1,Fish,0.9\n4,img1.png,1,12,10,52,50,1,-1,Fish,0.8\n"
+            "5,img1.png,1,80,40,120,90,1,-1,Coral,1\n");
+    f.close();
+    const std::string path = (tmp.path() + QStringLiteral("/p.reef")).toStdString();
+    Project::create(path).reset();
+    MainWindow w;
+    QVERIFY(w.openProject(QString::fromStdString(path)));
+    LabelImportOptions o;
+    o.viame = csv.toStdString();
+    o.media = images.toStdString();
+    QSignalSpy done(w.jobRunner(), &JobRunner::finished);
+    w.importLabels(o);
+    QVERIFY(done.wait(30000));
+    QVERIFY(done.at(0).at(0).toBool());
+    {
+      auto p = Project::open(path, OpenMode::ReadOnly);
+      QCOMPARE(p->db().queryInt("SELECT count(*) FROM sequences"), std::int64_t(2));
+      QCOMPARE(p->db().queryInt("SELECT count(*) FROM patches"), std::int64_t(3));
+      QCOMPARE(p->db().queryInt("SELECT max(length) FROM sequences"), std::int64_t(2));
+    }
+    const QString out = tmp.path() + QStringLiteral("/out.viame.csv");
+    w.exportLabels(QStringLiteral("viame"), out);
+    QVERIFY(done.wait(30000));
+    QVERIFY(done.at(1).at(0).toBool());
+    QFile back(out);
+    QVERIFY(back.open(QIODevice::ReadOnly));
+    const QString text = QString::fromUtf8(back.readAll());
+    QVERIFY2(text.startsWith(QStringLiteral("# 1: Detection or Track-id")), qPrintable(text));
+    QCOMPARE(text.count(QStringLiteral(",img1.png,1,")), 2);
+    QCOMPARE(text.count(QStringLiteral(",Fish,1,")), 2);
   }
 };
 

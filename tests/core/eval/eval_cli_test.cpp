@@ -12,9 +12,11 @@
 #include <random>
 
 #include "core/util/json.h"
+#include "tests/common/temp_dir.h"
 
 namespace fs = std::filesystem;
 using reef::Json;
+using reef::TempDir;
 
 namespace {
 
@@ -39,18 +41,6 @@ Result run(const std::string& args, const std::string& tmp) {
   r.err.assign(std::istreambuf_iterator<char>(e), {});
   return r;
 }
-
-struct TempDir {
-  std::string path;
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "reef_evalcli_XXXXXX").string();
-    path = mkdtemp(t.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
 
 // Three colour classes of noisy 112x112 patches (like seathru's), 8 per class.
 void makeFolder(const std::string& dir) {

@@ -4,3 +4,5 @@ reef_add_gtest(curate_tools_test SOURCES curate_tools_test.cpp DEPS reef_project
 reef_add_gtest(cluster_service_test SOURCES cluster_service_test.cpp DEPS reef_project)
 reef_add_gtest(label_import_test SOURCES label_import_test.cpp DEPS reef_project)
 reef_add_gtest(queries_test SOURCES queries_test.cpp DEPS reef_project)
+# Round trips on a tracked synthetic reef; the Sea-thru CoralNet export on ../shared/data (skips when absent).
+reef_add_gtest(interchange_test SOURCES interchange_test.cpp DEPS reef_project LABELS real_data TIMEOUT 600)

@@ -24,27 +24,12 @@
 #include "core/util/error.h"
 #include "core/util/fileio.h"
 #include "core/util/job.h"
+#include "tests/common/temp_dir.h"
 
 using namespace reef;
 namespace fs = std::filesystem;
 
 namespace {
-
-// A fresh folder, removed with everything in it at the end of the test (declare it first, so it
-// outlives the projects opened inside it).
-struct TempDir {
-  std::string path;
-  TempDir() {
-    char tmpl[] = "/tmp/reef_curate_XXXXXX";
-    char* d = mkdtemp(tmpl);
-    if (!d) throw std::runtime_error("mkdtemp");
-    path = d;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
 
 std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> out;
@@ -254,7 +239,7 @@ TEST(Export, Refusals) {
   expectError([&] { exportLabels(*s.project, ExportFormat::Csv, dir + "/afile/sub.csv", ctx); }, "afile/sub.csv");
   expectError([&] { exportLabels(*s.project, ExportFormat::ImageFolder, dir + "/afile/tree", ctx); }, "afile/tree");
   expectError([&] { exportLabels(*s.project, ExportFormat::Csv, full, ctx); }, "is a folder");
-  expectError([] { parseExportFormat("xml"); }, "csv, imagefolder or coco");
+  expectError([] { parseExportFormat("xml"); }, "csv, imagefolder, coco, coralnet, viame or biigle");
   EXPECT_EQ(readFile(dir + "/afile"), "x");
 }
 

@@ -313,7 +313,7 @@ TEST_F(LabelImportTest, BadInputIsRefusedWithNothingStored) {
   LabelImportOptions both;
   both.imageFolder = root;
   both.coralnet = dir + "/annotations.csv";
-  EXPECT_NE(errorOf([&] { both.check(); }).find("either"), std::string::npos);
+  EXPECT_NE(errorOf([&] { both.check(); }).find("give one of --imagefolder DIR, --coralnet"), std::string::npos);
   LabelImportOptions noImages;
   noImages.coralnet = dir + "/annotations.csv";
   EXPECT_NE(errorOf([&] { noImages.check(); }).find("--images"), std::string::npos);
