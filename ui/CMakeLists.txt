@@ -7,6 +7,7 @@ add_library(reef_ui STATIC
   delegates.cpp delegates.h
   edit_command.cpp edit_command.h
   workbench.cpp workbench_view.cpp workbench_dialogs.cpp workbench.h cluster_proxy_model.h
+  message_banner.h
   heatmap_worker.cpp heatmap_worker.h
   preview_view.cpp preview_view.h
   search_panel.cpp search_panel.h

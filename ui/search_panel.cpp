@@ -28,6 +28,7 @@
 #include "core/project/search_service.h"
 #include "core/store/database.h"
 #include "core/project/queries.h"
+#include "ui/message_banner.h"
 
 namespace reef::ui {
 
@@ -632,9 +633,13 @@ SearchTab::SearchTab(QWidget* parent) : QWidget(parent) {
   split->setStretchFactor(1, 1);
   split->setSizes({460, 800});
   split->setCollapsible(0, false);
+  m_banner = new MessageBanner(this);
+  m_banner->setObjectName(QStringLiteral("searchMessage"));
   auto* layout = new QVBoxLayout(this);
   layout->setContentsMargins(0, 0, 0, 0);
+  layout->addWidget(m_banner);
   layout->addWidget(split);
+  connect(this, &SearchTab::statusMessage, m_banner, &MessageBanner::showMessage);
   connect(m_panel, &SearchPanel::exemplarsChanged, this, [this] {
     m_preview->setKnownBoxes(m_panel->knownBoxes());
     m_preview->exemplarsChanged();

@@ -33,6 +33,8 @@ class Project;
 
 namespace reef::ui {
 
+class MessageBanner;
+
 class ExemplarModel : public QAbstractTableModel {
   Q_OBJECT
  public:
@@ -161,6 +163,7 @@ class SearchTab : public QWidget {
   void closeProject();
   SearchPanel* panel() const { return m_panel; }
   PreviewPanel* preview() const { return m_preview; }
+  MessageBanner* messageBanner() const { return m_banner; }
   Project* project() const { return m_shared ? m_shared : m_project.get(); }
 
  Q_SIGNALS:
@@ -171,6 +174,7 @@ class SearchTab : public QWidget {
   Project* m_shared = nullptr;
   SearchPanel* m_panel;
   PreviewPanel* m_preview;
+  MessageBanner* m_banner = nullptr;  // the last status message, above the panels
 };
 
 }  // namespace reef::ui

@@ -24,7 +24,6 @@ class QListWidget;
 class QSortFilterProxyModel;
 class QSplitter;
 class QStackedWidget;
-class QTimer;
 class QUndoStack;
 
 namespace reef {
@@ -39,6 +38,7 @@ namespace reef::ui {
 class ClusterListModel;
 class SequenceListModel;
 class ThumbnailLoader;
+class MessageBanner;
 class SequenceDelegate;
 class ClusterProxyModel;
 class ClusterDelegate;
@@ -103,6 +103,7 @@ class Workbench : public QWidget {
   SequenceListModel* sequenceModel() const { return m_sequences; }
   QSortFilterProxyModel* clusterProxy() const;
   QListView* clusterView() const { return m_clusterView; }
+  MessageBanner* messageBanner() const { return m_messageBanner; }
   QListView* sequenceView() const { return m_sequenceView; }
   ThumbnailLoader* thumbnails() const { return m_thumbs; }
   Curation* curation() const { return m_curation.get(); }
@@ -210,6 +211,7 @@ class Workbench : public QWidget {
   QComboBox* m_filter;
   QLabel* m_progressLabel;
   QLabel* m_candidateLabel;
+  MessageBanner* m_messageBanner = nullptr;  // the last status message, above the grid
   QTimer* m_playTimer;
   int m_playStep = 0;
   QList<QAction*> m_actions;

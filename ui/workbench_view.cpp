@@ -34,7 +34,6 @@
 #include <QSplitter>
 #include <QStackedWidget>
 #include <QTextBrowser>
-#include <QTimer>
 #include <QUndoStack>
 #include <QVBoxLayout>
 #include <QWheelEvent>
@@ -52,6 +51,7 @@
 #include "ui/cluster_proxy_model.h"
 #include "ui/delegates.h"
 #include "ui/edit_command.h"
+#include "ui/message_banner.h"
 #include "ui/thumbnail_loader.h"
 
 namespace reef::ui {
@@ -189,9 +189,14 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   split->setStretchFactor(0, 3);
   split->setStretchFactor(1, 2);
   split->setStretchFactor(2, 0);
+  // What an edit did, or why it was refused: a banner right above the grid, where the person looks.
+  m_messageBanner = new MessageBanner(page);
+  m_messageBanner->setObjectName(QStringLiteral("workbenchMessage"));
+  connect(this, &Workbench::statusMessage, m_messageBanner, &MessageBanner::showMessage);
   auto* layout = new QVBoxLayout(page);
   layout->setContentsMargins(4, 4, 4, 4);
   layout->addLayout(bar);
+  layout->addWidget(m_messageBanner);
   layout->addWidget(split, 1);
 
   m_stack->addWidget(m_placeholder);

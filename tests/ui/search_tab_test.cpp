@@ -40,6 +40,7 @@
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
 #include "ui/preview_view.h"
+#include "ui/message_banner.h"
 #include "ui/search_panel.h"
 #include "ui/workbench.h"
 
@@ -492,6 +493,18 @@ class SearchTabTest : public QObject {
       QTest::keyClick(QApplication::focusWidget(), Qt::Key_E);
       QTRY_COMPARE(w.searchTab()->panel()->model()->rowCount(), 5);
     }
+  }
+
+  // E with no box drawn says so in the tab's banner, above the panels, where the person looks.
+  void messagesShowInTheTabBanner() {
+    SearchTab tab;
+    tab.resize(1000, 700);
+    tab.show();
+    QVERIFY(!tab.messageBanner()->isVisible());
+    QVERIFY(!tab.preview()->requestBoxExemplar(false));
+    QVERIFY(tab.messageBanner()->isVisible());
+    QVERIFY2(tab.messageBanner()->text().contains(QStringLiteral("Draw a box")), qPrintable(tab.messageBanner()->text()));
+    QVERIFY(tab.messageBanner()->mapTo(&tab, QPoint(0, 0)).y() < tab.preview()->mapTo(&tab, QPoint(0, 0)).y());
   }
 
   void badFilesShowAMessage() {

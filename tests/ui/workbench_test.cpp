@@ -32,6 +32,7 @@
 #include <QtTest>
 
 #include "core/project/cluster_service.h"
+#include "ui/message_banner.h"
 #include "core/project/curation.h"
 #include "core/project/embed_service.h"
 #include "core/project/import.h"
@@ -350,6 +351,10 @@ class WorkbenchTest : public QObject {
     QVERIFY(paneMatchesSelection());
     QVERIFY(!status.isEmpty());
     QVERIFY2(status.last().at(0).toString().contains(QStringLiteral("Split")), qPrintable(status.last().at(0).toString()));
+    // The message shows in the banner above the grid, not only in the main window's status bar.
+    QVERIFY(w.messageBanner()->isVisible());
+    QCOMPARE(w.messageBanner()->text(), status.last().at(0).toString());
+    QVERIFY(w.messageBanner()->mapTo(&w, QPoint(0, 0)).y() < w.clusterView()->mapTo(&w, QPoint(0, 0)).y());
     // N on two sequences of the first part.
     select(w, {w.clusterProxy()->mapFromSource(w.clusterModel()->index(w.clusterModel()->rowOf(big))).row()});
     QVERIFY(w.sequenceModel()->rowCount() >= 2);

@@ -4,6 +4,10 @@
 // real widgets under QT_QPA_PLATFORM=offscreen: opening (project + models + undo stack + assistant),
 // each kind of edit including its commit (merge, move, assign, review, split, undo, redo), peak
 // and current RSS, and scrolling the overview (the longest frame while thumbnails stream in).
+// Then the dense grid: the smallest tiles (40 px) in a 1600x1000 window, every thumbnail loaded,
+// scrolled by one wheel step (three rows of tiles) at a time; the frame time against a bare
+// QListView (icon mode, the same item count, tile size and pixmap size, the default delegate) in the
+// same run, and the frames per second both reach (goal 60).
 // Goals (issue "merge workbench"): open <= 2 s, any edit <= 50 ms, RSS <= 1.5 GB, no stalls.
 
 #include <QApplication>
@@ -13,6 +17,8 @@
 #include <QListView>
 #include <QScrollBar>
 #include <QSortFilterProxyModel>
+#include <QStandardItemModel>
+#include <QThread>
 #include <QUndoStack>
 
 #include <algorithm>
@@ -59,13 +65,41 @@ struct Timing {
   std::vector<double> ms;
   void add(double v) { ms.push_back(v); }
   double max() const { return ms.empty() ? 0 : *std::max_element(ms.begin(), ms.end()); }
-  double median() const {
+  double quantile(double q) const {
     if (ms.empty()) return 0;
     auto v = ms;
     std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
   }
+  double median() const { return quantile(0.5); }
 };
+
+// Tiles whose rectangle meets the viewport.
+int visibleTiles(QListView* view) {
+  int n = 0;
+  const QRect vp = view->viewport()->rect();
+  for (int r = 0; r < view->model()->rowCount(); ++r)
+    if (view->visualRect(view->model()->index(r, 0)).intersects(vp)) ++n;
+  return n;
+}
+
+// Scrolls `view` from the top by `step` pixels a frame, repainting each, `frames` times (wrapping
+// at the end); the paint + event time of each frame.
+Timing scrollFrames(QApplication& app, QListView* view, int step, int frames) {
+  Timing t;
+  QScrollBar* bar = view->verticalScrollBar();
+  bar->setValue(0);
+  app.processEvents();
+  QElapsedTimer clock;
+  for (int f = 0; f < frames; ++f) {
+    clock.start();
+    bar->setValue(bar->value() + step >= bar->maximum() ? 0 : bar->value() + step);
+    view->viewport()->repaint();
+    app.processEvents();
+    t.add(clock.nsecsElapsed() / 1e6);
+  }
+  return t;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -182,6 +216,55 @@ int main(int argc, char** argv) {
     app.processEvents();
     frame.add(t.nsecsElapsed() / 1e6);
   }
+  // The dense grid: 40 px tiles in a 1600x1000 window; every thumbnail loaded first (one pass
+  // over the grid, waiting for the loader), then one wheel step (three rows) per frame.
+  w.resize(1600, 1000);
+  w.setTileSide(40);
+  app.processEvents();
+  QListView* view = w.clusterView();
+  const int denseTiles = visibleTiles(view);
+  {
+    QScrollBar* bar = view->verticalScrollBar();
+    QElapsedTimer warm;
+    warm.start();
+    for (int v = 0;; v += bar->pageStep()) {
+      bar->setValue(std::min(v, bar->maximum()));
+      view->viewport()->repaint();
+      app.processEvents();
+      while (w.thumbnails()->pending() > 0 && warm.elapsed() < 600000) {
+        app.processEvents();
+        QThread::msleep(2);
+      }
+      if (bar->value() >= bar->maximum()) break;
+    }
+  }
+  const int rowStep = view->gridSize().height() > 0 ? view->gridSize().height() : view->sizeHintForRow(0);
+  const Timing dense = scrollFrames(app, view, 3 * std::max(rowStep, 1), 300);
+  // The reference: a bare QListView with the same count, grid and icon size, and a pixmap per item.
+  QStandardItemModel bareModel;
+  {
+    QPixmap pm(view->iconSize().isValid() && !view->iconSize().isEmpty() ? view->iconSize() : QSize(40, 40));
+    pm.fill(QColor(40, 120, 160));
+    for (int r = 0; r < view->model()->rowCount(); ++r) {
+      auto* item = new QStandardItem(QIcon(pm), QStringLiteral("#%1 · %2").arg(r).arg(r * 7 % 500));
+      bareModel.appendRow(item);
+    }
+  }
+  QListView bare;
+  bare.setViewMode(QListView::IconMode);
+  bare.setResizeMode(QListView::Adjust);
+  bare.setUniformItemSizes(true);
+  bare.setMovement(QListView::Static);
+  bare.setGridSize(view->gridSize());
+  bare.setIconSize(view->iconSize());
+  bare.setModel(&bareModel);
+  bare.resize(view->viewport()->size());
+  bare.show();
+  app.processEvents();
+  const int bareTiles = visibleTiles(&bare);
+  const int bareStep = bare.gridSize().height() > 0 ? bare.gridSize().height() : bare.sizeHintForRow(0);
+  const Timing bareFrames = scrollFrames(app, &bare, 3 * std::max(bareStep, 1), 300);
+
   long rss = rssKb("VmRSS:"), hwm = rssKb("VmHWM:");
   std::printf("{\n  \"sequences\": %lld, \"clusters\": %d,\n  \"open_ms\": %.1f,\n", static_cast<long long>(n), clusters, openMs);
   auto line = [](const char* name, const Timing& x) {
@@ -198,6 +281,13 @@ int main(int argc, char** argv) {
   line("undo", undo);
   line("redo", redo);
   line("scroll_frame", frame);
+  std::printf("  \"dense_grid\": {\"tile_side\": %d, \"visible_tiles\": %d, \"frame_ms_median\": %.2f, \"frame_ms_p95\": %.2f, "
+              "\"fps_median\": %.0f, \"fps_p95\": %.0f},\n",
+              w.tileSide(), denseTiles, dense.median(), dense.quantile(0.95), 1000.0 / std::max(dense.median(), 1e-3),
+              1000.0 / std::max(dense.quantile(0.95), 1e-3));
+  std::printf("  \"bare_qlistview\": {\"visible_tiles\": %d, \"frame_ms_median\": %.2f, \"frame_ms_p95\": %.2f, \"fps_median\": %.0f},\n",
+              bareTiles, bareFrames.median(), bareFrames.quantile(0.95), 1000.0 / std::max(bareFrames.median(), 1e-3));
+  std::printf("  \"dense_vs_bare_frame_ratio\": %.2f,\n", dense.median() / std::max(bareFrames.median(), 1e-6));
   std::printf("  \"thumbnail_cache_mb\": %.1f,\n", w.thumbnails()->cachedBytes() / 1048576.0);
   std::printf("  \"rss_mb\": %.1f, \"peak_rss_mb\": %.1f, \"rss_before_open_mb\": %.1f,\n", rss / 1024.0, hwm / 1024.0,
               rssBefore / 1024.0);
