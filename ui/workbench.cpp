@@ -526,7 +526,8 @@ bool Workbench::moveSelectedSequencesToNewCluster() {
 bool Workbench::moveSequences(const QVector<qint64>& seqs, qint64 cluster) {
   if (!m_curation || seqs.isEmpty()) return false;
   std::vector<std::int64_t> ids(seqs.begin(), seqs.end());
-  return push(cluster ? tr("Move %1 sequences").arg(seqs.size()) : tr("Move %1 sequences to a new cluster").arg(seqs.size()),
+  const QString what = seqs.size() == 1 ? tr("Move 1 sequence") : tr("Move %1 sequences").arg(seqs.size());
+  return push(cluster ? what : tr("%1 to a new cluster").arg(what),
        [ids, cluster](Curation& c) { return c.moveSequences(ids, cluster); });
 }
 

@@ -52,33 +52,51 @@
 namespace reef::ui {
 
 // The split preview: each proposed group with up to 12 of its sequences; true when the person
-// chooses Split.
+// chooses Split. A tile whose thumbnail is not decoded yet is drawn as a placeholder and redrawn as
+// soon as the loader delivers it (the dialog asks for every tile it shows).
 bool Workbench::confirmSplit(const std::vector<std::vector<std::int64_t>>& groups) {
   QDialog dlg(this);
   dlg.setWindowTitle(tr("Split preview"));
   auto* layout = new QVBoxLayout(&dlg);
   layout->addWidget(new QLabel(tr("Ward on the members' embeddings proposes %1 groups:").arg(groups.size()), &dlg));
   auto* row = new QHBoxLayout;
+  std::vector<QLabel*> strips;
+  std::vector<std::vector<qint64>> patches(groups.size());
   for (size_t g = 0; g < groups.size(); ++g) {
     auto* col = new QVBoxLayout;
     col->addWidget(new QLabel(tr("<b>Group %1</b>: %2 sequences").arg(g + 1).arg(groups[g].size()), &dlg));
     auto* strip = new QLabel(&dlg);
-    QPixmap pm(4 * 66, 66 * ((std::min<size_t>(groups[g].size(), 12) + 3) / 4));
-    pm.fill(Qt::white);
-    QPainter p(&pm);
-    for (size_t i = 0; i < std::min<size_t>(groups[g].size(), 12); ++i) {
-      const qint64 patch = firstPatchOfSequence(*m_project, groups[g][i]);
-      QImage img = m_thumbs->patch(patch);
-      QRect r(static_cast<int>(i % 4) * 66, static_cast<int>(i / 4) * 66, 64, 64);
-      if (img.isNull()) p.fillRect(r, QColor(40, 60, 75));
-      else p.drawImage(r, img);
-    }
-    p.end();
-    strip->setPixmap(pm);
+    strip->setObjectName(QStringLiteral("splitGroup%1").arg(g + 1));
+    for (size_t i = 0; i < std::min<size_t>(groups[g].size(), 12); ++i)
+      patches[g].push_back(firstPatchOfSequence(*m_project, groups[g][i]));
+    strips.push_back(strip);
     col->addWidget(strip);
     col->addStretch();
     row->addLayout(col);
   }
+  // Draws every strip from the cache; asks for (and leaves a placeholder at) each tile not decoded.
+  auto draw = [&] {
+    for (size_t g = 0; g < strips.size(); ++g) {
+      QPixmap pm(4 * 66, 66 * ((static_cast<int>(patches[g].size()) + 3) / 4));
+      pm.fill(Qt::white);
+      QPainter p(&pm);
+      for (size_t i = 0; i < patches[g].size(); ++i) {
+        const QImage img = m_thumbs->patch(patches[g][i]);
+        const QRect r(static_cast<int>(i % 4) * 66, static_cast<int>(i / 4) * 66, 64, 64);
+        if (img.isNull()) p.fillRect(r, QColor(40, 60, 75));
+        else p.drawImage(r, img);
+      }
+      p.end();
+      strips[g]->setPixmap(pm);
+    }
+  };
+  draw();
+  QSet<qint64> shown;
+  for (const auto& g : patches)
+    for (qint64 id : g) shown.insert(id);
+  connect(m_thumbs, &ThumbnailLoader::loaded, &dlg, [&](qint64 id) {
+    if (shown.contains(id)) draw();
+  });
   layout->addLayout(row);
   auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel, &dlg);
   buttons->button(QDialogButtonBox::Ok)->setText(tr("Split"));

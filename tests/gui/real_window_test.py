@@ -7,9 +7,13 @@ ImageMagick's `import`, and the project file checked afterwards with Python's sq
 A first-time user's session on the demo project: create a class (C, typed name, Return), label the
 first cluster (1), mark it reviewed and go on (Return), extend the selection to the next tile
 (Shift+Right) and merge (M), undo and redo the merge (Ctrl+Z, Ctrl+Shift+Z), zoom the tiles out
-(Ctrl+-), quit (Ctrl+Q); then reopen the project and quit again. Checked in the file: the class, its
-cluster, the review, one merge that is not undone, nothing lost; the remembered tile size on reopening
-(the settings file). Exit 0
+(Ctrl+-); create a second class, sort by "Most similar to the selected" and label the two tiles next
+to the merged one with one key (Ctrl+click, Ctrl+click, 2); split a cluster through its preview (S,
+Return, Return); move a sequence to a new cluster (N); confirm a page of class suggestions (G,
+Return); quit (Ctrl+Q); then reopen the project and quit again. Checked in the file: both classes,
+the labels, the review, one merge that is not undone, the split, the move, the suggestions page's
+labels, nothing lost; the remembered tile size on reopening (the settings file). Every step leaves
+a screenshot. Exit 0
 on success, 1 on a failed check, 77 (ctest's skip) when Xvfb, openbox, xdotool or import is missing.
 """
 import os
@@ -91,6 +95,13 @@ def main():
         def shot(name):
             run(["import", "-window", "root", str(out / name)], env)
 
+        def click(x, y, ctrl=False):
+            # Window at (0, 0), 1600 x 1000: coordinates are the screen's.
+            cmd = ["xdotool", "mousemove", str(x), str(y)]
+            cmd += ["keydown", "ctrl", "click", "1", "keyup", "ctrl"] if ctrl else ["click", "1"]
+            run(cmd, env)
+            time.sleep(0.5)
+
         # First window.
         app = subprocess.Popen([studio, str(project), "--tab", "workbench"], env=env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
@@ -112,6 +123,36 @@ def main():
         shot("window_after_merge.png")
         key("ctrl+z", "ctrl+shift+z", "ctrl+minus")
         shot("window_zoomed_out.png")
+        # A second class; then the "most similar" sort puts the selected (merged) cluster first and
+        # the clusters most like it after it (96 px tiles: columns at x 67, 189, 311, rows at y 173,
+        # 319): the next two are labelled with one key.
+        key("c")
+        run(["xdotool", "type", "--delay", "60", "sand"], env)
+        key("Return")
+        click(735, 67)              # the sort drop-down
+        key("End", "Return")        # its last entry: Most similar to the selected
+        shot("window_most_similar.png")
+        click(189, 173, ctrl=True)
+        click(311, 173, ctrl=True)
+        key("2")
+        shot("window_labelled_by_similarity.png")
+        # Split the first tile of the second row through its preview (2 groups, Split).
+        click(67, 319)
+        key("s", "Return")
+        time.sleep(2.0)
+        shot("window_split_preview.png")
+        key("Return")
+        # One sequence of the selection (the first in the sequence pane) to a new cluster.
+        click(727, 184)
+        key("n")
+        shot("window_after_move.png")
+        # A page of class suggestions, confirmed once every tile is drawn.
+        key("g")
+        time.sleep(3.0)
+        shot("window_suggestions.png")
+        key("Return")
+        time.sleep(1.0)
+        shot("window_after_session.png")
         key("ctrl+q")
         app.wait(timeout=30)
         # The project file, read by another program.
@@ -129,16 +170,22 @@ def main():
         print("classes %s, labelled clusters %d, reviewed %d, merges %d, clusters %d, journal %s"
               % (classes, labelled, reviewed, merges, clusters, kinds))
         failures = []
-        if [c[1] for c in classes] != ["coral"]:
-            failures.append("the class 'coral' typed in the dialog is not the project's only class")
-        if labelled != 1:
-            failures.append("one cluster labelled expected, %d found" % labelled)
+        if [c[1] for c in classes] != ["coral", "sand"]:
+            failures.append("the classes 'coral' and 'sand' typed in the dialog are not the project's classes")
+        if labelled < 4:
+            failures.append("at least 4 labelled clusters expected (1 + 2 by similarity + a suggestions page), %d found"
+                            % labelled)
+        for kind in ("split", "move"):
+            if kind not in kinds:
+                failures.append("no '%s' in the journal: %s" % (kind, kinds))
+        if kinds.count("assign") < 3:
+            failures.append("three labelling edits expected (1, 2 on the similar pair, the suggestions page): %s" % kinds)
         if reviewed != 1:
             failures.append("one cluster reviewed expected, %d found" % reviewed)
         if merges != 1:
             failures.append("one merge (redone after its undo) expected, %d found" % merges)
-        if clusters != 121:
-            failures.append("121 clusters expected after one merge of the demo's 122, %d found" % clusters)
+        if clusters != 123:
+            failures.append("123 clusters expected (122 - 1 merge + 1 split + 1 new by N), %d found" % clusters)
         # Reopened: the same state, and the tile size chosen in the first window is remembered.
         conf = list((work / "config").rglob("*.conf"))
         remembered = any("tileSide=96" in p.read_text(errors="replace") for p in conf)

@@ -500,9 +500,9 @@ class SearchTabTest : public QObject {
     SearchTab tab;
     tab.resize(1000, 700);
     tab.show();
-    QVERIFY(!tab.messageBanner()->isVisible());
+    QVERIFY(!tab.messageBanner()->isFresh());
     QVERIFY(!tab.preview()->requestBoxExemplar(false));
-    QVERIFY(tab.messageBanner()->isVisible());
+    QVERIFY(tab.messageBanner()->isVisible() && tab.messageBanner()->isFresh());
     QVERIFY2(tab.messageBanner()->text().contains(QStringLiteral("Draw a box")), qPrintable(tab.messageBanner()->text()));
     QVERIFY(tab.messageBanner()->mapTo(&tab, QPoint(0, 0)).y() < tab.preview()->mapTo(&tab, QPoint(0, 0)).y());
   }

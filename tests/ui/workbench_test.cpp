@@ -322,6 +322,37 @@ class WorkbenchTest : public QObject {
     QCOMPARE(w.selectedClusters()[0], order[2]);
   }
 
+  // The split preview draws every tile: a window that has painted nothing yet (so no thumbnail is
+  // cached) opens the preview with placeholders, and each is replaced as its thumbnail arrives.
+  void splitPreviewDrawsEveryTile() {
+    Workbench w;  // never shown: nothing painted, nothing cached
+    QString path = freshProject();
+    embedAndCluster(path, 4);
+    QVERIFY(w.setProject(path));
+    select(w, {0});
+    bool sawPlaceholder = false, allDrawn = false;
+    auto placeholders = [](const QLabel* strip, int tiles) {
+      const QImage img = strip->pixmap(Qt::ReturnByValue).toImage();
+      int n = 0;
+      for (int i = 0; i < tiles; ++i)
+        n += img.pixelColor((i % 4) * 66 + 32, (i / 4) * 66 + 32) == QColor(40, 60, 75);
+      return n;
+    };
+    QTimer::singleShot(0, [&] {
+      QWidget* dlg = QApplication::activeModalWidget();
+      QVERIFY(dlg);
+      auto* strip = dlg->findChild<QLabel*>(QStringLiteral("splitGroup1"));
+      QVERIFY(strip);
+      const int tiles = std::min(12, (strip->pixmap(Qt::ReturnByValue).height() / 66) * 4);
+      sawPlaceholder = placeholders(strip, tiles) > 0;
+      allDrawn = QTest::qWaitFor([&] { return placeholders(strip, tiles) == 0; }, 10000);
+      dlg->findChild<QDialogButtonBox*>()->button(QDialogButtonBox::Ok)->click();
+    });
+    QVERIFY2(w.splitSelected(2, true), qPrintable(w.lastError()));
+    QVERIFY(sawPlaceholder);  // the case the bug was about: not decoded when the dialog opened
+    QVERIFY(allDrawn);
+  }
+
   // After a split or N the sequence pane lists exactly the members of the selected clusters, the new
   // cluster is selected, and the status bar says which it is.
   void sequencePaneFollowsSplitAndMove() {
@@ -352,7 +383,7 @@ class WorkbenchTest : public QObject {
     QVERIFY(!status.isEmpty());
     QVERIFY2(status.last().at(0).toString().contains(QStringLiteral("Split")), qPrintable(status.last().at(0).toString()));
     // The message shows in the banner above the grid, not only in the main window's status bar.
-    QVERIFY(w.messageBanner()->isVisible());
+    QVERIFY(w.messageBanner()->isVisible() && w.messageBanner()->isFresh());
     QCOMPARE(w.messageBanner()->text(), status.last().at(0).toString());
     QVERIFY(w.messageBanner()->mapTo(&w, QPoint(0, 0)).y() < w.clusterView()->mapTo(&w, QPoint(0, 0)).y());
     // N on two sequences of the first part.
