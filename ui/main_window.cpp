@@ -24,6 +24,7 @@
 #include "core/project/cluster_service.h"
 #include "core/project/demo.h"
 #include "core/project/embed_service.h"
+#include "core/project/combine.h"
 #include "core/project/export.h"
 #include "core/project/import.h"
 #include "core/project/label_import.h"
@@ -259,6 +260,11 @@ void MainWindow::buildMenus() {
   QMenu* pipeline = menuBar()->addMenu(tr("&Pipeline"));
   pipeline->addAction(m_importVideoAction);
   pipeline->addAction(m_importFolderAction);
+  pipeline->addAction(tr("Import &Shards..."), this, [this] {
+    const QStringList files = QFileDialog::getOpenFileNames(this, tr("Shard projects to add (one per video, tracked elsewhere)"),
+                                                            QString(), tr("ReefSearch projects (*.reef)"));
+    if (!files.isEmpty()) importShards(files);
+  })->setStatusTip(tr("Add the sources, sequences, patches and embeddings of other projects (reefsearch combine)"));
   pipeline->addSeparator();
   pipeline->addAction(m_embedAction);
   pipeline->addAction(m_embedResnetAction);
@@ -424,6 +430,25 @@ void MainWindow::importSources(const QStringList& paths) {
       }
     }
     if (!failures.empty()) throw Error(failures);
+  });
+  if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
+  updateActions();
+}
+
+void MainWindow::importShards(const QStringList& paths) {
+  if (!m_project) {
+    showError(tr("No project"), tr("Open or create a project first."));
+    return;
+  }
+  const std::string project = m_projectPath.toStdString();
+  std::vector<std::string> shards;
+  for (const QString& p : paths) shards.push_back(p.toStdString());
+  bool started = m_runner->start(tr("Importing %1 shard project(s)").arg(paths.size()), [project, shards](JobContext& ctx) {
+    auto p = Project::open(project, OpenMode::ReadWrite);
+    const CombineReport r = reef::importShards(*p, shards, CombineOptions{}, ctx);
+    ctx.note("added " + std::to_string(shards.size()) + " shards: now " + std::to_string(r.sources) + " sources, " +
+             std::to_string(r.sequences) + " sequences, " + std::to_string(r.embeddings) + " embeddings (" +
+             std::to_string(r.modelsReused) + " shard models recognised)");
   });
   if (!started) showError(tr("Busy"), tr("Another job is running; wait for it or cancel it first."));
   updateActions();

@@ -42,6 +42,8 @@ class MainWindow : public QMainWindow {
   void buildDemo(const QString& dir, bool rebuild);
   // Imports sources (videos or image folders) on a worker thread.
   void importSources(const QStringList& paths);
+  // Adds shard projects (core/project/combine.h) to the open one in one transaction, on a worker thread.
+  void importShards(const QStringList& paths);
   // Imports labels (an ImageFolder, a CoralNet export, VIAME tracks, a BIIGLE report) on a worker thread.
   void importLabels(const LabelImportOptions& options);
   // Embeds the sequences that lack an embedding ("classic" or "resnet18"), on a worker thread.

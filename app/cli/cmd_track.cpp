@@ -6,6 +6,7 @@
 #include "app/cli/args.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
+#include "core/project/combine.h"
 #include "core/project/import.h"
 #include "core/project/label_import.h"
 #include "core/project/project.h"
@@ -162,6 +163,48 @@ int cmdImport(int argc, char** argv) {
   if (r.padded) std::printf("  padded %lld patches at the border\n", static_cast<long long>(r.padded));
   std::printf("  classes: %zu new, %zu reused; %lld clusters carried over\n", r.newClasses.size(), r.reusedClasses.size(),
               static_cast<long long>(r.keptClusters));
+  return 0;
+}
+
+int cmdCombine(int argc, char** argv) {
+  Args args("combine", "OUT.reef SHARD.reef... [--skip-duplicates] [--no-clusterings] [--json]",
+            "Combines projects (shards: e.g. one per video, tracked and embedded on many machines) into a new\n"
+            "project OUT: their sources, sequences, patches, models with their embeddings (an identical model\n"
+            "in two shards is one model; nothing is recomputed), classes (merged by name), exemplars and\n"
+            "searches, and their jobs as provenance. Ids are renumbered. OUT is written atomically: complete\n"
+            "or absent. Refused with nothing written: a newer schema, the same source in two shards (unless\n"
+            "--skip-duplicates), a shard with clusterings (unless --no-clusterings), a shard given twice.\n"
+            "Then: reefsearch embed OUT (what is not embedded yet), reefsearch cluster OUT.");
+  args.positionals("OUT.reef SHARD.reef...", 2, -1, "the new project, then the shards");
+  args.option("skip-duplicates", "", "keep only the first copy of a source that is in several shards");
+  args.option("no-clusterings", "", "leave the shards' clusterings out (classes are kept)");
+  args.option("json", "", "print the report as JSON");
+  if (!args.parse(argc, argv)) return 0;
+  CombineOptions o;
+  o.skipDuplicates = args.has("skip-duplicates");
+  o.noClusterings = args.has("no-clusterings");
+  const auto& pos = args.positional();
+  const std::vector<std::string> shards(pos.begin() + 1, pos.end());
+  const bool json = args.has("json");
+  CombineReport r;
+  {
+    TerminalProgress progress(json);
+    r = combineProjects(pos[0], shards, o, progress);
+    progress.finish();
+  }
+  if (json) {
+    std::cout << r.toJson().dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%s: %zu shards combined in %.1f s\n  %lld sources, %lld frames, %lld sequences, %lld patches\n", r.out.c_str(),
+              r.shards.size(), r.seconds, static_cast<long long>(r.sources), static_cast<long long>(r.frames),
+              static_cast<long long>(r.sequences), static_cast<long long>(r.patches));
+  std::printf("  %lld models (%lld shard models recognised as one already there), %lld embeddings, %lld classes, %lld jobs\n",
+              static_cast<long long>(r.models), static_cast<long long>(r.modelsReused), static_cast<long long>(r.embeddings),
+              static_cast<long long>(r.classes), static_cast<long long>(r.jobs));
+  if (r.skippedSources) std::printf("  left out %lld duplicate sources\n", static_cast<long long>(r.skippedSources));
+  if (r.droppedClusterings) std::printf("  left out %lld clusterings\n", static_cast<long long>(r.droppedClusterings));
+  if (r.skippedTrainRuns) std::printf("  %lld training checkpoints not copied (the trained models are)\n", static_cast<long long>(r.skippedTrainRuns));
   return 0;
 }
 

@@ -10,6 +10,7 @@ int cmdSynth(int argc, char** argv);
 int cmdDemo(int argc, char** argv);
 int cmdTrack(int argc, char** argv);
 int cmdImport(int argc, char** argv);
+int cmdCombine(int argc, char** argv);
 int cmdLinkage(int argc, char** argv);
 int cmdCluster(int argc, char** argv);
 int cmdDescribe(int argc, char** argv);

@@ -137,6 +137,44 @@ class ImportLabelsDialogTest : public QObject {
     QCOMPARE(text.count(QStringLiteral(",img1.png,1,")), 2);
     QCOMPARE(text.count(QStringLiteral(",Fish,1,")), 2);
   }
+
+  // Pipeline > Import Shards...: two shard projects (a source with one sequence of one patch each)
+  // are added to the open project by the main window's job; a shard whose source is already there
+  // is refused and changes nothing.
+  void mainWindowImportsShards() {
+    QTemporaryDir tmp;
+    QVERIFY(tmp.isValid());
+    QStringList shards;
+    for (int k = 0; k < 2; ++k) {
+      const std::string path = (tmp.path() + QStringLiteral("/shard%1.reef").arg(k)).toStdString();
+      auto p = Project::create(path);
+      Database& db = p->db();
+      db.prepare("INSERT INTO sources(path, kind, width, height, fps, frame_count, frames_sampled) VALUES (?, 'video', 64, 48, 10, 5, 5)")
+          .bind(1, "/survey/dive" + std::to_string(k) + ".mp4")
+          .run();
+      db.exec("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (1, 'tracked', 0, 0, 1)");
+      db.exec("INSERT INTO patches(sequence_id, ord, frame_index, x, y, w, h, encoding, image) VALUES (1, 0, 0, 0, 0, 8, 8, 'png', x'00')");
+      shards << QString::fromStdString(path);
+    }
+    const std::string target = (tmp.path() + QStringLiteral("/survey.reef")).toStdString();
+    Project::create(target).reset();
+    MainWindow w;
+    QVERIFY(w.openProject(QString::fromStdString(target)));
+    QSignalSpy done(w.jobRunner(), &JobRunner::finished);
+    w.importShards(shards);
+    QVERIFY(done.wait(30000));
+    QVERIFY(done.at(0).at(0).toBool());
+    {
+      auto p = Project::open(target, OpenMode::ReadOnly);
+      QCOMPARE(p->db().queryInt("SELECT count(*) FROM sources"), std::int64_t(2));
+      QCOMPARE(p->db().queryInt("SELECT count(*) FROM patches"), std::int64_t(2));
+    }
+    w.importShards({shards[0]});
+    QVERIFY(done.wait(30000));
+    QVERIFY(!done.at(1).at(0).toBool());
+    auto p = Project::open(target, OpenMode::ReadOnly);
+    QCOMPARE(p->db().queryInt("SELECT count(*) FROM sources"), std::int64_t(2));
+  }
 };
 
 QTEST_MAIN(ImportLabelsDialogTest)
