@@ -5,6 +5,12 @@
 #   reefsearch-torch_<version>_amd64.deb  the LibTorch plugin (lib/reefsearch/libreefsearch-torch.so,
 #                                         core/util/plugin.h): the resnet18 backend and training.
 # Without the second, a command that needs it says so and names the package.
+# The survey recipes (docs/survey.md) go with the main package, so every machine of a GNU parallel
+# or SLURM run has them: /usr/share/reefsearch/survey/.
+install(PROGRAMS survey/make_shard.sh survey/combine_shards.sh survey/track_shards.sh survey/slurm_submit.sh
+                 survey/slurm_shards.sbatch
+        DESTINATION share/reefsearch/survey)
+
 set(CPACK_GENERATOR "DEB")
 set(CPACK_PACKAGE_NAME "reefsearch")
 set(CPACK_PACKAGE_VERSION "${PROJECT_VERSION}")

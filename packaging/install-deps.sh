@@ -13,6 +13,7 @@ BUILD_DEPS=(
 TEST_DEPS=(
   python3 python3-numpy python3-scipy python3-sklearn python3-torchvision python3-fastcluster python3-opencv
   xvfb xauth sqlite3 time openbox xdotool imagemagick
+  parallel slurm-wlm munge
 )
 
 want=("${BUILD_DEPS[@]}")

@@ -35,3 +35,11 @@ set_tests_properties(binaries_test PROPERTIES LABELS "layering" TIMEOUT 300)
 # The .debs: the main package works without LibTorch, the torch package adds the plugin.
 add_test(NAME package_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/packaging/check_package.py ${CMAKE_BINARY_DIR})
 set_tests_properties(package_test PROPERTIES LABELS "packaging" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# The survey recipes (packaging/survey, docs/survey.md): shards tracked one after the other, with GNU
+# parallel and as a SLURM job array on a single-node SLURM this test starts (root only), each
+# combined and clustered; every result holds exactly the sum of its shards. Skips (77) without
+# parallel, SLURM or munge, or when the daemons do not come up.
+add_test(NAME survey_test COMMAND ${REEF_PYTHON_EXE} ${CMAKE_CURRENT_SOURCE_DIR}/survey/survey_test.py ${CMAKE_BINARY_DIR} --slurm)
+set_tests_properties(survey_test PROPERTIES LABELS "survey" TIMEOUT 900 SKIP_RETURN_CODE 77)
+

@@ -44,7 +44,9 @@ def main():
         return subprocess.run(["dpkg-deb", "-f", deb, "Depends"], stdout=subprocess.PIPE, text=True).stdout
 
     main_files = contents(debs["reefsearch"])
-    for want in ("/usr/bin/reefsearch", "/usr/bin/reefsearch-studio", "/usr/lib/reefsearch/reefsearch-engine"):
+    for want in ("/usr/bin/reefsearch", "/usr/bin/reefsearch-studio", "/usr/lib/reefsearch/reefsearch-engine",
+                 "/usr/share/reefsearch/survey/track_shards.sh", "/usr/share/reefsearch/survey/make_shard.sh",
+                 "/usr/share/reefsearch/survey/slurm_submit.sh"):
         if want not in main_files:
             bad.append(f"reefsearch package lacks {want}")
     if any("torch" in f for f in main_files):

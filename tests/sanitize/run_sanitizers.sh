@@ -38,7 +38,8 @@ if [ -f tests/sanitize/lsan.supp ]; then
 fi
 export QT_QPA_PLATFORM=offscreen
 
-# -LE embed: the embed tests need LibTorch (off here); window and packaging: the real-window test and
-# the package check run in stage 1 (packaging sanitizer builds is no check of the packages).
+# -LE embed: the embed tests need LibTorch (off here); window, packaging and survey: the real-window
+# test, the package check and the survey recipes (shell scripts and daemons around the same commands
+# the other tests cover) run in stage 1.
 cd "$BUILD_DIR"
-ctest -LE "embed|window|packaging" --output-on-failure -j"$JOBS" "$@"
+ctest -LE "embed|window|packaging|survey" --output-on-failure -j"$JOBS" "$@"
