@@ -7,6 +7,7 @@
 #include "app/cli/args.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
+#include "core/cluster/micro_ward.h"
 #include "core/cluster/ward.h"
 #include "core/project/cluster_service.h"
 #include "core/project/project.h"
@@ -16,38 +17,71 @@
 namespace reef::cli {
 
 int cmdLinkage(int argc, char** argv) {
-  Args args("linkage", "INPUT.npy --out Z.npy [--threads T] [--json]",
-            "Exact Ward linkage of the rows of a float32 or float64 N x D matrix, by the\n"
-            "nearest-neighbour-chain family of algorithms in O(N*D) memory. Writes the (N-1) x 4\n"
-            "float64 linkage in scipy.cluster.hierarchy format (a, b, height, size).");
+  Args args("linkage", "INPUT.npy --out Z.npy [--method auto|exact|micro] [--micro M] [--cell-size C] [--threads T] [--json]",
+            "Ward linkage of the rows of a float32 or float64 N x D matrix in O(N*D) memory. Writes the\n"
+            "(N-1) x 4 float64 linkage in scipy.cluster.hierarchy format (a, b, height, size).\n"
+            "  exact  exact Ward (reciprocal nearest neighbours; equals scipy's)\n"
+            "  micro  exact Ward on M k-means micro-clusters, exact inside each (survey scale)\n"
+            "  auto   exact up to 200,000 rows, micro above");
   args.positionals("INPUT.npy", 1, 1, "the observations, one per row");
   args.option("out", "Z.npy", "output linkage file");
+  args.option("method", "M", "auto, exact or micro", "auto");
+  args.option("micro", "M", "micro: the number of micro-clusters (default: N/10, 1,000 to 40,000)", "0");
+  args.option("cell-size", "C", "micro: points per coarse cell, each clustered by exact Ward", "16000");
   args.option("threads", "T", "threads (0 = all cores)", "0");
   args.option("json", "", "print timing and sizes as JSON");
   if (!args.parse(argc, argv)) return 0;
   if (!args.has("out")) throw UsageError("--out Z.npy is required");
-  NpyArray x = readNpy(args.positional()[0]);
+  NpyFloats x = readNpyF32(args.positional()[0]);
   REEF_CHECK(x.shape.size() == 2, args.positional()[0], ": expected an N x D matrix, got ", x.shape.size(), " dimensions");
   REEF_CHECK(x.dtype == "<f4" || x.dtype == "<f8", args.positional()[0], ": expected float32 or float64, got ", x.dtype);
   const std::int64_t n = x.shape[0], d = x.shape[1];
-  std::vector<float> rows(x.data.begin(), x.data.end());
-  WardOptions o;
-  o.numThreads = static_cast<int>(args.getInt("threads"));
+  WardMethod method{};
+  try {
+    method = parseWardMethod(args.get("method"));
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  std::vector<float> rows = std::move(x.data);
+  const bool micro = usesMicro(method, n);
   WardStats stats;
+  MicroWardStats microStats;
   auto t0 = std::chrono::steady_clock::now();
   WardLinkage z;
   {
     TerminalProgress progress(args.has("json"));
-    z = wardLinkage(rows.data(), n, d, o, progress, &stats);
+    if (micro) {
+      MicroWardOptions o;
+      o.numThreads = static_cast<int>(args.getInt("threads"));
+      o.microClusters = args.getInt("micro");
+      o.cellSize = args.getInt("cell-size");
+      z = microWardLinkage(rows.data(), n, d, o, progress, &microStats);
+    } else {
+      WardOptions o;
+      o.numThreads = static_cast<int>(args.getInt("threads"));
+      z = wardLinkage(rows.data(), n, d, o, progress, &stats);
+    }
   }
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   writeNpyF64(args.get("out"), {z.rows(), 4}, z.z.data());
   if (args.has("json")) {
-    std::cout << Json::object().set("n", n).set("d", d).set("seconds", seconds).set("kernel", stats.kernel)
-                     .set("out", args.get("out")).dump(2) << "\n";
+    Json j = Json::object().set("n", n).set("d", d).set("method", micro ? "micro" : "exact").set("seconds", seconds)
+                 .set("out", args.get("out"));
+    if (micro)
+      j.set("micro_clusters", microStats.microClusters).set("coarse_cells", microStats.coarseCells)
+          .set("largest_micro_cluster", microStats.largestMicro).set("seconds_kmeans", microStats.secondsKmeans)
+          .set("seconds_inner", microStats.secondsInner).set("seconds_top", microStats.secondsTop);
+    else
+      j.set("kernel", stats.kernel);
+    std::cout << j.dump(2) << "\n";
   } else {
-    std::printf("linkage of %lld x %lld in %.2f s -> %s\n", static_cast<long long>(n), static_cast<long long>(d), seconds,
-                args.get("out").c_str());
+    std::printf("%s Ward linkage of %lld x %lld in %.2f s -> %s\n", micro ? "micro-cluster" : "exact",
+                static_cast<long long>(n), static_cast<long long>(d), seconds, args.get("out").c_str());
+    if (micro)
+      std::printf("  %lld micro-clusters (largest %lld) in %lld coarse cells: k-means %.1f s, inside %.1f s, above %.1f s\n",
+                  static_cast<long long>(microStats.microClusters), static_cast<long long>(microStats.largestMicro),
+                  static_cast<long long>(microStats.coarseCells), microStats.secondsKmeans, microStats.secondsInner,
+                  microStats.secondsTop);
   }
   return 0;
 }
@@ -63,6 +97,7 @@ int cmdCluster(int argc, char** argv) {
   args.option("pca", "N", "reduce to N principal components first: 0 = off, auto = 256 when the embeddings have more than 1024 dimensions", "auto");
   args.option("model", "NAME", "whose embeddings (default: the newest model with embeddings)");
   args.option("threads", "T", "threads (0 = all cores)", "0");
+  args.option("method", "M", "Ward: auto (exact up to 200,000 sequences, micro above), exact or micro", "auto");
   args.option("no-inherit", "", "do not carry the classes of the current clustering over (default: every labelled "
               "sequence keeps its class, each new cluster gets its labelled members' majority class)");
   args.option("json", "", "print the result as JSON");
@@ -74,6 +109,7 @@ int cmdCluster(int argc, char** argv) {
   o.pca = args.get("pca") == "auto" ? -1 : static_cast<int>(args.getInt("pca"));
   o.model = args.get("model");
   o.threads = static_cast<int>(args.getInt("threads"));
+  o.wardMethod = args.get("method");
   checkOptions(o);
   auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
   ClusterReport r;

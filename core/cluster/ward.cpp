@@ -89,8 +89,9 @@ void checkInput(const float* X, std::int64_t n, std::int64_t d) {
 
 class WardRun {
  public:
-  WardRun(const float* X, std::int64_t n, std::int64_t d, const WardOptions& options, JobContext& ctx)
-      : m_x(X), m_n(n), m_d(d), m_opt(options), m_ctx(ctx), m_pool(options.numThreads) {}
+  WardRun(const float* X, const double* weights, std::int64_t n, std::int64_t d, const WardOptions& options,
+          JobContext& ctx)
+      : m_x(X), m_w(weights), m_n(n), m_d(d), m_opt(options), m_ctx(ctx), m_pool(options.numThreads) {}
 
   WardLinkage run(WardStats& stats);
 
@@ -102,6 +103,7 @@ class WardRun {
   WardLinkage output() const;
 
   const float* m_x;
+  const double* m_w;  // per row: its weight (the size it starts with), or null for 1 each
   std::int64_t m_n, m_d;
   WardOptions m_opt;
   JobContext& m_ctx;
@@ -177,12 +179,13 @@ void WardRun::dedupe(std::vector<std::int64_t>& reps, std::vector<double>& sizes
           break;
         }
       }
+      const double w = m_w ? m_w[i] : 1.0;
       if (head < 0) {
         heads.push_back(i);
         groupId[i] = static_cast<std::int32_t>(i);
-        groupSize[i] = 1;
+        groupSize[i] = w;
       } else {
-        groupSize[head] += 1;
+        groupSize[head] += w;
         groupId[head] = newCluster(groupId[head], static_cast<std::int32_t>(i), 0.0, groupSize[head]);
       }
     }
@@ -479,9 +482,22 @@ WardLinkage wardLinkage(const float* X, std::int64_t n, std::int64_t d, const Wa
   options.check();
   checkInput(X, n, d);
   WardStats local;
-  WardRun run(X, n, d, options, ctx);
+  WardRun run(X, nullptr, n, d, options, ctx);
   WardLinkage result = run.run(stats ? *stats : local);
   return result;
+}
+
+WardLinkage wardLinkageWeighted(const float* X, const double* weights, std::int64_t n, std::int64_t d,
+                                const WardOptions& options, JobContext& ctx, WardStats* stats) {
+  options.check();
+  checkInput(X, n, d);
+  REEF_CHECK(weights, "ward linkage: no weights given");
+  for (std::int64_t i = 0; i < n; ++i)
+    REEF_CHECK(std::isfinite(weights[i]) && weights[i] > 0, "ward linkage: observation ", i, " has weight ", weights[i],
+               " (weights must be positive)");
+  WardStats local;
+  WardRun run(X, weights, n, d, options, ctx);
+  return run.run(stats ? *stats : local);
 }
 
 }  // namespace reef

@@ -78,4 +78,11 @@ struct WardLinkage {
 WardLinkage wardLinkage(const float* X, std::int64_t n, std::int64_t d, const WardOptions& options,
                         JobContext& ctx, WardStats* stats = nullptr);
 
+// Ward linkage of n weighted points: row i stands for weights[i] > 0 observations at that point
+// (a micro-cluster's centroid and size). The distance between two clusters is Ward's with the
+// summed weights as sizes, so on integer weights this is the exact Ward dendrogram above the
+// micro-clusters; the size column holds the summed weights.
+WardLinkage wardLinkageWeighted(const float* X, const double* weights, std::int64_t n, std::int64_t d,
+                                const WardOptions& options, JobContext& ctx, WardStats* stats = nullptr);
+
 }  // namespace reef

@@ -14,6 +14,7 @@
 #include "core/cluster/cut.h"
 #include "core/cluster/pca.h"
 #include "core/cluster/suggest.h"
+#include "core/cluster/micro_ward.h"
 #include "core/cluster/ward.h"
 #include "core/project/curation.h"
 #include "core/project/embed_service.h"
@@ -44,11 +45,12 @@ void ClusterOptions::check() const {
   REEF_CHECK(!(clusters > 0 && height > 0), "give either --clusters or --height, not both");
   REEF_CHECK(pca >= -1 && pca <= 4096, "--pca must be between 0 (off) and 4096, or auto");
   REEF_CHECK(threads >= 0 && threads <= 256, "threads must be between 0 and 256");
+  parseWardMethod(wardMethod);
 }
 
 Json ClusterOptions::toJson() const {
   return Json::object().set("model", model).set("clusters", clusters).set("height", height).set("pca", pca)
-      .set("method", "ward").set("inherit", inherit);
+      .set("method", "ward").set("ward_method", wardMethod).set("inherit", inherit);
 }
 
 int defaultClusterCount(std::int64_t n) {
@@ -75,6 +77,7 @@ Json ClusterReport::toJson() const {
       .set("size_histogram", hist)
       .set("seconds", seconds)
       .set("seconds_linkage", secondsLinkage)
+      .set("ward_method", wardMethod)
       .set("inherited", inherited);
 }
 
@@ -269,15 +272,24 @@ ClusterReport clusterProject(Project& project, const ClusterOptions& options, Jo
   int k = options.clusters > 0 ? options.clusters : defaultClusterCount(n);
   REEF_CHECK(options.height > 0 || k <= n, "cannot cut ", n, " sequences into ", k, " clusters");
 
-  WardOptions wo;
-  wo.numThreads = options.threads;
   auto t0 = std::chrono::steady_clock::now();
-  WardLinkage z = wardLinkage(e.data.data(), n, d, wo, ctx);
+  WardLinkage z;
+  if (usesMicro(parseWardMethod(options.wardMethod), n)) {
+    MicroWardOptions mo;
+    mo.numThreads = options.threads;
+    z = microWardLinkage(e.data.data(), n, d, mo, ctx);
+    report.wardMethod = "micro";
+  } else {
+    WardOptions wo;
+    wo.numThreads = options.threads;
+    z = wardLinkage(e.data.data(), n, d, wo, ctx);
+    report.wardMethod = "exact";
+  }
   report.secondsLinkage = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ctx.checkCancelled();
   std::vector<std::int32_t> labels = options.height > 0 ? cutAtHeight(z, options.height) : cutToK(z, k);
 
-  Json params = options.toJson().set("cut_clusters", options.height > 0 ? 0 : k).set("dimensions", d)
+  Json params = options.toJson().set("ward_method_used", report.wardMethod).set("cut_clusters", options.height > 0 ? 0 : k).set("dimensions", d)
                     .set("sequences", n).set("model_id", report.modelId);
   {
     // One transaction: the new clustering becomes current together with the labels it inherits,

@@ -32,6 +32,9 @@ struct ClusterOptions {
   // otherwise). Measured in docs/status.md.
   int pca = -1;
   int threads = 0;  // 0 = all cores
+  // Ward: "exact", "micro" (exact Ward on k-means micro-clusters, core/cluster/micro_ward.h) or
+  // "auto" (exact up to kAutoExactLimit sequences, micro above).
+  std::string wardMethod = "auto";
   // Carry the person's work of the previous current clustering over (inheritLabels).
   bool inherit = true;
   void check() const;
@@ -84,6 +87,7 @@ struct ClusterReport {
   std::int64_t largest = 0, smallest = 0;
   double medianSize = 0;
   double seconds = 0, secondsLinkage = 0;
+  std::string wardMethod;  // the one used: "exact" or "micro"
   Json inherited;  // InheritReport::toJson() when the previous clustering had classes
   Json toJson() const;
 };

@@ -77,7 +77,11 @@ void writeNpy(const std::string& path, const std::vector<std::int64_t>& shape, c
 
 }  // namespace
 
-NpyArray parseNpy(const std::string& bytes, const std::string& what) {
+namespace {
+
+// The header of an .npy image: shape and dtype (no data); *dataOffset where the data starts and
+// *item the bytes per value. Needs only the header's bytes.
+NpyArray parseNpyHeader(const std::string& bytes, const std::string& what, size_t* dataOffset, size_t* itemBytes) {
   REEF_CHECK(bytes.size() >= 10 && bytes.compare(0, 6, "\x93NUMPY") == 0, what,
              ": not a .npy file (bad magic)");
   int major = static_cast<unsigned char>(bytes[6]);
@@ -133,7 +137,22 @@ NpyArray parseNpy(const std::string& bytes, const std::string& what) {
   else if (descr == "<i8") item = 8;
   else if (descr == "|u1" || descr == "<u1") item = 1;
   else REEF_FAIL(what, ": unsupported dtype ", descr, " (use float32, float64, int32, int64 or uint8)");
+  *dataOffset = offset;
+  *itemBytes = item;
+  return a;
+}
 
+}  // namespace
+
+NpyArray parseNpy(const std::string& bytes, const std::string& what) {
+  size_t offset = 0, item = 0;
+  NpyArray a = parseNpyHeader(bytes, what, &offset, &item);
+  const std::string& descr = a.dtype;
+  const std::string shape = "(" + [&] {
+    std::string t;
+    for (auto v : a.shape) t += std::to_string(v) + ",";
+    return t;
+  }() + ")";
   std::int64_t n = a.size();
   REEF_CHECK(n >= 0 && static_cast<double>(n) * item <= static_cast<double>(bytes.size() - offset), what,
              ": truncated .npy data (shape ", shape, " needs ", n * static_cast<std::int64_t>(item),
@@ -148,6 +167,42 @@ NpyArray parseNpy(const std::string& bytes, const std::string& what) {
 }
 
 NpyArray readNpy(const std::string& path) { return parseNpy(readFile(path), path); }
+
+NpyFloats readNpyF32(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  REEF_CHECK(in, path, ": cannot open");
+  in.seekg(0, std::ios::end);
+  const auto fileSize = static_cast<std::uint64_t>(in.tellg());
+  in.seekg(0);
+  std::string head(static_cast<size_t>(std::min<std::uint64_t>(fileSize, 1 << 20)), '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  size_t offset = 0, item = 0;
+  const NpyArray h = parseNpyHeader(head, path, &offset, &item);
+  REEF_CHECK(h.dtype == "<f4" || h.dtype == "<f8", path, ": expected float32 or float64, got ", h.dtype);
+  NpyFloats out;
+  out.shape = h.shape;
+  out.dtype = h.dtype;
+  const std::int64_t n = h.size();
+  REEF_CHECK(static_cast<double>(offset) + static_cast<double>(n) * static_cast<double>(item) <= static_cast<double>(fileSize),
+             path, ": truncated .npy data (needs ", n * static_cast<std::int64_t>(item), " bytes after the header, file has ",
+             fileSize - offset, ")");
+  out.data.resize(static_cast<size_t>(n));
+  in.clear();
+  in.seekg(static_cast<std::streamoff>(offset));
+  if (item == 4) {
+    in.read(reinterpret_cast<char*>(out.data.data()), static_cast<std::streamsize>(n * 4));
+  } else {
+    std::vector<double> chunk(1 << 16);
+    for (std::int64_t done = 0; done < n;) {
+      const std::int64_t take = std::min<std::int64_t>(n - done, static_cast<std::int64_t>(chunk.size()));
+      in.read(reinterpret_cast<char*>(chunk.data()), static_cast<std::streamsize>(take * 8));
+      for (std::int64_t i = 0; i < take; ++i) out.data[static_cast<size_t>(done + i)] = static_cast<float>(chunk[static_cast<size_t>(i)]);
+      done += take;
+    }
+  }
+  REEF_CHECK(in, path, ": read error in the data");
+  return out;
+}
 
 void writeNpyF32(const std::string& path, const std::vector<std::int64_t>& shape, const float* data) {
   writeNpy(path, shape, "<f4", data, 4);

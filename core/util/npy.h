@@ -21,6 +21,14 @@ struct NpyArray {
 
 // Throws reef::Error with the path on any problem (missing, truncated, unsupported dtype).
 NpyArray readNpy(const std::string& path);
+// A float32 or float64 array read as float32 straight into memory (no double copy of the whole
+// file): for large matrices (`reefsearch linkage` of 10^6 x 768). Other dtypes are refused.
+struct NpyFloats {
+  std::vector<std::int64_t> shape;
+  std::vector<float> data;
+  std::string dtype;
+};
+NpyFloats readNpyF32(const std::string& path);
 // Parses an in-memory .npy image (the fuzzable core of readNpy); `what` names it in messages.
 NpyArray parseNpy(const std::string& bytes, const std::string& what);
 

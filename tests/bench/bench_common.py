@@ -67,3 +67,20 @@ def fewshot(E, y, groups, shots, repeats=10, seed=0):
         pred = np.array(kept)[np.argmax(E[q] @ P.T, 1)]
         accs.append((pred == y[q]).mean())
     return float(np.mean(accs)), float(np.std(accs))
+
+
+def timed(cmd):
+    """Runs cmd under /usr/bin/time -v; returns (the JSON object its stdout ends with, peak RSS MB, wall s)."""
+    import re
+    p = subprocess.run(["/usr/bin/time", "-v"] + cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}): {p.stderr.strip()[-800:]}")
+    rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr).group(1)) / 1024.0
+    m = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (?:(\d+):)?(\d+):([\d.]+)", p.stderr)
+    wall = (int(m.group(1) or 0) * 3600 + int(m.group(2)) * 60 + float(m.group(3))) if m else float("nan")
+    out = p.stdout.strip()
+    if "{" in out and out.rstrip().endswith("}"):
+        start = out.rfind("\n{") + 1 if out.rfind("\n{") >= 0 else out.index("{")
+        return json.loads(out[start:]), rss, wall
+    return {}, rss, wall
+

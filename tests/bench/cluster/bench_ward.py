@@ -18,12 +18,14 @@ from), or where its distance matrix would not fit in memory; the table says so. 
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
 
 import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from bench_common import timed  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REFS = ["scipy", "fastcluster", "fastcluster_vector"]
@@ -44,17 +46,6 @@ def make_data(n, d, path):
     centres = rng.normal(0.0, 2.0, size=(k, d))
     X = centres[rng.integers(0, k, size=n)] + rng.normal(size=(n, d))
     np.save(path, X.astype(np.float32))
-
-
-def timed(cmd):
-    """Runs cmd under /usr/bin/time -v; returns (json from stdout, peak RSS MB, wall s) or raises."""
-    p = subprocess.run(["/usr/bin/time", "-v"] + cmd, capture_output=True, text=True)
-    if p.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}): {p.stderr.strip()[-500:]}")
-    rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr).group(1)) / 1024.0
-    m = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (?:(\d+):)?(\d+):([\d.]+)", p.stderr)
-    wall = (int(m.group(1) or 0) * 3600 + int(m.group(2)) * 60 + float(m.group(3))) if m else float("nan")
-    return json.loads(p.stdout.strip().splitlines()[-1]), rss, wall
 
 
 def max_rel(a, b):

@@ -74,6 +74,29 @@ TEST(ClusterService, RecoversSeparatedGroupsAndStoresEverything) {
   EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM clusters WHERE clustering_id = " + std::to_string(r.clusteringId)), 4);
 }
 
+// --method micro (core/cluster/micro_ward.h) stores a whole dendrogram and recovers the groups as
+// exact Ward does; "auto" stays exact at this size; an unknown method is refused.
+TEST(ClusterService, MicroClusterWardRecoversTheGroupsToo) {
+  auto p = makeProject(1500, 6, 16);
+  SilentJobContext ctx;
+  ClusterOptions o;
+  o.clusters = 6;
+  o.wardMethod = "micro";
+  ClusterReport r = clusterProject(*p, o, ctx);
+  EXPECT_EQ(r.wardMethod, "micro");
+  EXPECT_EQ(r.smallest, 250);
+  EXPECT_EQ(r.largest, 250);
+  EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM (SELECT cluster_id FROM cluster_members WHERE clustering_id = " +
+                             std::to_string(r.clusteringId) + " GROUP BY cluster_id HAVING count(DISTINCT (sequence_id - 1) % 6) = 1)"),
+            6);
+  EXPECT_EQ(p->db().queryInt("SELECT length(dendrogram) FROM clusterings WHERE id = " + std::to_string(r.clusteringId)),
+            1499 * 4 * 8);
+  o.wardMethod = "auto";
+  EXPECT_EQ(clusterProject(*p, o, ctx).wardMethod, "exact");
+  o.wardMethod = "fast";
+  EXPECT_THROW(o.check(), Error);
+}
+
 TEST(ClusterService, DefaultCountAndAutomaticPca) {
   EXPECT_EQ(defaultClusterCount(2), 2);
   EXPECT_EQ(defaultClusterCount(2421), 122);
