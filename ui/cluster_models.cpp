@@ -35,20 +35,16 @@ void ClusterListModel::load(Project* project, Curation* curation) {
   if (m_curation) {
     m_rows = m_curation->clusters();
     for (size_t i = 0; i < m_rows.size(); ++i) m_rowOf.insert(m_rows[i].id, static_cast<int>(i));
-    // Representatives: the first patch of up to four member sequences spread over the cluster,
-    // fetched for all clusters in one pass.
-    for (const auto& [cluster, v] : firstPatchesByCluster(*project, m_curation->clusteringId())) {
-      QVariantList reps;
-      size_t n = std::min<size_t>(4, v.size());
-      for (size_t i = 0; i < n; ++i) reps << QVariant::fromValue<qint64>(v[i * v.size() / n]);
-      m_reps.insert(cluster, reps);
-    }
+    // Representatives are read when a tile first asks for them (PatchIdsRole): a view paints only
+    // what is on screen, so opening a million-sequence clustering reads no members at all.
   }
   reloadClasses();
   endResetModel();
 }
 
-QVariantList ClusterListModel::representatives(std::int64_t clusterId) {
+QVariantList ClusterListModel::representatives(std::int64_t clusterId) { return representativesOf(clusterId); }
+
+QVariantList ClusterListModel::representativesOf(std::int64_t clusterId) const {
   // Four members spread over the cluster (by sequence id), read without reading the whole cluster.
   QVariantList reps;
   for (std::int64_t p : representativePatches(*m_project, clusterId, 4)) reps << QVariant::fromValue<qint64>(p);
@@ -134,7 +130,13 @@ QVariant ClusterListModel::data(const QModelIndex& index, int role) const {
     case ClassColorRole: return c.classId ? classColor(c.classId) : QColor();
     case ReviewedRole: return c.reviewed;
     case JunkRole: return c.junk;
-    case PatchIdsRole: return m_reps.value(c.id);
+    case PatchIdsRole: {
+      auto it = m_reps.constFind(c.id);
+      if (it != m_reps.constEnd()) return *it;
+      const QVariantList reps = representativesOf(c.id);
+      m_reps.insert(c.id, reps);
+      return reps;
+    }
     default: return QVariant();
   }
 }

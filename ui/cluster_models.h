@@ -67,13 +67,14 @@ class ClusterListModel : public QAbstractListModel {
   void reloadClasses();
   ClusterRow fetch(std::int64_t id);
   QVariantList representatives(std::int64_t clusterId);
+  QVariantList representativesOf(std::int64_t clusterId) const;
 
   Project* m_project = nullptr;
   Curation* m_curation = nullptr;
   std::vector<ClusterRow> m_rows;
   QHash<qint64, int> m_rowOf;
   QHash<qint64, QPair<QString, QColor>> m_classes;
-  QHash<qint64, QVariantList> m_reps;
+  mutable QHash<qint64, QVariantList> m_reps;  // filled as tiles ask (data() reads them lazily)
 };
 
 // The sequences of the selected clusters.

@@ -98,6 +98,21 @@ bool Workbench::setProject(const QString& path) {
   return true;
 }
 
+Assistant* Workbench::assistant() {
+  if (!m_assistant && !m_assistantTried && m_project && m_curation) {
+    m_assistantTried = true;
+    try {
+      ReadTransaction snapshot(m_project->db());
+      m_assistant = std::make_unique<Assistant>(*m_project, *m_curation);
+      m_assistantError.clear();
+    } catch (const std::exception& e) {
+      m_assistant.reset();
+      m_assistantError = QString::fromUtf8(e.what());
+    }
+  }
+  return m_assistant.get();
+}
+
 void Workbench::saveTimeSpent() {
   if (!m_project || !m_session.isValid()) return;
   try {
@@ -127,6 +142,7 @@ void Workbench::closeProject() {
   m_sequences->setProject(nullptr);
   m_thumbs->setProject(QString());
   m_assistant.reset();
+  m_assistantTried = false;
   m_curation.reset();
   m_project.reset();
   m_candidate = {0, 0};
@@ -155,13 +171,10 @@ void Workbench::resync() {
   m_seenVersion = dataVersion();
   ReadTransaction snapshot(m_project->db());
   m_clusters->load(m_project.get(), m_curation.get());
-  try {
-    m_assistant = std::make_unique<Assistant>(*m_project, *m_curation);
-    m_assistantError.clear();
-  } catch (const std::exception& e) {
-    m_assistant.reset();
-    m_assistantError = QString::fromUtf8(e.what());
-  }
+  // The assistant (every member's embedding: seconds for a million sequences) is loaded when the
+  // merge queue, a suggestion or the similarity sort first needs it (assistant()).
+  m_assistant.reset();
+  m_assistantTried = false;
   rebuildClassList();
   QVector<qint64> keep;
   for (auto id : selected) keep << id;
@@ -259,7 +272,7 @@ void Workbench::setSortMode(int mode) {
   } else if (sort == ClusterProxyModel::MostSimilar) {
     QHash<qint64, double> scores;
     auto sel = selectedClusters();
-    if (m_assistant && !sel.empty()) {
+    if (!sel.empty() && assistant()) {
       for (int r = 0; r < m_clusters->rowCount(); ++r) {
         qint64 id = m_clusters->idAt(r);
         try {
@@ -268,7 +281,7 @@ void Workbench::setSortMode(int mode) {
         }
       }
     } else {
-      Q_EMIT statusMessage(m_assistant ? tr("Select a cluster to compare with.") : tr("Similarity needs embeddings."));
+      Q_EMIT statusMessage(assistant() ? tr("Select a cluster to compare with.") : tr("Similarity needs embeddings."));
     }
     m_proxy->setScores(scores);
   }
@@ -630,7 +643,7 @@ bool Workbench::selectNextUnreviewed() {
 
 bool Workbench::nextCandidate() {
   if (!m_curation) return false;
-  if (!m_assistant) return refuse(tr("The merge queue needs embeddings: %1").arg(m_assistantError));
+  if (!assistant()) return refuse(tr("The merge queue needs embeddings: %1").arg(m_assistantError));
   try {
     auto c = m_assistant->mergeCandidates(1);
     if (c.empty()) {
@@ -669,7 +682,7 @@ bool Workbench::rejectCandidate() {
 
 QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize, QSet<qint64>* noFit) {
   QVector<QPair<qint64, qint64>> page;
-  if (!m_assistant) {
+  if (!assistant()) {
     refuse(tr("Class suggestions need embeddings: %1").arg(m_assistantError));
     return page;
   }

@@ -192,8 +192,10 @@ class Workbench : public QWidget {
 
   std::unique_ptr<Project> m_project;
   std::unique_ptr<Curation> m_curation;
-  std::unique_ptr<Assistant> m_assistant;  // null when the clustering has no embeddings
+  std::unique_ptr<Assistant> m_assistant;  // null until first needed, or when the clustering has no embeddings
+  bool m_assistantTried = false;
   QString m_assistantError;
+  Assistant* assistant();  // loads it on first use (workbench.cpp)
   QString m_path;
   QUndoStack* m_undo;
   ThumbnailLoader* m_thumbs;
