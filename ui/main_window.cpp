@@ -134,6 +134,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   restoreGeometry(settings.value(QStringLiteral("geometry")).toByteArray());
   restoreState(settings.value(QStringLiteral("windowState")).toByteArray());
   m_workbench->restoreLayout();
+  m_searchTab->restoreLayout();
   if (!settings.contains(QStringLiteral("geometry"))) resize(1000, 720);
   refresh();
   updateActions();
@@ -599,6 +600,7 @@ void MainWindow::updateActions() {
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {
+  m_searchTab->saveLayout();
   m_searchTab->closeProject();
   m_workbench->saveLayout();
   m_workbench->closeProject();

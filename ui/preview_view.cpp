@@ -8,6 +8,8 @@
 #include <QAction>
 #include <QComboBox>
 #include <QDoubleSpinBox>
+#include <QLineEdit>
+#include <QKeyEvent>
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QHBoxLayout>
@@ -455,6 +457,23 @@ PreviewPanel::PreviewPanel(QWidget* parent) : QWidget(parent) {
   addAction(QStringLiteral("preview_next"), tr("Next frame"), QKeySequence(Qt::Key_Period), [this] { showFrame(m_frameIndex + 1); });
   addAction(QStringLiteral("preview_prev"), tr("Previous frame"), QKeySequence(Qt::Key_Comma), [this] { showFrame(m_frameIndex - 1); });
   m_fpsLabel->setText(tr("no heatmap yet"));
+  for (QDoubleSpinBox* b : {m_lo, m_hi}) {
+    b->installEventFilter(this);
+    for (QLineEdit* e : b->findChildren<QLineEdit*>()) e->installEventFilter(this);
+  }
+}
+
+bool PreviewPanel::eventFilter(QObject* watched, QEvent* event) {
+  if (event->type() == QEvent::ShortcutOverride) {
+    auto* k = static_cast<QKeyEvent*>(event);
+    const bool letter = (k->modifiers() & ~(Qt::ShiftModifier | Qt::KeypadModifier)) == 0 &&
+                        (k->key() == Qt::Key_E || k->key() == Qt::Key_K);
+    if (letter) {
+      event->ignore();  // not taken as text: the panel's shortcut fires
+      return true;
+    }
+  }
+  return QWidget::eventFilter(watched, event);
 }
 
 PreviewPanel::~PreviewPanel() { m_playTimer->stop(); }

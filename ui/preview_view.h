@@ -172,6 +172,13 @@ class PreviewPanel : public QWidget {
     int rank = 0;
   };
   void setKnownBoxes(const QVector<KnownBox>& boxes);
+  // The colour scale's spin boxes (for tests: E and K act from inside them too).
+  QDoubleSpinBox* scaleLowBox() const { return m_lo; }
+
+ protected:
+  // E, Shift+E and K reach the panel's actions from inside the scale's spin boxes (which would
+  // take the letters as text and ignore them: a number field has no use for them).
+  bool eventFilter(QObject* watched, QEvent* event) override;
 
  private:
   void fillSources();

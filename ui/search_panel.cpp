@@ -15,6 +15,7 @@
 #include <QLabel>
 #include <QMimeData>
 #include <QPushButton>
+#include <QSettings>
 #include <QSignalBlocker>
 #include <QSplitter>
 #include <QStyledItemDelegate>
@@ -633,6 +634,8 @@ SearchTab::SearchTab(QWidget* parent) : QWidget(parent) {
   split->setStretchFactor(1, 1);
   split->setSizes({460, 800});
   split->setCollapsible(0, false);
+  split->setObjectName(QStringLiteral("searchSplitter"));
+  m_splitter = split;
   m_banner = new MessageBanner(this);
   m_banner->setObjectName(QStringLiteral("searchMessage"));
   auto* layout = new QVBoxLayout(this);
@@ -655,6 +658,13 @@ SearchTab::SearchTab(QWidget* parent) : QWidget(parent) {
 }
 
 SearchTab::~SearchTab() { closeProject(); }
+
+void SearchTab::restoreLayout() {
+  const QByteArray state = QSettings().value(QStringLiteral("search/splitter")).toByteArray();
+  if (!state.isEmpty()) m_splitter->restoreState(state);
+}
+
+void SearchTab::saveLayout() { QSettings().setValue(QStringLiteral("search/splitter"), m_splitter->saveState()); }
 
 bool SearchTab::setProject(const QString& path, Project* shared) {
   closeProject();

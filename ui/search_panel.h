@@ -26,6 +26,7 @@ class QDoubleSpinBox;
 class QLabel;
 class QPushButton;
 class QTableView;
+class QSplitter;
 
 namespace reef {
 class Project;
@@ -164,6 +165,10 @@ class SearchTab : public QWidget {
   SearchPanel* panel() const { return m_panel; }
   PreviewPanel* preview() const { return m_preview; }
   MessageBanner* messageBanner() const { return m_banner; }
+  // The splitter between the exemplar panel and the preview, remembered between sessions (QSettings).
+  void restoreLayout();
+  void saveLayout();
+  QSplitter* splitter() const { return m_splitter; }
   Project* project() const { return m_shared ? m_shared : m_project.get(); }
 
  Q_SIGNALS:
@@ -175,6 +180,7 @@ class SearchTab : public QWidget {
   SearchPanel* m_panel;
   PreviewPanel* m_preview;
   MessageBanner* m_banner = nullptr;  // the last status message, above the panels
+  QSplitter* m_splitter = nullptr;
 };
 
 }  // namespace reef::ui

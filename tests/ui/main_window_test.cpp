@@ -7,6 +7,7 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSettings>
+#include <QSplitter>
 #include <QSignalSpy>
 #include <QStandardItemModel>
 #include <QStandardPaths>
@@ -21,6 +22,7 @@
 #include "ui/job_panel.h"
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
+#include "ui/search_panel.h"
 #include "tests/common/ui_fixture.h"
 
 using namespace reef;
@@ -43,6 +45,32 @@ class MainWindowTest : public QObject {
   void initTestCase() {
     QVERIFY(m_dir.isValid());
     m_video = test::startUiTestCase(m_dir.path(), 20);
+  }
+
+  // The window's size and the search tab's splitter come back in the next session (QSettings).
+  void windowAndSearchSplitterAreRemembered() {
+    QList<int> sizes;
+    QSize size;
+    {
+      MainWindow w;
+      w.show();
+      QVERIFY(QTest::qWaitForWindowExposed(&w));
+      w.resize(1111 + 100, 777);  // (the layout's minimum width may be above 1111)
+      QApplication::processEvents();
+      size = w.size();
+      QVERIFY(size != QSize(1000, 720));  // not the first-run default
+      QSplitter* split = w.searchTab()->splitter();
+      QVERIFY(split);
+      split->setSizes({300, 700});
+      QApplication::processEvents();
+      sizes = split->sizes();
+      w.close();
+    }
+    MainWindow again;
+    again.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&again));
+    QCOMPARE(again.size(), size);
+    QCOMPARE(again.searchTab()->splitter()->sizes(), sizes);
   }
 
   void createShowsAnEmptySummary() {

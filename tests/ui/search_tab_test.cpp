@@ -507,6 +507,35 @@ class SearchTabTest : public QObject {
     QVERIFY(tab.messageBanner()->mapTo(&tab, QPoint(0, 0)).y() < tab.preview()->mapTo(&tab, QPoint(0, 0)).y());
   }
 
+  // E and K reach the preview's actions from inside the colour scale's spin boxes too (a number
+  // field took the letters as text and dropped them, so nothing happened).
+  void previewKeysWorkFromTheScaleBoxes() {
+    PreviewPanel preview;
+    preview.resize(800, 600);
+    preview.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&preview));
+    preview.activateWindow();
+    preview.scaleLowBox()->setFocus();
+    QTRY_VERIFY(preview.scaleLowBox()->hasFocus());
+    QSignalSpy messages(&preview, &PreviewPanel::statusMessage);
+    QTest::keyClick(QApplication::focusWidget(), Qt::Key_E);
+    QVERIFY(!messages.isEmpty());
+    QVERIFY2(messages.last().at(0).toString().contains(QStringLiteral("Draw a box")), qPrintable(messages.last().at(0).toString()));
+    const quint64 n = preview.resultsReceived();
+    preview.openFile(m_video, 0);
+    QVERIFY(waitResult(&preview, n, 0));
+    preview.scaleLowBox()->setFocus();
+    QTRY_VERIFY(preview.scaleLowBox()->hasFocus());
+    QVERIFY(!preview.isPlaying());
+    QTest::keyClick(QApplication::focusWidget(), Qt::Key_K);
+    QVERIFY(preview.isPlaying());
+    QTest::keyClick(QApplication::focusWidget(), Qt::Key_K);
+    QVERIFY(!preview.isPlaying());
+    const double before = preview.scaleLowBox()->value();
+    QTest::keyClick(QApplication::focusWidget(), Qt::Key_Up);  // the box still takes its own keys
+    QVERIFY(preview.scaleLowBox()->value() != before || preview.scaleLowBox()->value() == preview.scaleLowBox()->maximum());
+  }
+
   void badFilesShowAMessage() {
     PreviewPanel preview;
     preview.resize(800, 600);

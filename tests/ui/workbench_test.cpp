@@ -739,7 +739,7 @@ class WorkbenchTest : public QObject {
     QVERIFY(page.size() >= 2);
     int marked = 0;
     const qint64 journal = count(path, "SELECT count(*) FROM journal");
-    bool looked = false, disabledWhileLoading = true, allDrawn = false;
+    bool looked = false, disabledWhileLoading = false, allDrawn = false;
     QTimer::singleShot(0, &w, [&] {
       QDialog* dlg = nullptr;
       for (QWidget* t : QApplication::topLevelWidgets())
@@ -748,11 +748,10 @@ class WorkbenchTest : public QObject {
       auto* box = dlg->findChild<QDialogButtonBox*>();
       auto* list = dlg->findChild<QListWidget*>();
       QPushButton* confirm = box->button(QDialogButtonBox::Ok);
-      // Until the loader has delivered every tile's patches, Confirm stays off.
-      for (int i = 0; i < 200 && !confirm->isEnabled(); ++i) {
-        disabledWhileLoading = disabledWhileLoading && !confirm->isEnabled();
-        QTest::qWait(25);
-      }
+      // Until the loader has delivered every tile's patches, Confirm stays off: the dialog opened
+      // with tiles not yet decoded (the small grid never painted them), so it starts disabled.
+      disabledWhileLoading = !confirm->isEnabled();
+      for (int i = 0; i < 200 && !confirm->isEnabled(); ++i) QTest::qWait(25);
       allDrawn = confirm->isEnabled();
       for (int i = 0; i < list->count(); ++i) {
         const QImage icon = list->item(i)->icon().pixmap(96, 96).toImage();

@@ -150,6 +150,8 @@ int main(int argc, char** argv) {
   double openMs = t.nsecsElapsed() / 1e6;
   app.processEvents();
   int clusters = w.clusterModel()->rowCount();
+  n = 0;  // what the project holds (an existing file may differ from --sequences)
+  for (int r = 0; r < clusters; ++r) n += w.clusterModel()->index(r, 0).data(SizeRole).toLongLong();
 
   Timing merge, mergeLargest, move, assign, review, split, undo, redo, select1;
   w.createClass("coral");
