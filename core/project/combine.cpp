@@ -137,7 +137,11 @@ void appendAttached(Database& db, const std::string& shardPath, const CombineOpt
   std::map<std::int64_t, std::int64_t> modelMap;  // shard id -> main id
   std::map<std::int64_t, std::int64_t> parents;   // shard id -> shard parent id
   {
-    std::vector<std::tuple<std::int64_t, std::string, std::string, std::string, std::int64_t>> rows;
+    struct NewModel {
+      std::int64_t id;
+      std::string name, identity;
+    };
+    std::vector<NewModel> rows;
     auto& q = db.prepare("SELECT id, name, backend, params, COALESCE(hex(weights), ''), COALESCE(parent_id, 0) FROM " + s +
                          ".models ORDER BY id");
     while (q.step()) {
@@ -148,13 +152,11 @@ void appendAttached(Database& db, const std::string& shardPath, const CombineOpt
         modelMap[q.int64(0)] = it->second;
         ++r.modelsReused;
       } else {
-        rows.emplace_back(q.int64(0), q.text(1), identity, q.text(2), 0);
+        rows.push_back({q.int64(0), q.text(1), identity});
       }
     }
     q.reset();
-    for (const auto& [id, name, identity, backend, unused] : rows) {
-      (void)unused;
-      (void)backend;
+    for (const auto& [id, name, identity] : rows) {
       std::string fresh = name;
       for (int k = 2; db.queryInt("SELECT COUNT(*) FROM main.models WHERE name = ?", fresh) > 0; ++k)
         fresh = name + "-" + std::to_string(k);

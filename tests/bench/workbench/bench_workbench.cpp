@@ -3,7 +3,8 @@
 // Generates PROJECT.reef (reefsearch synth-project) when it does not exist, then measures, with the
 // real widgets under QT_QPA_PLATFORM=offscreen: opening (project + models + undo stack + assistant),
 // each kind of edit including its commit (merge, move, assign, review, split, undo, redo), peak
-// and current RSS, and scrolling the overview (the longest frame while thumbnails stream in).
+// and current RSS, the merge queue (the first Q loads the assistant; later Q and A) and a page of
+// class suggestions, and scrolling the overview (the longest frame while thumbnails stream in).
 // Then the dense grid: the smallest tiles (40 px) in a 1600x1000 window, every thumbnail loaded,
 // scrolled by one wheel step (three rows of tiles) at a time; the frame time against a bare
 // QListView (icon mode, the same item count, tile size and pixmap size, the default delegate) in the
@@ -208,6 +209,26 @@ int main(int argc, char** argv) {
   }
   qint64 largest = w.clusterProxy()->index(0, 0).data(SizeRole).toLongLong();
 
+  // The merge queue: the first Q loads the assistant (every member's embedding), later ones
+  // search the centroids; A merges the pair. The suggestions page (G) over the unlabelled clusters.
+  Timing queueFirst, queue, accept, suggest;
+  t.restart();
+  const bool queued = w.nextCandidate();
+  queueFirst.add(t.nsecsElapsed() / 1e6);
+  for (int i = 0; queued && i < 10; ++i) {
+    t.restart();
+    w.nextCandidate();
+    queue.add(t.nsecsElapsed() / 1e6);
+    t.restart();
+    w.acceptCandidate();
+    accept.add(t.nsecsElapsed() / 1e6);
+  }
+  for (int i = 0; queued && i < 3; ++i) {
+    t.restart();
+    w.suggestionPage(24);
+    suggest.add(t.nsecsElapsed() / 1e6);
+  }
+
   // Scrolling: page through the overview, painting each page while thumbnails stream in.
   Timing frame;
   QScrollBar* bar = w.clusterView()->verticalScrollBar();
@@ -282,6 +303,10 @@ int main(int argc, char** argv) {
   line("split", split);
   line("undo", undo);
   line("redo", redo);
+  line("queue_first", queueFirst);
+  line("queue_next", queue);
+  line("queue_accept", accept);
+  line("suggestion_page", suggest);
   line("scroll_frame", frame);
   std::printf("  \"dense_grid\": {\"tile_side\": %d, \"visible_tiles\": %d, \"frame_ms_median\": %.2f, \"frame_ms_p95\": %.2f, "
               "\"fps_median\": %.0f, \"fps_p95\": %.0f},\n",
