@@ -536,6 +536,23 @@ class SearchTabTest : public QObject {
     QVERIFY(preview.scaleLowBox()->value() != before || preview.scaleLowBox()->value() == preview.scaleLowBox()->maximum());
   }
 
+  // A fixed colour range and the "fit to frame" choice come back in a new panel (QSettings).
+  void colourScaleIsRemembered() {
+    {
+      PreviewPanel preview;
+      preview.setColourRange(0.62, 0.91);
+      QVERIFY(!preview.colourFit());
+    }
+    {
+      PreviewPanel again;
+      QVERIFY(!again.colourFit());
+      QCOMPARE(again.scaleLowBox()->value(), 0.62);
+      again.setColourFit(true);
+    }
+    PreviewPanel third;
+    QVERIFY(third.colourFit());
+  }
+
   void badFilesShowAMessage() {
     PreviewPanel preview;
     preview.resize(800, 600);

@@ -536,6 +536,10 @@ class WorkbenchTest : public QObject {
       QTest::keyClick(w.clusterView(), Qt::Key_Minus, Qt::ControlModifier);
       QTest::keyClick(w.clusterView(), Qt::Key_Minus, Qt::ControlModifier);  // already the smallest
       QCOMPARE(w.tileSide(), 40);
+      QTest::keyClick(w.clusterView(), Qt::Key_Plus, Qt::ControlModifier);  // Ctrl++ zooms back in
+      QCOMPARE(w.tileSide(), 64);
+      QTest::keyClick(w.clusterView(), Qt::Key_Minus, Qt::ControlModifier);
+      QCOMPARE(w.tileSide(), 40);
       // The template has 8 clusters: capacity, not count, is what the layout gives.
       const QSize grid = w.clusterView()->gridSize();
       const QSize port = w.clusterView()->viewport()->size();
