@@ -3,6 +3,7 @@
 #include "ui/widget_actions.h"
 #include "ui/workbench.h"
 
+#include <functional>
 #include <QAbstractItemView>
 #include <QAbstractSpinBox>
 #include <QAction>
@@ -205,11 +206,22 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   outer->setContentsMargins(0, 0, 0, 0);
   outer->addWidget(m_stack);
 
-  connect(m_search, &QLineEdit::textChanged, this, [this](const QString& t) { m_proxy->setText(t); });
-  connect(m_filter, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int i) {
+  // A new search text or filter keeps the selected clusters that are still in the view selected,
+  // and scrolls to them (the view alone would lose the selection and jump to the top).
+  auto keepSelection = [this](const std::function<void()>& change) {
+    QVector<qint64> keep;
+    for (auto id : selectedClusters()) keep << id;
+    change();
+    selectClusters(keep);
+  };
+  connect(m_search, &QLineEdit::textChanged, this,
+          [this, keepSelection](const QString& t) { keepSelection([&] { m_proxy->setText(t); }); });
+  connect(m_filter, qOverload<int>(&QComboBox::currentIndexChanged), this, [this, keepSelection](int i) {
     if (i < 0) return;
-    if (i < ClusterProxyModel::kFixedFilters) m_proxy->setFilter(static_cast<ClusterProxyModel::Filter>(i));
-    else m_proxy->setClassFilter(m_filter->itemData(i).toLongLong());
+    keepSelection([&] {
+      if (i < ClusterProxyModel::kFixedFilters) m_proxy->setFilter(static_cast<ClusterProxyModel::Filter>(i));
+      else m_proxy->setClassFilter(m_filter->itemData(i).toLongLong());
+    });
   });
   connect(m_sort, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int i) { setSortMode(i); });
   for (auto signal : {&QAbstractItemModel::rowsInserted, &QAbstractItemModel::rowsRemoved})

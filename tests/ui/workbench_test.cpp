@@ -8,6 +8,8 @@
 #include <QTimer>
 #include <QPushButton>
 #include <QListWidget>
+#include <QScrollBar>
+#include <QLineEdit>
 #include <QLabel>
 #include <QDialogButtonBox>
 #include <QDialog>
@@ -445,6 +447,37 @@ class WorkbenchTest : public QObject {
   }
 
   // The grid keeps its order while the person edits (a merge used to re-sort it live); F5 re-sorts.
+  // Changing the filter or the search keeps the selected clusters that stay in the view selected
+  // and on screen; one that leaves the view is simply no longer selected.
+  void filterAndSearchKeepTheSelection() {
+    Workbench w;
+    w.resize(420, 420);  // a small grid: not every tile fits
+    show(w);
+    QString path = freshProject();
+    embedAndCluster(path, 24);
+    QVERIFY(w.setProject(path));
+    select(w, {w.clusterProxy()->rowCount() - 1});
+    const qint64 picked = w.selectedClusters()[0];
+    w.clusterView()->verticalScrollBar()->setValue(0);  // the person scrolled back up
+    QApplication::processEvents();
+    QVERIFY(!w.clusterView()->viewport()->rect().intersects(w.clusterView()->visualRect(w.clusterView()->currentIndex())));
+    auto* filter = w.findChild<QComboBox*>(QStringLiteral("clusterFilter"));
+    QVERIFY(filter);
+    filter->setCurrentIndex(1);  // Not reviewed: every cluster still is
+    QCOMPARE(w.selectedClusters().size(), size_t(1));
+    QCOMPARE(w.selectedClusters()[0], picked);
+    const QModelIndex at = w.clusterView()->currentIndex();
+    QVERIFY(w.clusterView()->viewport()->rect().intersects(w.clusterView()->visualRect(at)));
+    auto* search = w.findChild<QLineEdit*>();
+    QVERIFY(search);
+    search->setText(QStringLiteral("#%1").arg(picked));  // a search the picked cluster matches
+    QVERIFY(std::find(w.selectedClusters().begin(), w.selectedClusters().end(), picked) != w.selectedClusters().end());
+    search->setText(QStringLiteral("no cluster is called this"));
+    QVERIFY(w.selectedClusters().empty());
+    search->clear();
+    filter->setCurrentIndex(0);
+  }
+
   void orderIsKeptUntilResort() {
     Workbench w;
     show(w);
