@@ -26,6 +26,8 @@
 #include <QSplitter>
 #include <QWheelEvent>
 #include <QSignalSpy>
+#include <QPainter>
+#include <QStandardItemModel>
 #include <QSortFilterProxyModel>
 #include <QStandardPaths>
 #include <QTemporaryDir>
@@ -45,6 +47,7 @@
 #include "tests/common/ui_fixture.h"
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
+#include "ui/delegates.h"
 #include "ui/thumbnail_loader.h"
 #include "ui/workbench.h"
 
@@ -89,6 +92,42 @@ class WorkbenchTest : public QObject {
     const QString video = test::startUiTestCase(m_dir.path(), 30);
     m_template = m_dir.path() + "/template.reef";
     test::writeClusteredProject(m_template, video, 8, 16);
+  }
+
+  // A one-patch sequence (e.g. an imported CoralNet point) is drawn as one thumbnail, not three
+  // copies of it; a longer one shows first, middle and last.
+  void singlePatchSequencesAreDrawnOnce() {
+    ThumbnailLoader loader;  // no project: every thumbnail is the placeholder colour
+    SequenceDelegate delegate(&loader);
+    QStandardItemModel model;
+    auto* one = new QStandardItem(QStringLiteral("seq 1 · 1 patch"));
+    one->setData(QVariantList{QVariant::fromValue<qint64>(11)}, PatchIdsRole);
+    one->setData(1, SlotsRole);
+    auto* three = new QStandardItem(QStringLiteral("seq 2 · 5 patches"));
+    QVariantList ids;
+    for (qint64 i = 20; i < 25; ++i) ids << QVariant::fromValue<qint64>(i);
+    three->setData(ids, PatchIdsRole);
+    three->setData(3, SlotsRole);
+    model.appendRow(one);
+    model.appendRow(three);
+    const QColor placeholder(40, 60, 75);
+    auto slotsDrawn = [&](int row) {
+      QImage img(240, 96, QImage::Format_RGB32);
+      img.fill(Qt::white);
+      QPainter p(&img);
+      QStyleOptionViewItem option;
+      option.rect = QRect(0, 0, 240, 96);
+      option.palette = QApplication::palette();
+      delegate.paint(&p, option, model.index(row, 0));
+      p.end();
+      int n = 0;
+      for (int slot = 0; slot < 3; ++slot) n += img.pixelColor(6 + slot * 72 + 35, 4 + 35) == placeholder;
+      return n;
+    };
+    QCOMPARE(slotsDrawn(0), 1);
+    QCOMPARE(slotsDrawn(1), 3);
+    QVERIFY(delegate.sizeHint(QStyleOptionViewItem(), model.index(0, 0)).width() <
+            delegate.sizeHint(QStyleOptionViewItem(), model.index(1, 0)).width());
   }
 
   void modelsPassTheTesterAndLoad() {
