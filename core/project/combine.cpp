@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <tuple>
 
+#include "core/embed/sha256.h"
 #include "core/project/import.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
@@ -51,8 +53,9 @@ const char* kAlias = "shard";
 
 // What makes two models' embeddings the same numbers: the backend, the key the embedder wrote
 // (weights or version, precision), the sequence rule and the input size; for a model without a key
-// (a trained one), its parameters and weights bytes.
-std::string modelIdentity(const std::string& backend, const std::string& paramsText, const std::string& weights) {
+// (a trained one), its parameters and the SHA-256 of its weights (read only for such a model).
+std::string modelIdentity(Database& db, const std::string& schema, std::int64_t id, const std::string& backend,
+                          const std::string& paramsText) {
   try {
     const Json p = Json::parse(paramsText, "models.params");
     const Json* key = p.find("key");
@@ -65,7 +68,15 @@ std::string modelIdentity(const std::string& backend, const std::string& paramsT
   } catch (const Error&) {
     // Unreadable params: compare them as text below.
   }
-  return backend + "|" + paramsText + "|" + weights;
+  auto& q = db.prepare("SELECT weights FROM " + schema + ".models WHERE id = ?");
+  q.bind(1, id);
+  std::string digest;
+  if (q.step() && !q.isNull(0)) {
+    const std::vector<unsigned char> w = q.blob(0);
+    digest = sha256Hex(std::string(w.begin(), w.end()));
+  }
+  q.reset();
+  return backend + "|" + paramsText + "|" + digest;
 }
 
 std::string fileLabel(const std::string& path) { return fs::path(path).filename().string(); }
@@ -130,9 +141,11 @@ void appendAttached(Database& db, const std::string& shardPath, const CombineOpt
   // only the name is taken). Their parents are mapped afterwards.
   std::map<std::string, std::int64_t> known;  // identity -> main id
   {
-    auto& q = db.prepare("SELECT id, backend, params, COALESCE(hex(weights), '') FROM main.models");
-    while (q.step()) known.emplace(modelIdentity(q.text(1), q.text(2), q.text(3)), q.int64(0));
+    std::vector<std::tuple<std::int64_t, std::string, std::string>> mains;
+    auto& q = db.prepare("SELECT id, backend, params FROM main.models");
+    while (q.step()) mains.emplace_back(q.int64(0), q.text(1), q.text(2));
     q.reset();
+    for (const auto& [id, backend, params] : mains) known.emplace(modelIdentity(db, "main", id, backend, params), id);
   }
   std::map<std::int64_t, std::int64_t> modelMap;  // shard id -> main id
   std::map<std::int64_t, std::int64_t> parents;   // shard id -> shard parent id
@@ -142,20 +155,25 @@ void appendAttached(Database& db, const std::string& shardPath, const CombineOpt
       std::string name, identity;
     };
     std::vector<NewModel> rows;
-    auto& q = db.prepare("SELECT id, name, backend, params, COALESCE(hex(weights), ''), COALESCE(parent_id, 0) FROM " + s +
-                         ".models ORDER BY id");
-    while (q.step()) {
-      const std::string identity = modelIdentity(q.text(2), q.text(3), q.text(4));
-      if (q.int64(5)) parents[q.int64(0)] = q.int64(5);
+    struct ShardModel {
+      std::int64_t id, parent;
+      std::string name, backend, params;
+    };
+    std::vector<ShardModel> shardModels;
+    auto& q = db.prepare("SELECT id, name, backend, params, COALESCE(parent_id, 0) FROM " + s + ".models ORDER BY id");
+    while (q.step()) shardModels.push_back({q.int64(0), q.int64(4), q.text(1), q.text(2), q.text(3)});
+    q.reset();
+    for (const auto& m : shardModels) {
+      const std::string identity = modelIdentity(db, s, m.id, m.backend, m.params);
+      if (m.parent) parents[m.id] = m.parent;
       auto it = known.find(identity);
       if (it != known.end()) {
-        modelMap[q.int64(0)] = it->second;
+        modelMap[m.id] = it->second;
         ++r.modelsReused;
       } else {
-        rows.push_back({q.int64(0), q.text(1), identity});
+        rows.push_back({m.id, m.name, identity});
       }
     }
-    q.reset();
     for (const auto& [id, name, identity] : rows) {
       std::string fresh = name;
       for (int k = 2; db.queryInt("SELECT COUNT(*) FROM main.models WHERE name = ?", fresh) > 0; ++k)

@@ -204,6 +204,31 @@ TEST_F(Combine, AModelThatOnlySharesANameStaysApart) {
   EXPECT_EQ(r.embeddings, count(shards[0], "SELECT COUNT(*) FROM embeddings") + count(other, "SELECT COUNT(*) FROM embeddings"));
 }
 
+TEST_F(Combine, TrainedModelsWithoutAKeyMatchByTheirWeights) {
+  // A trained model has no embedder key: the same weights in two shards are one model, other
+  // weights under the same name another.
+  const std::string a = path("wa.reef"), b = path("wb.reef"), c = path("wc.reef");
+  for (const auto& [file, from, bytes] : {std::tuple<std::string, std::string, std::string>{a, shards[0], "weights-1"},
+                                          {b, shards[1], "weights-1"}}) {
+    writeFileAtomic(file, readFile(from));
+    Database db(file, OpenMode::ReadWrite);
+    db.prepare("INSERT INTO models(name, backend, weights, params) VALUES ('weak-head-run1', 'classic-head', ?, '{}')")
+        .bindBlob(1, bytes.data(), bytes.size())
+        .run();
+  }
+  CombineReport r = combineProjects(path("same.reef"), {a, b}, {}, ctx);
+  EXPECT_EQ(r.models, 2);       // classic-v1 and the trained head, each once
+  EXPECT_EQ(r.modelsReused, 2);
+  writeFileAtomic(c, readFile(b));
+  {
+    Database db(c, OpenMode::ReadWrite);
+    db.exec("UPDATE models SET weights = x'0102' WHERE name = 'weak-head-run1'");
+  }
+  r = combineProjects(path("other-weights.reef"), {a, c}, CombineOptions{true, false}, ctx);
+  EXPECT_EQ(r.models, 3);
+  EXPECT_EQ(count(path("other-weights.reef"), "SELECT COUNT(*) FROM models WHERE name = 'weak-head-run1-2'"), 1);
+}
+
 TEST_F(Combine, ImportShardsIntoAnOpenProjectIsOneTransaction) {
   const std::string target = path("target.reef");
   writeFileAtomic(target, readFile(shards[0]));
