@@ -540,8 +540,12 @@ bool Workbench::moveSequences(const QVector<qint64>& seqs, qint64 cluster) {
   if (!m_curation || seqs.isEmpty()) return false;
   std::vector<std::int64_t> ids(seqs.begin(), seqs.end());
   const QString what = seqs.size() == 1 ? tr("Move 1 sequence") : tr("Move %1 sequences").arg(seqs.size());
-  return push(cluster ? what : tr("%1 to a new cluster").arg(what),
-       [ids, cluster](Curation& c) { return c.moveSequences(ids, cluster); });
+  if (!cluster) return push(tr("%1 to a new cluster").arg(what), [ids](Curation& c) { return c.moveSequences(ids, 0); });
+  const QString text = tr("%1 to #%2").arg(what).arg(cluster);
+  const bool ok = push(text, [ids, cluster](Curation& c) { return c.moveSequences(ids, cluster); });
+  // A drop changes nothing else on screen the person would notice at once: say what it did.
+  if (ok) Q_EMIT statusMessage(tr("%1: done (Ctrl+Z undoes it).").arg(text));
+  return ok;
 }
 
 bool Workbench::assignSelected(int classIndex) {
@@ -680,7 +684,7 @@ bool Workbench::rejectCandidate() {
   return ok;
 }
 
-QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize, QSet<qint64>* noFit) {
+QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize, QSet<qint64>* noFit, QHash<qint64, QString>* why) {
   QVector<QPair<qint64, qint64>> page;
   if (!assistant()) {
     refuse(tr("Class suggestions need embeddings: %1").arg(m_assistantError));
@@ -691,6 +695,16 @@ QVector<QPair<qint64, qint64>> Workbench::suggestionPage(int pageSize, QSet<qint
       if (page.size() >= pageSize) break;
       page << qMakePair<qint64, qint64>(s.cluster, s.classId);
       if (noFit && !s.fits) noFit->insert(s.cluster);
+      if (why && !s.fits)
+        why->insert(s.cluster, s.fitBarFromSpread
+                                   ? tr("Its cosine to the class is %1, below %2: the least typical of your labelled "
+                                        "clusters is that like its own class.")
+                                         .arg(s.similarity, 0, 'f', 3)
+                                         .arg(s.fitBar, 0, 'f', 3)
+                                   : tr("Its cosine to the class is %1, below %2: how alike your two most alike classes "
+                                        "are.")
+                                         .arg(s.similarity, 0, 'f', 3)
+                                         .arg(s.fitBar, 0, 'f', 3));
     }
   } catch (const std::exception& e) {
     refuse(QString::fromUtf8(e.what()));

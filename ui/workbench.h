@@ -128,7 +128,10 @@ class Workbench : public QWidget {
   void showSuggestions();
   // Non-interactive form: the current page (up to `pageSize`) as (cluster, suggested class).
   // With `noFit`, also the clusters of the page that no existing class fits well (ClassSuggestion::fits).
-  QVector<QPair<qint64, qint64>> suggestionPage(int pageSize = 24, QSet<qint64>* noFit = nullptr);
+  // A page of class suggestions (cluster, class), least confident first. `noFit` gets the clusters no
+  // existing class fits, `why` a sentence per such cluster with the figures.
+  QVector<QPair<qint64, qint64>> suggestionPage(int pageSize = 24, QSet<qint64>* noFit = nullptr,
+                                                QHash<qint64, QString>* why = nullptr);
   bool confirmSuggestions(const QVector<QPair<qint64, qint64>>& page);
   // "Use as exemplar" (E) / "Use as negative" (Shift+E): asks for the selected sequences (their
   // middle patch, or every patch with allPatches) as exemplars of the current search, through

@@ -106,10 +106,31 @@ bool Workbench::confirmSplit(const std::vector<std::vector<std::int64_t>>& group
   return dlg.exec() == QDialog::Accepted;
 }
 
+namespace {
+
+QString className(const std::vector<reef::ClassRow>& classes, qint64 id) {
+  for (const auto& c : classes)
+    if (c.id == id) return QString::fromStdString(c.name);
+  return QString();
+}
+
+// "#12 → sand" for a tile that will get a class, "#12 → none (sand ?)" for one left without.
+void setSuggestionTileText(QListWidgetItem* item, const std::vector<reef::ClassRow>& classes) {
+  const qint64 cluster = item->data(Qt::UserRole).toLongLong();
+  const qint64 chosen = item->data(Qt::UserRole + 1).toLongLong();
+  const bool fits = item->data(Qt::UserRole + 3).toBool();
+  const QString suggested = className(classes, item->data(Qt::UserRole + 2).toLongLong());
+  if (chosen) item->setText(QObject::tr("#%1 → %2%3").arg(cluster).arg(className(classes, chosen), fits ? QString() : QStringLiteral(" ?")));
+  else item->setText(QObject::tr("#%1 → none (%2 ?)").arg(cluster).arg(suggested));
+}
+
+}  // namespace
+
 void Workbench::showSuggestions() {
   m_lastError.clear();
   QSet<qint64> noFit;
-  auto page = suggestionPage(24, &noFit);
+  QHash<qint64, QString> why;
+  auto page = suggestionPage(24, &noFit, &why);
   if (page.isEmpty()) return;
   QDialog dlg(this);
   dlg.setObjectName(QStringLiteral("suggestionsDialog"));
@@ -139,20 +160,21 @@ void Workbench::showSuggestions() {
     if (row >= 0)
       for (const QVariant& v : m_clusters->index(row).data(PatchIdsRole).toList())
         if (t.reps.size() < 4) t.reps << v.toLongLong();
-    QString name;
-    for (const auto& c : classes)
-      if (c.id == p.second) name = QString::fromStdString(c.name);
-    t.item = new QListWidgetItem(tr("#%1 → %2").arg(p.first).arg(name), list);
-    if (noFit.contains(p.first)) {
-      // Said on the tile: the nearest class is still far (what it shows may be a class not made yet).
-      t.item->setText(tr("#%1 → %2 ?").arg(p.first).arg(name));
-      t.item->setForeground(QColor(190, 40, 40));
-      t.item->setToolTip(tr("No existing class fits well: this cluster is less like '%1' than two of your classes are like "
-                            "each other. Check it, or give it a new class (C) instead of confirming.")
-                             .arg(name));
-    }
+    t.item = new QListWidgetItem(list);
     t.item->setData(Qt::UserRole, QVariant::fromValue<qint64>(p.first));
-    t.item->setData(Qt::UserRole + 1, QVariant::fromValue<qint64>(p.second));
+    t.item->setData(Qt::UserRole + 2, QVariant::fromValue<qint64>(p.second));  // the suggestion
+    const bool fits = !noFit.contains(p.first);
+    t.item->setData(Qt::UserRole + 3, fits);
+    // A tile no existing class fits starts as "left without a class": Enter does not label it; a
+    // click takes the suggestion (then the next class, and back to none).
+    t.item->setData(Qt::UserRole + 1, QVariant::fromValue<qint64>(fits ? p.second : 0));
+    if (!fits) {
+      t.item->setForeground(QColor(190, 40, 40));
+      t.item->setToolTip(tr("No existing class fits well; the nearest is '%1'. %2 It stays without a class unless you click it; "
+                            "or give it a new class (C) after closing this page.")
+                             .arg(className(classes, p.second), why.value(p.first)));
+    }
+    setSuggestionTileText(t.item, classes);
     tiles.push_back(t);
   }
   auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel, &dlg);
@@ -188,24 +210,29 @@ void Workbench::showSuggestions() {
                                  "drawn.")
                                   .arg(waiting)
                                   .arg(tiles.size())
-                            : tr("Check each tile's class. Clicking a tile changes it to the next class; confirm the "
-                                 "page with Enter (Esc: nothing changes).") +
-                                  (noFitCount ? tr(" %1 tile(s) marked ? fit no existing class well.").arg(noFitCount) : QString()));
+                            : tr("Check each tile's class. Clicking a tile changes it to the next class (after the last: "
+                                 "none); confirm the page with Enter (Esc: nothing changes).") +
+                                  (noFitCount ? tr(" %1 tile(s) marked ? fit no existing class well: they stay without a "
+                                                   "class unless you click them.")
+                                                    .arg(noFitCount)
+                                              : QString()));
   };
   connect(m_thumbs, &ThumbnailLoader::loaded, &dlg, [this, &failed, &refresh](qint64 id) {
     if (!m_thumbs->isCached(id)) failed.insert(id);
     refresh();
   });
   refresh();
-  // Clicking a tile cycles its class (a correction is one click per step).
-  connect(list, &QListWidget::itemClicked, &dlg, [list, classes](QListWidgetItem* item) {
-    qint64 cur = item->data(Qt::UserRole + 1).toLongLong();
-    size_t at = 0;
-    for (size_t i = 0; i < classes.size(); ++i)
-      if (classes[i].id == cur) at = i;
-    const auto& next = classes[(at + 1) % classes.size()];
-    item->setData(Qt::UserRole + 1, QVariant::fromValue<qint64>(next.id));
-    item->setText(QObject::tr("#%1 → %2").arg(item->data(Qt::UserRole).toLongLong()).arg(QString::fromStdString(next.name)));
+  // Clicking a tile steps its class: the suggestion, the other classes in order, then none (left
+  // without a class), and round again; a correction is one click per step.
+  connect(list, &QListWidget::itemClicked, &dlg, [classes](QListWidgetItem* item) {
+    const qint64 suggested = item->data(Qt::UserRole + 2).toLongLong();
+    QVector<qint64> cycle{suggested};
+    for (const auto& c : classes)
+      if (c.id != suggested) cycle << c.id;
+    cycle << 0;
+    const int at = cycle.indexOf(item->data(Qt::UserRole + 1).toLongLong());
+    item->setData(Qt::UserRole + 1, QVariant::fromValue<qint64>(cycle[(at + 1) % cycle.size()]));
+    setSuggestionTileText(item, classes);
   });
   layout->addWidget(list, 1);
   connect(buttons, &QDialogButtonBox::accepted, &dlg, &QDialog::accept);
@@ -215,8 +242,19 @@ void Workbench::showSuggestions() {
   if (dlg.exec() != QDialog::Accepted) return;
   QVector<QPair<qint64, qint64>> confirmed;
   for (int i = 0; i < list->count(); ++i)
-    confirmed << qMakePair(list->item(i)->data(Qt::UserRole).toLongLong(), list->item(i)->data(Qt::UserRole + 1).toLongLong());
-  confirmSuggestions(confirmed);
+    if (const qint64 cls = list->item(i)->data(Qt::UserRole + 1).toLongLong())
+      confirmed << qMakePair(list->item(i)->data(Qt::UserRole).toLongLong(), cls);
+  if (confirmed.isEmpty()) {
+    Q_EMIT statusMessage(tr("Nothing confirmed: every tile of the page was left without a class."));
+    return;
+  }
+  if (confirmSuggestions(confirmed)) {
+    const int left = list->count() - confirmed.size();
+    Q_EMIT statusMessage(left ? tr("Confirmed %1 suggested class(es); %2 tile(s) left without a class (Ctrl+Z undoes the page).")
+                                    .arg(confirmed.size())
+                                    .arg(left)
+                              : tr("Confirmed %1 suggested class(es) (Ctrl+Z undoes the page).").arg(confirmed.size()));
+  }
 }
 
 void Workbench::showHelp() {

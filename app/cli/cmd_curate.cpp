@@ -163,10 +163,12 @@ int cmdSimulate(int argc, char** argv) {
                 f->reached ? "" : " (target not reached)");
     if (!f->copyPath.empty()) std::printf("           copy: %s\n", f->copyPath.c_str());
   }
-  std::printf("workbench: %lld merges accepted, %lld rejected, %lld seeded, %lld pages, suggestions %lld/%lld right\n",
+  std::printf("workbench: %lld merges accepted, %lld rejected, %lld seeded, %lld pages, suggestions %lld/%lld right, "
+              "%lld marked ? (%lld of them right)\n",
               static_cast<long long>(r.ours.mergesAccepted), static_cast<long long>(r.ours.mergesRejected),
               static_cast<long long>(r.ours.seeded), static_cast<long long>(r.ours.pages),
-              static_cast<long long>(r.ours.tilesCorrect), static_cast<long long>(r.ours.tilesShown));
+              static_cast<long long>(r.ours.tilesCorrect), static_cast<long long>(r.ours.tilesShown),
+              static_cast<long long>(r.ours.tilesNoFit), static_cast<long long>(r.ours.tilesNoFitCorrect));
   if (!r.loop.isNull())
     std::printf("loop: pass 1 %lld actions to coverage %.3f; trained %s; re-clustered into %lld clusters at coverage "
                 "%.3f (labels inherited); pass 2 %lld actions to coverage %.3f\n",

@@ -259,34 +259,63 @@ std::vector<ClassSuggestion> Assistant::classSuggestions() {
   std::vector<ClassSuggestion> out;
   std::vector<Meta> meta = m->meta();
   std::map<std::int64_t, Eigen::VectorXd> classSum;
+  std::map<std::int64_t, int> classClusters;  // labelled clusters per class
   std::vector<std::int64_t> unlabelled;
+  std::vector<std::pair<std::int64_t, std::int64_t>> labelled;  // cluster, class
   for (const auto& c : meta) {
     if (c.junk || !m->hasCentroid(c.id)) continue;
     if (c.classId) {
       auto it = classSum.find(c.classId);
       if (it == classSum.end()) it = classSum.emplace(c.classId, Eigen::VectorXd::Zero(m->d)).first;
       it->second += m->state.at(c.id).sum;
+      ++classClusters[c.classId];
+      labelled.emplace_back(c.id, c.classId);
     } else {
       unlabelled.push_back(c.id);
     }
   }
   if (classSum.empty() || unlabelled.empty()) return out;
   std::vector<std::int64_t> classIds;
+  std::map<std::int64_t, Eigen::Index> classRow;
   RowMatrixF q(static_cast<Eigen::Index>(classSum.size()), m->d);
   for (const auto& [id, sum] : classSum) {
+    classRow[id] = static_cast<Eigen::Index>(classIds.size());
     q.row(static_cast<Eigen::Index>(classIds.size())) = (sum / std::max(sum.norm(), 1e-30)).transpose().cast<float>();
     classIds.push_back(id);
   }
   RowMatrixF u = m->unitCentroids(unlabelled);
   Eigen::MatrixXf s = u * q.transpose();
-  // The two most alike labelled classes: a cluster less like its nearest class than they are like
-  // each other fits no existing class well (what it shows may be a class not made yet).
-  double classesAlike = -2;
-  if (q.rows() >= 2) {
+  // The yardstick of "fits" (measured against the alternatives in
+  // tests/bench/workbench/bench_fit_yardstick.py): the labelled classes' own spread, the cosine of
+  // the least typical labelled cluster to its class centroid, over classes with two or more
+  // labelled clusters (a lone cluster is its own centroid and says nothing). While no class has
+  // two, the two most alike labelled classes: a cluster less like its nearest class than they are
+  // like each other.
+  double fitBar = 2;
+  bool fromSpread = false;
+  {
+    std::vector<std::int64_t> spreadIds, spreadClass;
+    for (const auto& [id, cls] : labelled)
+      if (classClusters[cls] >= 2) {
+        spreadIds.push_back(id);
+        spreadClass.push_back(cls);
+      }
+    if (!spreadIds.empty()) {
+      const RowMatrixF l = m->unitCentroids(spreadIds);
+      for (size_t k = 0; k < spreadIds.size(); ++k) {
+        const Eigen::Index row = classRow.at(spreadClass[k]);
+        fitBar = std::min(fitBar, static_cast<double>(l.row(static_cast<Eigen::Index>(k)).dot(q.row(row))));
+      }
+      fromSpread = true;
+    }
+  }
+  if (!fromSpread && q.rows() >= 2) {
+    fitBar = -2;
     const Eigen::MatrixXf qq = q * q.transpose();
     for (Eigen::Index a = 0; a < qq.rows(); ++a)
-      for (Eigen::Index b = a + 1; b < qq.cols(); ++b) classesAlike = std::max(classesAlike, static_cast<double>(qq(a, b)));
+      for (Eigen::Index b = a + 1; b < qq.cols(); ++b) fitBar = std::max(fitBar, static_cast<double>(qq(a, b)));
   }
+  const bool haveBar = fromSpread || q.rows() >= 2;
   for (Eigen::Index i = 0; i < s.rows(); ++i) {
     ClassSuggestion cs;
     cs.cluster = unlabelled[static_cast<size_t>(i)];
@@ -304,8 +333,9 @@ std::vector<ClassSuggestion> Assistant::classSuggestions() {
       }
     }
     cs.confidence = cs.runnerUpClassId ? cs.similarity - cs.runnerUpSimilarity : 0.0;
-    cs.classesAlike = classesAlike;
-    cs.fits = q.rows() < 2 || cs.similarity >= classesAlike;
+    cs.fitBar = haveBar ? fitBar : -2;
+    cs.fitBarFromSpread = fromSpread;
+    cs.fits = !haveBar || cs.similarity >= fitBar;
     out.push_back(cs);
   }
   std::sort(out.begin(), out.end(), [](const ClassSuggestion& a, const ClassSuggestion& b) {

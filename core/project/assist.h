@@ -47,10 +47,13 @@ struct ClassSuggestion {
   // labelled clusters (nothing to tell it from). Higher = more confident.
   double confidence = 0;
   // False when no existing class fits well: the cluster is less like its nearest class
-  // (similarity) than the two most alike labelled classes are like each other (classesAlike, the
-  // cosine of their centroids). Always true with fewer than two labelled classes (no yardstick).
+  // (similarity) than `fitBar`. The bar is the labelled classes' own spread where a class has two
+  // or more labelled clusters (fitBarFromSpread: the lowest cosine of such a cluster to its class
+  // centroid), else the cosine of the two most alike class centroids. Always true with one class
+  // and one labelled cluster (no yardstick; fitBar -2).
   bool fits = true;
-  double classesAlike = -2;
+  double fitBar = -2;
+  bool fitBarFromSpread = false;
 };
 
 class Assistant {

@@ -68,6 +68,8 @@ Json FlowResult::toJson() const {
                .set("tiles_shown", tilesShown)
                .set("tiles_correct", tilesCorrect)
                .set("suggestion_accuracy", tilesShown ? static_cast<double>(tilesCorrect) / static_cast<double>(tilesShown) : 0.0)
+               .set("tiles_no_fit", tilesNoFit)
+               .set("tiles_no_fit_correct", tilesNoFitCorrect)
                .set("corrections", corrections)
                .set("clusters_corrected", clustersCorrected)
                .set("clusters_relabelled", clustersRelabelled)
@@ -315,8 +317,13 @@ FlowResult runWorkbench(Project& p, const Truth& t, const SimulationOptions& bas
       const auto& s = suggestions[i];
       ++r.tilesShown;
       int maj = mirror.majority(s.cluster);
+      r.tilesNoFit += !s.fits;
       if (maj >= 0 && classOf[static_cast<size_t>(maj)] == s.classId) {
         ++r.tilesCorrect;
+        if (!s.fits) {
+          ++r.tilesNoFitCorrect;
+          ++r.clickActions;  // "?" tiles stay without a class unless clicked
+        }
         auto it = std::find_if(confirm.begin(), confirm.end(), [&](const auto& g) { return g.first == s.classId; });
         if (it == confirm.end()) confirm.push_back({s.classId, {s.cluster}});
         else it->second.push_back(s.cluster);
@@ -458,6 +465,7 @@ SimulationReport simulateAnnotator(const std::string& projectPath, const std::st
                         &FlowResult::clickActions, &FlowResult::clustersViewed, &FlowResult::clustersLabelled,
                         &FlowResult::clustersJunked, &FlowResult::mergesAccepted, &FlowResult::mergesRejected,
                         &FlowResult::seeded, &FlowResult::pages, &FlowResult::tilesShown, &FlowResult::tilesCorrect,
+                        &FlowResult::tilesNoFit, &FlowResult::tilesNoFitCorrect,
                         &FlowResult::corrections, &FlowResult::clustersCorrected, &FlowResult::clustersRelabelled, &FlowResult::sequencesMoved,
                         &FlowResult::splitsAccepted})
           report.ours.*f += pass1.*f;

@@ -23,7 +23,8 @@
 //      clusters (or `seedMax` clusters were seeded);
 //   d. suggestions: 1 action to open; pages of up to `pageSize` tiles, least confident first, each
 //      tile showing its suggested class. A wrong tile is corrected by 1 click + 1 digit (a cluster
-//      without a labelled member: 1 click + the junk key); confirming the rest of the page (and
+//      without a labelled member: 1 click + the junk key); a right tile marked "?" (no existing class
+//      fits, left without a class by the dialog) takes 1 click; confirming the rest of the page (and
 //      moving to the next) is 1 key. Repeats until the coverage is reached or nothing is left;
 //   e. corrections (both flows, `corrections`): a labelled cluster most of whose members belong to
 //      another class gets that class (1 digit); the workbench tries its split (S, Ward on the
@@ -82,6 +83,9 @@ struct FlowResult {
   std::int64_t clustersViewed = 0, clustersLabelled = 0, clustersJunked = 0;
   std::int64_t mergesAccepted = 0, mergesRejected = 0;
   std::int64_t seeded = 0, pages = 0, tilesShown = 0, tilesCorrect = 0, corrections = 0;
+  // Tiles marked "?" (no existing class fits), and of those, the ones whose suggestion was right
+  // (the person clicks them to take it: the dialog leaves "?" tiles without a class).
+  std::int64_t tilesNoFit = 0, tilesNoFitCorrect = 0;
   std::int64_t clustersCorrected = 0, clustersRelabelled = 0, sequencesMoved = 0, splitsAccepted = 0;  // phase e
   std::int64_t edits = 0;        // journal entries written
   std::int64_t clustersAtEnd = 0;

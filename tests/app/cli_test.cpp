@@ -128,6 +128,19 @@ TEST(Cli, ImportLabelledPatchesAndRefuseBadInput) {
   EXPECT_EQ(j["per_class"]["Coral"].asInt(), 1);
   CliRun info = run("info " + dir + "/p.reef --json");
   EXPECT_EQ(reef::Json::parse(info.out, "info")["classes"].asInt(), 2);
+  // The text a person reads says the same: the classes, how much of the current clustering is in
+  // a class, and one line per class with its clusters and sequences.
+  CliRun text = run("info " + dir + "/p.reef");
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find("classes      2\n"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("reviewed, 0 discarded"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("2 of 2 sequences in a class\n"), std::string::npos) << text.out;
+  for (const char* cls : {"Coral", "Sand"}) {
+    const size_t at = text.out.find(std::string("\n  ") + cls + " ");
+    ASSERT_NE(at, std::string::npos) << cls << "\n" << text.out;
+    const std::string line = text.out.substr(at + 1, text.out.find('\n', at + 1) - at - 1);
+    EXPECT_NE(line.find(" 1 sequences"), std::string::npos) << line;
+  }
 }
 
 TEST(Cli, FailuresSayWhyOnOneLine) {

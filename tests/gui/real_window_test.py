@@ -9,10 +9,11 @@ first cluster (1), mark it reviewed and go on (Return), extend the selection to 
 (Shift+Right) and merge (M), undo and redo the merge (Ctrl+Z, Ctrl+Shift+Z), zoom the tiles out
 (Ctrl+-); create a second class, sort by "Most similar to the selected" and label the two tiles next
 to the merged one with one key (Ctrl+click, Ctrl+click, 2); split a cluster through its preview (S,
-Return, Return); move a sequence to a new cluster (N); confirm a page of class suggestions (G,
-Return); quit (Ctrl+Q); then reopen the project and quit again. Checked in the file: both classes,
-the labels, the review, one merge that is not undone, the split, the move, the suggestions page's
-labels, nothing lost; the remembered tile size on reopening (the settings file). Every step leaves
+Return, Return); move a sequence to a new cluster (N) and drag it back onto a tile (mouse down, move
+in steps, up: the target tile lights while the drag is over it); open a page of class suggestions
+(G), click its first tile, confirm it (Return); quit (Ctrl+Q); then reopen the project and quit again. Checked in the file: both classes,
+the labels, the review, one merge that is not undone, the split, both moves, the suggestions
+page's labels, nothing lost; the remembered tile size on reopening (the settings file). Every step leaves
 a screenshot. Exit 0
 on success, 1 on a failed check, 77 (ctest's skip) when Xvfb, openbox, xdotool or import is missing.
 """
@@ -102,6 +103,20 @@ def main():
             run(cmd, env)
             time.sleep(0.5)
 
+        def drag(x0, y0, x1, y1, while_over=None, steps=12):
+            run(["xdotool", "mousemove", str(x0), str(y0), "mousedown", "1"], env)
+            time.sleep(0.3)
+            for i in range(1, steps + 1):
+                x = x0 + (x1 - x0) * i // steps
+                y = y0 + (y1 - y0) * i // steps
+                run(["xdotool", "mousemove", str(x), str(y)], env)
+                time.sleep(0.08)
+            time.sleep(0.4)
+            if while_over:
+                shot(while_over)  # the target lit, before the drop
+            run(["xdotool", "mouseup", "1"], env)
+            time.sleep(0.8)
+
         # First window.
         app = subprocess.Popen([studio, str(project), "--tab", "workbench"], env=env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
@@ -146,10 +161,18 @@ def main():
         click(727, 184)
         key("n")
         shot("window_after_move.png")
-        # A page of class suggestions, confirmed once every tile is drawn.
+        # Drag that sequence (the new cluster is selected: its only sequence is first in the pane) back
+        # onto the first tile of the overview, in small steps as a hand would, so the tile lights up.
+        drag(727, 184, 67, 173, while_over="window_dragging.png")
+        shot("window_after_drag.png")
+        # A page of class suggestions, confirmed once every tile is drawn. Tiles marked "?" (no existing
+        # class fits) start without a class: a click on the first tile (the dialog is centred on the
+        # window) gives it one, so the page labels at least that cluster.
         key("g")
         time.sleep(3.0)
         shot("window_suggestions.png")
+        click(525, 334)
+        shot("window_suggestions_clicked.png")
         key("Return")
         time.sleep(1.0)
         shot("window_after_session.png")
@@ -175,17 +198,19 @@ def main():
         if labelled < 4:
             failures.append("at least 4 labelled clusters expected (1 + 2 by similarity + a suggestions page), %d found"
                             % labelled)
-        for kind in ("split", "move"):
-            if kind not in kinds:
-                failures.append("no '%s' in the journal: %s" % (kind, kinds))
+        if "split" not in kinds:
+            failures.append("no 'split' in the journal: %s" % kinds)
+        if kinds.count("move") != 2:
+            failures.append("two moves expected (N, then the drag back onto a tile): %s" % kinds)
         if kinds.count("assign") < 3:
             failures.append("three labelling edits expected (1, 2 on the similar pair, the suggestions page): %s" % kinds)
         if reviewed != 1:
             failures.append("one cluster reviewed expected, %d found" % reviewed)
         if merges != 1:
             failures.append("one merge (redone after its undo) expected, %d found" % merges)
-        if clusters != 123:
-            failures.append("123 clusters expected (122 - 1 merge + 1 split + 1 new by N), %d found" % clusters)
+        if clusters != 122:
+            failures.append("122 clusters expected (122 - 1 merge + 1 split + 1 new by N - 1 emptied by the drag), "
+                            "%d found" % clusters)
         # Reopened: the same state, and the tile size chosen in the first window is remembered.
         conf = list((work / "config").rglob("*.conf"))
         remembered = any("tileSide=96" in p.read_text(errors="replace") for p in conf)

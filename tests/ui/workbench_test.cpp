@@ -23,6 +23,7 @@
 #include <QMimeData>
 #include <QDragMoveEvent>
 #include <memory>
+#include <functional>
 #include <QSplitter>
 #include <QWheelEvent>
 #include <QSignalSpy>
@@ -361,6 +362,67 @@ class WorkbenchTest : public QObject {
     QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE class_id IS NOT NULL AND id = " + std::to_string(order[2])), 0);
     QCOMPARE(w.selectedClusters().size(), size_t(1));
     QCOMPARE(w.selectedClusters()[0], order[2]);
+    // Redo selects it too, and scrolls to it from wherever the person scrolled meanwhile.
+    w.resize(260, 260);  // a small grid: the cluster is out of sight at the bottom
+    QTest::qWait(20);
+    select(w, {w.clusterProxy()->rowCount() - 1});
+    w.clusterView()->scrollToBottom();
+    w.undoStack()->redo();
+    QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE class_id IS NOT NULL AND id = " + std::to_string(order[2])), 1);
+    QCOMPARE(w.selectedClusters().size(), size_t(1));
+    QCOMPARE(w.selectedClusters()[0], order[2]);
+    const QModelIndex shown = w.clusterProxy()->mapFromSource(w.clusterModel()->index(w.clusterModel()->rowOf(order[2])));
+    QVERIFY(w.clusterView()->viewport()->rect().intersects(w.clusterView()->visualRect(shown)));
+  }
+
+  // The same loop in the other filters an edit can take a cluster out of: "With class" (0 clears),
+  // "Class: X" (another class's digit) and "Discarded" (J restores). Each key acts on the selected
+  // cluster and leaves the next one still in the view selected, none skipped.
+  void keyboardLoopInEveryFilter() {
+    Workbench w;
+    show(w);
+    QString path = freshProject();
+    QVERIFY(w.setProject(path));
+    QVERIFY(w.createClass("coral"));
+    QVERIFY(w.createClass("sand"));
+    const int n = w.clusterModel()->rowCount();
+    QVERIFY(n >= 8);
+    // Clusters 0-3 coral, 4-7 discarded.
+    select(w, {0, 1, 2, 3});
+    QVERIFY(w.assignSelected(0));
+    select(w, {4, 5, 6, 7});
+    QVERIFY(w.toggleJunkSelected());
+    auto* filter = w.findChild<QComboBox*>(QStringLiteral("clusterFilter"));
+    auto idsShown = [&] {
+      QVector<qint64> ids;
+      for (int r = 0; r < w.clusterProxy()->rowCount(); ++r) ids << w.clusterProxy()->index(r, 0).data(IdRole).toLongLong();
+      return ids;
+    };
+    auto loop = [&](const QString& entry, Qt::Key key, const std::string& leftView) {
+      const int at = filter->findText(entry);
+      QVERIFY2(at >= 0, qPrintable(entry));
+      filter->setCurrentIndex(at);
+      const QVector<qint64> order = idsShown();
+      QVERIFY2(order.size() >= 3, qPrintable(entry));
+      w.clusterView()->setFocus();
+      select(w, {0});
+      for (int k = 0; k < 2; ++k) {
+        QCOMPARE(w.selectedClusters().size(), size_t(1));
+        QCOMPARE(w.selectedClusters()[0], order[k]);
+        QTest::keyClick(w.clusterView(), key);
+        QVERIFY2(w.lastError().isEmpty(), qPrintable(w.lastError()));
+        QCOMPARE(count(path, "SELECT count(*) FROM clusters WHERE " + leftView + " AND id = " + std::to_string(order[k])), 1);
+      }
+      QCOMPARE(w.selectedClusters().size(), size_t(1));
+      QCOMPARE(w.selectedClusters()[0], order[2]);  // none skipped
+    };
+    loop(QStringLiteral("Class: coral"), Qt::Key_2, "class_id = (SELECT id FROM classes WHERE name = 'sand')");
+    filter->setCurrentIndex(0);
+    loop(QStringLiteral("Discarded"), Qt::Key_J, "junk = 0");
+    filter->setCurrentIndex(0);
+    const int withClass = filter->findText(QStringLiteral("With class"));
+    QVERIFY(withClass >= 0);
+    loop(filter->itemText(withClass), Qt::Key_0, "class_id IS NULL");
   }
 
   // The split preview draws every tile: a window that has painted nothing yet (so no thumbnail is
@@ -692,11 +754,15 @@ class WorkbenchTest : public QObject {
     const qint64 target = tile.data(IdRole).toLongLong();
     QApplication::sendEvent(w.clusterView()->viewport(), &enter);
     QApplication::sendEvent(w.clusterView()->viewport(), &move);
+    QSignalSpy said(&w, &Workbench::statusMessage);
     QDropEvent drop(r.center(), Qt::MoveAction, mime.get(), Qt::LeftButton, Qt::NoModifier);
     QApplication::sendEvent(w.clusterView()->viewport(), &drop);
     QTRY_COMPARE(count(path, "SELECT cluster_id FROM cluster_members WHERE sequence_id = " + std::to_string(seq)),
                  target);
     QTRY_COMPARE(green(), before);  // unlit after the drop
+    // The status bar names the move and its target (a drop changes little on screen otherwise).
+    QTRY_VERIFY(!said.isEmpty());
+    QCOMPARE(said.last().at(0).toString(), QStringLiteral("Move 1 sequence to #%1: done (Ctrl+Z undoes it).").arg(target));
   }
 
   void moveSequencesToANewClusterAndJunk() {
@@ -810,44 +876,100 @@ class WorkbenchTest : public QObject {
     QVERIFY(w.assignSelected(0));
     select(w, {1});
     QVERIFY(w.assignSelected(1));
+    // Two clusters in each class: the classes' own spread is the yardstick.
+    select(w, {2});
+    QVERIFY(w.assignSelected(0));
+    select(w, {3});
+    QVERIFY(w.assignSelected(1));
     QSet<qint64> noFit;
     const auto page = w.suggestionPage(24, &noFit);
     QVERIFY(page.size() >= 2);
-    int marked = 0;
     const qint64 journal = count(path, "SELECT count(*) FROM journal");
-    bool looked = false, disabledWhileLoading = false, allDrawn = false;
-    QTimer::singleShot(0, &w, [&] {
-      QDialog* dlg = nullptr;
-      for (QWidget* t : QApplication::topLevelWidgets())
-        if (t->objectName() == QLatin1String("suggestionsDialog")) dlg = qobject_cast<QDialog*>(t);
-      if (!dlg) return;
-      auto* box = dlg->findChild<QDialogButtonBox*>();
-      auto* list = dlg->findChild<QListWidget*>();
-      QPushButton* confirm = box->button(QDialogButtonBox::Ok);
-      // Until the loader has delivered every tile's patches, Confirm stays off: the dialog opened
-      // with tiles not yet decoded (the small grid never painted them), so it starts disabled.
-      disabledWhileLoading = !confirm->isEnabled();
-      for (int i = 0; i < 200 && !confirm->isEnabled(); ++i) QTest::qWait(25);
-      allDrawn = confirm->isEnabled();
-      for (int i = 0; i < list->count(); ++i) {
-        const QImage icon = list->item(i)->icon().pixmap(96, 96).toImage();
-        // The top-left patch is drawn (not the dark placeholder colour).
-        allDrawn = allDrawn && icon.pixelColor(24, 24) != QColor(40, 60, 75);
-        // Tiles no existing class fits are marked "?", and only those.
-        const qint64 cluster = list->item(i)->data(Qt::UserRole).toLongLong();
-        QCOMPARE(list->item(i)->text().endsWith(QStringLiteral(" ?")), noFit.contains(cluster));
-        marked += noFit.contains(cluster);
-      }
-      QVERIFY(dlg->findChild<QLabel*>(QStringLiteral("suggestionsStatus"))->text().contains("Clicking a tile"));
-      looked = true;
-      dlg->reject();
-    });
+    // Looks at the open dialog, then runs `act` on it (close it, or click and confirm). What it saw
+    // is checked after the dialog is gone, so a failed check never leaves a modal dialog open.
+    struct Seen {
+      bool looked = false, disabledWhileLoading = false, allDrawn = false, marksRight = true;
+      int marked = 0;
+      QString status;
+    };
+    auto watch = [&w, &noFit](Seen& seen, std::function<void(QDialog*, QListWidget*)> act) {
+      QTimer::singleShot(0, &w, [&seen, &noFit, act] {
+        QDialog* dlg = nullptr;
+        for (QWidget* t : QApplication::topLevelWidgets())
+          if (t->objectName() == QLatin1String("suggestionsDialog")) dlg = qobject_cast<QDialog*>(t);
+        if (!dlg) return;
+        auto* box = dlg->findChild<QDialogButtonBox*>();
+        auto* list = dlg->findChild<QListWidget*>();
+        QPushButton* confirm = box->button(QDialogButtonBox::Ok);
+        // Until the loader has delivered every tile's patches, Confirm stays off: the dialog opened
+        // with tiles not yet decoded (the small grid never painted them), so it starts disabled.
+        seen.disabledWhileLoading = !confirm->isEnabled();
+        for (int i = 0; i < 200 && !confirm->isEnabled(); ++i) QTest::qWait(25);
+        seen.allDrawn = confirm->isEnabled();
+        for (int i = 0; i < list->count(); ++i) {
+          const QImage icon = list->item(i)->icon().pixmap(96, 96).toImage();
+          // The top-left patch is drawn (not the dark placeholder colour).
+          seen.allDrawn = seen.allDrawn && icon.pixelColor(24, 24) != QColor(40, 60, 75);
+          // Tiles no existing class fits, and only those, start as "none (class ?)".
+          const qint64 cluster = list->item(i)->data(Qt::UserRole).toLongLong();
+          const bool unfit = noFit.contains(cluster);
+          seen.marksRight = seen.marksRight && list->item(i)->text().contains(QStringLiteral("none (")) == unfit &&
+                            list->item(i)->text().contains(QStringLiteral(" ?")) == unfit;
+          seen.marked += unfit;
+        }
+        seen.status = dlg->findChild<QLabel*>(QStringLiteral("suggestionsStatus"))->text();
+        seen.looked = true;
+        act(dlg, list);
+      });
+    };
+    Seen first;
+    watch(first, [](QDialog* dlg, QListWidget*) { dlg->reject(); });
     w.showSuggestions();
-    QVERIFY(looked);
-    QVERIFY(disabledWhileLoading);
-    QVERIFY(allDrawn);
-    qInfo("suggestions page: %d tiles, %d marked as fitting no existing class", int(page.size()), marked);
+    QVERIFY(first.looked);
+    QVERIFY(first.disabledWhileLoading);
+    QVERIFY(first.allDrawn);
+    QVERIFY(first.marksRight);
+    QVERIFY(first.status.contains("Clicking a tile"));
+    qInfo("suggestions page: %d tiles, %d marked as fitting no existing class", int(page.size()), first.marked);
     QCOMPARE(count(path, "SELECT count(*) FROM journal"), journal);  // Esc: nothing changed
+    // This project's page has tiles of both kinds (so the rest of the test means something).
+    QVERIFY(first.marked >= 2);
+    QVERIFY(first.marked < page.size());
+    QVERIFY(first.status.contains(QStringLiteral("%1 tile(s) marked ?").arg(first.marked)));
+    // Enter confirms the tiles that fit and leaves the "?" ones without a class, except the one
+    // clicked: a click on a "?" tile takes its suggestion.
+    qint64 clicked = 0, clickedClass = 0;
+    Seen second;
+    watch(second, [&clicked, &clickedClass, &noFit](QDialog* dlg, QListWidget* list) {
+      for (int i = 0; i < list->count() && !clicked; ++i)
+        if (noFit.contains(list->item(i)->data(Qt::UserRole).toLongLong())) {
+          QListWidgetItem* item = list->item(i);
+          list->scrollToItem(item);
+          QTest::mouseClick(list->viewport(), Qt::LeftButton, {}, list->visualItemRect(item).center());
+          clicked = item->data(Qt::UserRole).toLongLong();
+          clickedClass = item->data(Qt::UserRole + 1).toLongLong();
+        }
+      dlg->accept();
+    });
+    QSignalSpy said(&w, &Workbench::statusMessage);
+    w.showSuggestions();
+    QVERIFY(second.looked);
+    QVERIFY(clicked);
+    // The status bar says what the page did.
+    QVERIFY(!said.isEmpty());
+    QVERIFY2(said.last().at(0).toString().contains(QStringLiteral("%1 tile(s) left without a class").arg(first.marked - 1)),
+             qPrintable(said.last().at(0).toString()));
+    for (const auto& [cluster, suggested] : page) {
+      const qint64 cls = count(path, "SELECT coalesce(class_id, 0) FROM clusters WHERE id = " + std::to_string(cluster));
+      if (cluster == clicked) {
+        QCOMPARE(clickedClass, suggested);  // the click took the suggestion
+        QCOMPARE(cls, suggested);
+      } else if (noFit.contains(cluster)) {
+        QCOMPARE(cls, qint64(0));  // left without a class
+      } else {
+        QCOMPARE(cls, suggested);
+      }
+    }
   }
 
   void thumbnailsLoadOffTheGuiThread() {

@@ -496,10 +496,24 @@ TEST(Assist, ASuggestionSaysWhenNoExistingClassFits) {
   std::map<std::int64_t, ClassSuggestion> by;
   for (const auto& v : assistant.classSuggestions()) by[v.cluster] = v;
   ASSERT_EQ(by.size(), 2u);
-  EXPECT_NEAR(by[c[2]].classesAlike, 0.6 / 1.09, 1e-5);
+  // One labelled cluster per class: the bar is how alike the two classes are.
+  EXPECT_NEAR(by[c[2]].fitBar, 0.6 / 1.09, 1e-5);
+  EXPECT_FALSE(by[c[2]].fitBarFromSpread);
   EXPECT_TRUE(by[c[2]].fits);
   EXPECT_FALSE(by[c[3]].fits);  // less like X than X and Y are like each other
-  EXPECT_LT(by[c[3]].similarity, by[c[3]].classesAlike);
+  EXPECT_LT(by[c[3]].similarity, by[c[3]].fitBar);
+  // Two labelled clusters in X: the bar becomes X's own spread, the lower cosine of its two
+  // clusters to the X centroid (the sum of their embeddings).
+  assistant.update(cur.assignClass({c[2]}, x));
+  const auto left = assistant.classSuggestions();
+  ASSERT_EQ(left.size(), 1u);
+  const double sx = 2.0, sy = 0.55, sn = std::sqrt(sx * sx + sy * sy);
+  const double own0 = (sx * 1 + sy * 0.3) / (sn * std::sqrt(1 + 0.09));
+  const double own2 = (sx * 1 + sy * 0.25) / (sn * std::sqrt(1 + 0.0625));
+  EXPECT_TRUE(left[0].fitBarFromSpread);
+  EXPECT_NEAR(left[0].fitBar, std::min(own0, own2), 1e-5);
+  EXPECT_EQ(left[0].cluster, c[3]);
+  EXPECT_FALSE(left[0].fits);
 }
 
 TEST(Assist, MultiRowEmbeddingsAreAveragedOverRows) {
@@ -558,7 +572,9 @@ TEST(Simulate, BothFlowsReachCoverageOnCopies) {
   EXPECT_EQ(r.paper.actions, 6 + 3 * r.paper.clustersViewed);
   EXPECT_EQ(r.paper.edits, 6 + r.paper.clustersLabelled);
   EXPECT_EQ(r.ours.actions, r.ours.classActions + r.ours.viewActions + r.ours.keyActions + r.ours.clickActions);
-  EXPECT_EQ(r.ours.clickActions, r.ours.corrections);
+  // A click per corrected tile, and one per right suggestion marked "?" (left without a class).
+  EXPECT_EQ(r.ours.clickActions, r.ours.corrections + r.ours.tilesNoFitCorrect);
+  EXPECT_LE(r.ours.tilesNoFitCorrect, r.ours.tilesNoFit);
   EXPECT_GT(r.ours.pages, 0);
   EXPECT_EQ(r.ours.seeded, 6);  // novelty seeding finds one cluster of each class in six looks
   // With only 60 clusters the fixed costs (classes, opening the modes, seeding) weigh: the ratio is
