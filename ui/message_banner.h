@@ -14,6 +14,8 @@ class MessageBanner : public QLabel {
  public:
   explicit MessageBanner(QWidget* parent = nullptr, int fadeMs = 10000) : QLabel(parent) {
     setWordWrap(true);
+    // As tall as its text, never taller: the views below take the rest of the height.
+    setSizePolicy(QSizePolicy::Preferred, QSizePolicy::Maximum);
     setText(tr("What your edits do shows here."));
     setFresh(false);
     m_timer.setSingleShot(true);

@@ -505,6 +505,13 @@ class SearchTabTest : public QObject {
     QVERIFY(tab.messageBanner()->isVisible() && tab.messageBanner()->isFresh());
     QVERIFY2(tab.messageBanner()->text().contains(QStringLiteral("Draw a box")), qPrintable(tab.messageBanner()->text()));
     QVERIFY(tab.messageBanner()->mapTo(&tab, QPoint(0, 0)).y() < tab.preview()->mapTo(&tab, QPoint(0, 0)).y());
+    // In a tall window the banner keeps to its line or two and the panels get the room (it took a
+    // fifth of a maximised window, empty but for one line).
+    tab.resize(1600, 1000);
+    QTest::qWait(50);
+    QVERIFY2(tab.messageBanner()->height() <= 3 * tab.messageBanner()->fontMetrics().height() + 20,
+             qPrintable(QString::number(tab.messageBanner()->height())));
+    QVERIFY(tab.preview()->height() > 800);
   }
 
   // E and K reach the preview's actions from inside the colour scale's spin boxes too (a number
