@@ -37,6 +37,12 @@ find_package(Threads REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # libcrypto: SHA-256 (core/embed/sha256.cpp)
+# The .pth zip container (core/embed/weights_pth.cpp). Through pkg-config: Debian 12's
+# libzip-config.cmake names the command-line tools (/usr/bin/zipcmp...) of a package libzip-dev does
+# not pull in, and fails without them.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 if(REEF_BUILD_GUI)
   find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets Test)
 endif()

@@ -4,4 +4,4 @@
 reef_add_library(reef_embed
   SOURCES descriptor.cpp classic.cpp classic_head.cpp sequence_embedding.cpp resnet18.cpp resnet18_spec.cpp
           weights.cpp weights_pth.cpp sha256.cpp fetch.cpp model_blob.cpp
-  DEPS reef_util ${OpenCV_LIBS} Threads::Threads)
+  DEPS reef_util ${OpenCV_LIBS} OpenSSL::Crypto PkgConfig::LIBZIP Threads::Threads)

@@ -1,6 +1,7 @@
 #pragma once
-// SHA-256 (FIPS 180-4), for weight-file checksums (`reefsearch weights fetch`, model provenance).
-// Incremental: feed any number of update() calls, then hex() or digest() once.
+// SHA-256, for weight-file checksums (`reefsearch weights fetch`, model provenance, dive packs):
+// OpenSSL's libcrypto (EVP), kept out of this header. Incremental: feed any number of update()
+// calls, then hex() or digest() once.
 
 #include <array>
 #include <cstddef>
@@ -12,6 +13,9 @@ namespace reef {
 class Sha256 {
  public:
   Sha256();
+  ~Sha256();
+  Sha256(const Sha256&) = delete;
+  Sha256& operator=(const Sha256&) = delete;
   void update(const void* data, std::size_t size);
   void update(const std::string& bytes) { update(bytes.data(), bytes.size()); }
   // Finishes the hash; the object must not be updated afterwards.
@@ -19,11 +23,7 @@ class Sha256 {
   std::string hex();  // 64 lower-case hex digits
 
  private:
-  void block(const std::uint8_t* p);
-  std::uint32_t m_h[8];
-  std::uint8_t m_buf[64];
-  std::size_t m_bufLen = 0;
-  std::uint64_t m_total = 0;
+  void* m_ctx = nullptr;  // EVP_MD_CTX
   bool m_done = false;
 };
 

@@ -293,21 +293,4 @@ std::string tensorsSha256(const StateDict& tensors, const std::vector<std::strin
   return h.hex();
 }
 
-std::uint32_t crc32(const void* data, std::size_t size) {
-  static std::uint32_t table[256];
-  static bool init = [] {
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      table[i] = c;
-    }
-    return true;
-  }();
-  (void)init;
-  std::uint32_t c = 0xFFFFFFFFu;
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < size; ++i) c = table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
-
 }  // namespace reef

@@ -5,7 +5,7 @@
 // pickle reader is a data-only interpreter that knows a handful of torch globals and nothing else).
 //
 // Supported formats (detected from the content, not the extension):
-//  - "pth-zip":    torch.save() since PyTorch 1.6 (a zip, stored entries, <prefix>/data.pkl pickled
+//  - "pth-zip":    torch.save() since PyTorch 1.6 (a zip read by libzip, <prefix>/data.pkl pickled
 //                  with protocol 2 + <prefix>/data/<key> raw little-endian storages);
 //  - "pth-legacy": torch.save(..., _use_new_zipfile_serialization=False) (consecutive pickles
 //                  followed by the raw storages);
@@ -73,8 +73,5 @@ void writeSafetensors(const std::string& path, const StateDict& tensors,
 // the identity of a set of weights independent of the file format that carried them. Throws
 // reef::Error if a name is missing.
 std::string tensorsSha256(const StateDict& tensors, const std::vector<std::string>& names);
-
-// CRC-32 (zip polynomial), exposed for tests.
-std::uint32_t crc32(const void* data, std::size_t size);
 
 }  // namespace reef

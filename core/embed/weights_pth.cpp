@@ -1,4 +1,4 @@
-// PyTorch .pth state-dict files without PyTorch: a zip reader (stored entries, zip64, CRC-checked)
+// PyTorch .pth state-dict files without PyTorch: the zip container through libzip (CRC-checked)
 // and a data-only pickle interpreter that understands exactly what torch.save writes for tensors
 // (OrderedDict, torch._utils._rebuild_tensor_v2 with persistent-id storages) and refuses the rest.
 // Nothing from the file is ever executed or imported; every size and index is checked against the
@@ -11,6 +11,8 @@
 #include <unordered_map>
 #include <vector>
 
+#include <zip.h>
+
 #include "core/embed/weights.h"
 #include "core/embed/weights_internal.h"
 #include "core/util/error.h"
@@ -20,107 +22,94 @@ namespace reef {
 namespace {
 
 // ---------------------------------------------------------------------------------------------
-// Zip (central directory), enough for torch.save archives.
-
+// Little-endian integer of n bytes at off (the pickle's and the legacy format's binary fields).
 std::uint64_t le(const std::string& b, std::uint64_t off, int n) {
   std::uint64_t v = 0;
   for (int i = n - 1; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(b[off + static_cast<std::uint64_t>(i)]);
   return v;
 }
 
+// Zip through libzip (zip64, stored or deflated entries, CRC checked while reading), over the bytes
+// already in memory.
+
 struct ZipEntry {
-  std::uint64_t dataOffset = 0, size = 0;
-  std::uint32_t crc = 0;
+  zip_uint64_t index = 0, size = 0;
 };
 
 class ZipArchive {
  public:
-  ZipArchive(const std::string& bytes, const std::string& what) : m_b(bytes), m_what(what) { parse(); }
+  ZipArchive(const std::string& bytes, const std::string& what) : m_what(what) {
+    zip_error_t err;
+    zip_error_init(&err);
+    zip_source_t* src = zip_source_buffer_create(bytes.data(), bytes.size(), 0, &err);
+    if (!src) bad(zip_error_strerror(&err));
+    // ZIP_CHECKCONS: the central directory must agree with the local headers.
+    m_zip = zip_open_from_source(src, ZIP_RDONLY | ZIP_CHECKCONS, &err);
+    if (!m_zip) {
+      zip_source_free(src);
+      const std::string why = zip_error_code_zip(&err) == ZIP_ER_NOZIP ? std::string("no zip directory at its end; truncated file?")
+                                                                       : std::string(zip_error_strerror(&err));
+      zip_error_fini(&err);
+      bad(why);
+    }
+    zip_error_fini(&err);
+    const zip_int64_t n = zip_get_num_entries(m_zip, 0);
+    for (zip_int64_t i = 0; i < n; ++i) {
+      zip_stat_t st;
+      zip_stat_init(&st);
+      if (zip_stat_index(m_zip, static_cast<zip_uint64_t>(i), 0, &st) != 0 || !(st.valid & ZIP_STAT_NAME) ||
+          !(st.valid & ZIP_STAT_SIZE))
+        bad("unreadable entry " + std::to_string(i));
+      // A stored entry cannot be longer than the file (a forged size would otherwise ask for it).
+      if ((st.valid & ZIP_STAT_COMP_METHOD) && st.comp_method == ZIP_CM_STORE && st.size > bytes.size())
+        REEF_FAIL(m_what, ": truncated file (zip entry ", st.name, " runs past the end)");
+      m_entries[st.name] = ZipEntry{static_cast<zip_uint64_t>(i), st.size};
+    }
+  }
+  ~ZipArchive() {
+    if (m_zip) zip_discard(m_zip);
+  }
+  ZipArchive(const ZipArchive&) = delete;
+  ZipArchive& operator=(const ZipArchive&) = delete;
 
   const std::unordered_map<std::string, ZipEntry>& entries() const { return m_entries; }
   const ZipEntry* find(const std::string& name) const {
     auto it = m_entries.find(name);
     return it == m_entries.end() ? nullptr : &it->second;
   }
-  // The entry's bytes after checking the CRC.
+  // The entry's bytes; libzip checks the CRC when the entry has been read to its end.
   std::string read(const std::string& name, const ZipEntry& e) const {
-    std::string data = m_b.substr(e.dataOffset, e.size);
-    REEF_CHECK(reef::crc32(data.data(), data.size()) == e.crc, m_what, ": corrupted file (CRC mismatch in ", name, ")");
+    zip_file_t* f = zip_fopen_index(m_zip, e.index, 0);
+    if (!f) REEF_FAIL(m_what, ": cannot read zip entry ", name, " (", zip_strerror(m_zip), ")");
+    std::string data(static_cast<std::size_t>(e.size), '\0');
+    std::size_t got = 0;
+    std::string why;
+    while (got < data.size()) {
+      const zip_int64_t k = zip_fread(f, &data[got], data.size() - got);
+      if (k < 0) {
+        why = zip_file_strerror(f);
+        break;
+      }
+      if (k == 0) break;
+      got += static_cast<std::size_t>(k);
+    }
+    // Read past the end too, so that libzip reaches the end of the entry and compares the CRC.
+    char extra = 0;
+    if (why.empty() && got == data.size() && zip_fread(f, &extra, 1) < 0) why = zip_file_strerror(f);
+    zip_error_t* fe = zip_file_get_error(f);
+    const bool crc = fe && zip_error_code_zip(fe) == ZIP_ER_CRC;
+    zip_fclose(f);
+    if (crc) REEF_FAIL(m_what, ": corrupted file (CRC mismatch in ", name, ")");
+    if (!why.empty()) REEF_FAIL(m_what, ": corrupted file (zip entry ", name, ": ", why, ")");
+    if (got != data.size()) REEF_FAIL(m_what, ": truncated file (zip entry ", name, " runs past the end)");
     return data;
   }
 
  private:
   [[noreturn]] void bad(const std::string& msg) const { REEF_FAIL(m_what, ": not a valid PyTorch zip archive (", msg, ")"); }
-  bool fits(std::uint64_t off, std::uint64_t n) const { return off <= m_b.size() && n <= m_b.size() - off; }
 
-  void parse() {
-    const std::uint64_t size = m_b.size();
-    if (size < 22) bad("too short");
-    std::uint64_t eocd = std::numeric_limits<std::uint64_t>::max();
-    const std::uint64_t lowest = size > 22 + 65535 ? size - 22 - 65535 : 0;
-    for (std::uint64_t p = size - 22 + 1; p-- > lowest;) {
-      if (le(m_b, p, 4) == 0x06054b50) {
-        eocd = p;
-        break;
-      }
-    }
-    if (eocd == std::numeric_limits<std::uint64_t>::max()) bad("no end of central directory; truncated file?");
-    std::uint64_t count = le(m_b, eocd + 10, 2);
-    std::uint64_t cdSize = le(m_b, eocd + 12, 4);
-    std::uint64_t cdOffset = le(m_b, eocd + 16, 4);
-    if (count == 0xFFFF || cdSize == 0xFFFFFFFF || cdOffset == 0xFFFFFFFF) {
-      if (eocd < 20 || le(m_b, eocd - 20, 4) != 0x07064b50) bad("zip64 locator missing");
-      std::uint64_t z64 = le(m_b, eocd - 20 + 8, 8);
-      if (!fits(z64, 56) || le(m_b, z64, 4) != 0x06064b50) bad("zip64 end record missing");
-      count = le(m_b, z64 + 32, 8);
-      cdSize = le(m_b, z64 + 40, 8);
-      cdOffset = le(m_b, z64 + 48, 8);
-    }
-    if (!fits(cdOffset, cdSize)) bad("central directory outside the file; truncated file?");
-    if (count > 1000000) bad("too many entries");
-    std::uint64_t p = cdOffset;
-    const std::uint64_t end = cdOffset + cdSize;
-    for (std::uint64_t i = 0; i < count; ++i) {
-      if (p + 46 > end || le(m_b, p, 4) != 0x02014b50) bad("bad central directory entry");
-      const std::uint64_t method = le(m_b, p + 10, 2);
-      const std::uint32_t crc = static_cast<std::uint32_t>(le(m_b, p + 16, 4));
-      std::uint64_t csize = le(m_b, p + 20, 4), usize = le(m_b, p + 24, 4);
-      const std::uint64_t nameLen = le(m_b, p + 28, 2), extraLen = le(m_b, p + 30, 2), commentLen = le(m_b, p + 32, 2);
-      std::uint64_t local = le(m_b, p + 42, 4);
-      if (p + 46 + nameLen + extraLen + commentLen > end) bad("bad central directory entry");
-      std::string name = m_b.substr(p + 46, nameLen);
-      // zip64 extended information: the 0xFFFFFFFF fields, in order usize, csize, offset.
-      std::uint64_t x = p + 46 + nameLen, xEnd = x + extraLen;
-      while (x + 4 <= xEnd) {
-        std::uint64_t id = le(m_b, x, 2), len = le(m_b, x + 2, 2);
-        if (x + 4 + len > xEnd) bad("bad extra field");
-        if (id == 0x0001) {
-          std::uint64_t q = x + 4;
-          auto take = [&](std::uint64_t& field) {
-            if (field != 0xFFFFFFFF) return;
-            if (q + 8 > x + 4 + len) bad("bad zip64 extra field");
-            field = le(m_b, q, 8);
-            q += 8;
-          };
-          take(usize);
-          take(csize);
-          take(local);
-        }
-        x += 4 + len;
-      }
-      p += 46 + nameLen + extraLen + commentLen;
-      if (method != 0) REEF_FAIL(m_what, ": zip entry ", name, " is compressed (method ", method,
-                                 "); torch.save writes stored entries: re-save the state dict with torch.save");
-      if (csize != usize) bad("stored entry with differing sizes");
-      if (!fits(local, 30) || le(m_b, local, 4) != 0x04034b50) bad("bad local header for " + name);
-      std::uint64_t dataOff = local + 30 + le(m_b, local + 26, 2) + le(m_b, local + 28, 2);
-      if (!fits(dataOff, usize)) REEF_FAIL(m_what, ": truncated file (zip entry ", name, " runs past the end)");
-      m_entries[name] = ZipEntry{dataOff, usize, crc};
-    }
-  }
-
-  const std::string& m_b;
   std::string m_what;
+  zip_t* m_zip = nullptr;
   std::unordered_map<std::string, ZipEntry> m_entries;
 };
 

@@ -244,7 +244,15 @@ TEST(WardLinkage, TightGroupsFarFromTheCentre) {
   WardStats stats;
   SilentJobContext ctx;
   const WardLinkage z = wardLinkage(x.data(), n, d, WardOptions{}, ctx, &stats);
-  EXPECT_LT(stats.secondsTotal, 20.0);
+  // Work, not time (a shared machine's seconds say little): screening that fails on ties falls back
+  // to exact evaluations of every pair after every merge, O(n^3). Measured: 3.53M exact
+  // evaluations (0.88 n^2), 4,095 full searches (2 n), 43 rounds.
+  std::printf("tight groups: %lld exact evals, %lld screened pairs, %lld full searches, %lld rounds\n",
+              static_cast<long long>(stats.exactEvals), static_cast<long long>(stats.screenedPairs),
+              static_cast<long long>(stats.fullSearches), static_cast<long long>(stats.rounds));
+  EXPECT_LE(stats.exactEvals, 2 * n * n);
+  EXPECT_LE(stats.fullSearches, 4 * n);
+  EXPECT_LE(stats.rounds, 200);
   // the top merge joins the two groups: sqrt(2 * 1000 * 1000 / 2000) * 200 sqrt(32)
   EXPECT_NEAR(z.height(n - 2), std::sqrt(1000.0) * 200 * std::sqrt(32.0), 1e-3);
   std::vector<float> half;  // each group's own dendrogram is a valid greedy one
