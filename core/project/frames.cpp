@@ -1,6 +1,5 @@
 #include "core/project/frames.h"
 
-#include <dirent.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -33,19 +32,6 @@ PatchLocation locatePatch(Project& project, std::int64_t patchId) {
                    static_cast<int>(q.int64(8)));
   q.reset();
   return l;
-}
-
-std::vector<std::string> listImageNames(const std::string& dir) {
-  std::vector<std::string> names;
-  DIR* d = ::opendir(dir.c_str());
-  REEF_CHECK(d, dir, ": cannot list the folder");
-  while (dirent* e = ::readdir(d)) {
-    std::string n = e->d_name;
-    if (isImageFileName(n)) names.push_back(n);
-  }
-  ::closedir(d);
-  std::sort(names.begin(), names.end(), naturalLess);
-  return names;
 }
 
 namespace {
@@ -93,7 +79,7 @@ cv::Mat readSourceFrame(const std::string& sourcePath, const std::string& kind, 
   std::int64_t at = static_cast<std::int64_t>(cap.get(cv::CAP_PROP_POS_FRAMES));
   if (at < 0 || at > frameIndex) {
     cap.release();
-    cap.open(path);
+    REEF_CHECK(openVideoFile(cap, path), path, ": cannot open the video");  // as every open: see core/video
     at = 0;
   }
   cv::Mat frame;

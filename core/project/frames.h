@@ -23,8 +23,7 @@ struct PatchLocation {
 // Throws reef::Error when the patch does not exist.
 PatchLocation locatePatch(Project& project, std::int64_t patchId);
 
-// The image files of a folder (not its sub-folders) in natural order: an image-folder source's frames.
-std::vector<std::string> listImageNames(const std::string& dir);
+// listImageNames (an image-folder source's frames, in natural order) is core/video/frame_source.h's.
 
 // Reads frame `frameIndex` of a source at its original resolution (BGR). Throws reef::Error naming
 // the file when it has gone, cannot be decoded, or has fewer frames.

@@ -56,6 +56,21 @@ bool isImageFileName(const std::string& name) {
          ext == ".bmp";
 }
 
+std::vector<std::string> listImageNames(const std::string& dir) {
+  std::error_code ec;
+  fs::directory_iterator it(dir, ec);
+  REEF_CHECK(!ec, dir, ": cannot list the folder (", ec.message(), ")");
+  std::vector<std::string> names;
+  for (const fs::directory_entry& entry : it) {
+    std::error_code fileEc;
+    if (!entry.is_regular_file(fileEc)) continue;  // follows links; a sub-folder "x.png/" is no frame
+    std::string name = entry.path().filename().string();
+    if (isImageFileName(name)) names.push_back(std::move(name));
+  }
+  std::sort(names.begin(), names.end(), naturalLess);
+  return names;
+}
+
 bool naturalLess(const std::string& a, const std::string& b) {
   std::size_t i = 0, j = 0;
   while (i < a.size() && j < b.size()) {
@@ -161,17 +176,8 @@ void FrameSource::openVideo() {
 
 void FrameSource::openFolder() {
   const std::string& path = m_info.path;
-  std::error_code ec;
-  fs::directory_iterator it(path, ec);
-  REEF_CHECK(!ec, "cannot list folder ", path, ": ", ec.message());
-  for (const fs::directory_entry& entry : it) {
-    std::error_code fileEc;
-    if (!entry.is_regular_file(fileEc)) continue;
-    const std::string name = entry.path().filename().string();
-    if (isImageFileName(name)) m_files.push_back(name);
-  }
+  m_files = listImageNames(path);
   REEF_CHECK(!m_files.empty(), path, ": folder has no images (jpg, jpeg, png, tif, tiff, bmp)");
-  std::sort(m_files.begin(), m_files.end(), naturalLess);
   for (std::string& name : m_files) name = (fs::path(path) / name).string();
 
   m_info.fps = m_options.folderFps;

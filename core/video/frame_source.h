@@ -144,6 +144,12 @@ bool naturalLess(const std::string& a, const std::string& b);
 // (jpg, jpeg, png, tif, tiff, bmp; any case).
 bool isImageFileName(const std::string& name);
 
+// The image files of a folder (regular files with an image extension, not sub-folders) by name, in
+// natural order: an image-folder source's frames, frame i being the i-th. The one listing that
+// tracking (FrameSource), the shown frames, imports and exports all use. Throws reef::Error naming
+// the folder when it cannot be listed.
+std::vector<std::string> listImageNames(const std::string& dir);
+
 // Opens a video file with FFmpeg when this OpenCV has it (else any backend). Every video open goes
 // through here: letting OpenCV try all backends probes cameras (gphoto2/libusb), which is slow and
 // leaks inside those libraries. False when the file cannot be opened.

@@ -8,3 +8,5 @@ reef_add_gtest(queries_test SOURCES queries_test.cpp DEPS reef_project)
 reef_add_gtest(interchange_test SOURCES interchange_test.cpp DEPS reef_project LABELS real_data TIMEOUT 600)
 # Shards combined: sums, byte-identical patches, reused models, refusals with nothing written.
 reef_add_gtest(combine_test SOURCES combine_test.cpp DEPS reef_project TIMEOUT 600)
+# core/project/frames and eval_service, tested directly (each also serves the CLI and the GUI).
+reef_add_gtest(frames_eval_service_test SOURCES frames_test.cpp eval_service_test.cpp DEPS reef_project)

@@ -19,6 +19,7 @@
 #include "core/project/demo.h"
 #include "core/project/export.h"
 #include "core/project/frames.h"
+#include "core/video/frame_source.h"
 #include "core/project/import.h"
 #include "core/project/interchange.h"
 #include "core/project/label_import.h"
