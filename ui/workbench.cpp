@@ -1,5 +1,7 @@
 #include "ui/workbench.h"
 
+#include <QSettings>
+
 #include <QAbstractSpinBox>
 #include <QAction>
 #include <QApplication>
@@ -286,6 +288,9 @@ void Workbench::setSortMode(int mode) {
     m_proxy->setScores(scores);
   }
   m_proxy->setSort(sort);
+  // Remembered for the next window: the sorts that need nothing else (not the two computed from a
+  // selection or the embeddings at the moment they were chosen).
+  if (sort < ClusterProxyModel::LeastCohesive) QSettings().setValue(QStringLiteral("workbench/sort"), mode);
   auto sel = selectedClusters();
   if (!sel.empty()) {
     QModelIndex i = m_proxy->mapFromSource(m_clusters->index(m_clusters->rowOf(sel[0])));

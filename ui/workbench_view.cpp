@@ -487,6 +487,8 @@ void Workbench::restoreLayout() {
   QSettings s;
   if (m_splitter) m_splitter->restoreState(s.value(QStringLiteral("workbench/splitter")).toByteArray());
   setTileSide(s.value(QStringLiteral("workbench/tileSide"), 128).toInt());
+  const int sort = s.value(QStringLiteral("workbench/sort"), 0).toInt();
+  if (sort > 0 && sort < ClusterProxyModel::LeastCohesive) setSortMode(sort);
 }
 
 void Workbench::saveLayout() {

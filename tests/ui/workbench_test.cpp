@@ -29,6 +29,7 @@
 #include <QSignalSpy>
 #include <QPainter>
 #include <QStandardItemModel>
+#include "ui/cluster_proxy_model.h"
 #include <QSortFilterProxyModel>
 #include <QStandardPaths>
 #include <QTemporaryDir>
@@ -644,7 +645,7 @@ class WorkbenchTest : public QObject {
   }
 
   // Zoom: Ctrl+wheel and Ctrl+-/+ change the tile size; the smallest is a dense overview (at least
-  // 60 tiles in a 1600 x 1000 window); tile size and splitter are remembered by the next window.
+  // 60 tiles in a 1600 x 1000 window); tile size, splitter and sort are remembered by the next window.
   void tilesZoomDenselyAndTheLayoutIsRemembered() {
     QByteArray splitterState;
     {
@@ -686,10 +687,16 @@ class WorkbenchTest : public QObject {
       split->setSizes({900, 500, 200});
       splitterState = split->saveState();
       w.saveLayout();
+      // The sort drop-down: "By id" is remembered; "Most similar to the selected" (it needs a
+      // selection) is not, so the next window keeps "By id".
+      auto* sortBox = w.findChild<QComboBox*>(QStringLiteral("clusterSort"));
+      sortBox->setCurrentIndex(ClusterProxyModel::ById);
+      sortBox->setCurrentIndex(ClusterProxyModel::MostSimilar);
     }
     Workbench again;
     again.restoreLayout();
     QCOMPARE(again.tileSide(), 40);
+    QCOMPARE(again.findChild<QComboBox*>(QStringLiteral("clusterSort"))->currentIndex(), int(ClusterProxyModel::ById));
     QCOMPARE(again.findChild<QSplitter*>(QStringLiteral("workbenchSplitter"))->saveState(), splitterState);
     QVERIFY(again.setTileSide(128));
   }
