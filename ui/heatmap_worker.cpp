@@ -67,8 +67,7 @@ class FrameCursor {
       const auto at = static_cast<qint64>(m_capture.get(cv::CAP_PROP_POS_FRAMES));
       if (at < 0 || at > index) {
         m_capture.release();
-        m_capture.open(path);
-        REEF_CHECK(m_capture.isOpened(), path, ": cannot reopen the video");
+        REEF_CHECK(openVideoFile(m_capture, path), path, ": cannot reopen the video");  // as every open: core/video
         m_next = 0;
       } else {
         m_next = at;
