@@ -14,6 +14,7 @@
 #include <QMenu>
 #include <QMenuBar>
 #include <QMessageBox>
+#include <QScreen>
 #include <QSettings>
 #include <QStandardItemModel>
 #include <QStatusBar>
@@ -135,7 +136,17 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   restoreState(settings.value(QStringLiteral("windowState")).toByteArray());
   m_workbench->restoreLayout();
   m_searchTab->restoreLayout();
-  if (!settings.contains(QStringLiteral("geometry"))) resize(1000, 720);
+  if (!settings.contains(QStringLiteral("geometry"))) {
+    // First run: most of the screen (at 1000 x 720 the overview showed 6 clusters), placed by the
+    // window manager; 1000 x 720 where no screen is known.
+    const QScreen* screen = QGuiApplication::primaryScreen();
+    const QRect avail = screen ? screen->availableGeometry() : QRect();
+    if (avail.width() >= 1000 && avail.height() >= 720) {
+      resize(avail.width() * 9 / 10, avail.height() * 9 / 10);
+    } else {
+      resize(1000, 720);
+    }
+  }
   refresh();
   updateActions();
 }

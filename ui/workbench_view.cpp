@@ -485,7 +485,9 @@ bool Workbench::zoomTiles(int steps) {
 
 void Workbench::restoreLayout() {
   QSettings s;
-  if (m_splitter) m_splitter->restoreState(s.value(QStringLiteral("workbench/splitter")).toByteArray());
+  // First run (nothing remembered): most of the width to the overview, where the merging happens.
+  if (m_splitter && !m_splitter->restoreState(s.value(QStringLiteral("workbench/splitter")).toByteArray()))
+    m_splitter->setSizes({600, 280, 120});
   setTileSide(s.value(QStringLiteral("workbench/tileSide"), 128).toInt());
   const int sort = s.value(QStringLiteral("workbench/sort"), 0).toInt();
   if (sort > 0 && sort < ClusterProxyModel::LeastCohesive) setSortMode(sort);

@@ -122,12 +122,17 @@ def main():
                                stderr=subprocess.DEVNULL)
         procs.append(app)
         win = wait_window(env, "demo.reef")  # the title names the project once it is open
+        time.sleep(1.0)
+        # A first run opens on most of the screen (90% of 1600 x 1000), not a small default window.
+        geometry = run(["xdotool", "getwindowgeometry", win], env).stdout
+        first_size = [int(v) for v in geometry.split("Geometry:")[1].split()[0].split("x")]
+        shot("window_first_run.png")
         run(["xdotool", "windowsize", win, "1600", "1000"], env)
         run(["xdotool", "windowmove", win, "0", "0"], env)
         time.sleep(1.5)
         run(["xdotool", "windowactivate", "--sync", win], env)
         # The first tile of the overview: 60 px in, below the tool bar (a 1600 x 1000 window at 0, 0).
-        run(["xdotool", "mousemove", "60", "160", "click", "1"], env)
+        click(60, 160)
         time.sleep(0.5)
         key("c")
         run(["xdotool", "type", "--delay", "60", "coral"], env)
@@ -158,12 +163,12 @@ def main():
         shot("window_split_preview.png")
         key("Return")
         # One sequence of the selection (the first in the sequence pane) to a new cluster.
-        click(727, 184)
+        click(899, 184)  # the sequence pane (right of the overview, which has most of the width)
         key("n")
         shot("window_after_move.png")
-        # Drag that sequence (the new cluster is selected: its only sequence is first in the pane) back
-        # onto the first tile of the overview, in small steps as a hand would, so the tile lights up.
-        drag(727, 184, 67, 173, while_over="window_dragging.png")
+        # Drag the first sequence of the pane (the new cluster is selected with the old one) onto the
+        # first tile of the overview, in small steps as a hand would, so the tile lights up.
+        drag(899, 184, 67, 173, while_over="window_dragging.png")
         shot("window_after_drag.png")
         # A page of class suggestions, confirmed once every tile is drawn. Tiles marked "?" (no existing
         # class fits) start without a class: a click on the first tile (the dialog is centred on the
@@ -193,6 +198,8 @@ def main():
         print("classes %s, labelled clusters %d, reviewed %d, merges %d, clusters %d, journal %s"
               % (classes, labelled, reviewed, merges, clusters, kinds))
         failures = []
+        if first_size[0] < 1300 or first_size[1] < 800:
+            failures.append("the first window is %dx%d, not most of the 1600x1000 screen" % tuple(first_size))
         if [c[1] for c in classes] != ["coral", "sand"]:
             failures.append("the classes 'coral' and 'sand' typed in the dialog are not the project's classes")
         if labelled < 4:
@@ -208,9 +215,12 @@ def main():
             failures.append("one cluster reviewed expected, %d found" % reviewed)
         if merges != 1:
             failures.append("one merge (redone after its undo) expected, %d found" % merges)
-        if clusters != 122:
-            failures.append("122 clusters expected (122 - 1 merge + 1 split + 1 new by N - 1 emptied by the drag), "
-                            "%d found" % clusters)
+        # 122 - 1 merge + 1 split + 1 new by N = 123, less one when the dragged sequence was the one N
+        # moved (its cluster emptied and removed): which sequence the pane lists first depends on its
+        # width.
+        if clusters not in (122, 123):
+            failures.append("122 or 123 clusters expected (122 - 1 merge + 1 split + 1 new by N, - 1 if the drag "
+                            "emptied N's cluster), %d found" % clusters)
         # Reopened: the same state, and the tile size chosen in the first window is remembered.
         conf = list((work / "config").rglob("*.conf"))
         remembered = any("tileSide=96" in p.read_text(errors="replace") for p in conf)

@@ -693,6 +693,20 @@ class WorkbenchTest : public QObject {
       sortBox->setCurrentIndex(ClusterProxyModel::ById);
       sortBox->setCurrentIndex(ClusterProxyModel::MostSimilar);
     }
+    {
+      // Nothing remembered (a first run): the overview, where the merging happens, is the widest pane.
+      QSettings().remove(QStringLiteral("workbench/splitter"));
+      Workbench first;
+      first.resize(1440, 800);
+      show(first);
+      QVERIFY(first.setProject(freshProject()));
+      first.restoreLayout();
+      QApplication::processEvents();
+      const QList<int> sizes = first.findChild<QSplitter*>(QStringLiteral("workbenchSplitter"))->sizes();
+      QVERIFY2(sizes.size() == 3 && sizes[0] > sizes[1] && sizes[0] > sizes[2],
+               qPrintable(QStringLiteral("%1 %2 %3").arg(sizes.value(0)).arg(sizes.value(1)).arg(sizes.value(2))));
+      QSettings().setValue(QStringLiteral("workbench/splitter"), splitterState);
+    }
     Workbench again;
     again.restoreLayout();
     QCOMPARE(again.tileSide(), 40);
