@@ -38,6 +38,8 @@ find_package(SQLite3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # libcrypto: SHA-256 (core/embed/sha256.cpp)
+find_package(nlohmann_json 3.10 REQUIRED)           # JSON text (core/util/json.cpp only; header-only)
+find_package(CLI11 2.1 REQUIRED)                    # the CLI's options (app/cli/args.cpp only; header-only)
 # The .pth zip container (core/embed/weights_pth.cpp). Through pkg-config: Debian 12's
 # libzip-config.cmake names the command-line tools (/usr/bin/zipcmp...) of a package libzip-dev does
 # not pull in, and fails without them.

@@ -6,6 +6,7 @@ set -euo pipefail
 BUILD_DEPS=(
   build-essential cmake ninja-build ccache pkg-config
   qtbase5-dev libopencv-dev libeigen3-dev libsqlite3-dev libtorch-dev libssl-dev libzip-dev
+  nlohmann-json3-dev libcli11-dev
   libgtest-dev googletest
   libopenblas0-pthread
 )

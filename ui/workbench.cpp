@@ -732,18 +732,15 @@ bool Workbench::useSelectionAsExemplar(bool negative, bool allPatches) {
 bool Workbench::confirmSuggestions(const QVector<QPair<qint64, qint64>>& page) {
   if (!m_curation || page.isEmpty()) return false;
   if (refuseIfChangedElsewhere(tr("Confirm %1 suggested classes").arg(page.size()))) return false;
-  QHash<qint64, std::vector<std::int64_t>> byClass;
-  for (const auto& p : page) byClass[p.second].push_back(p.first);
-  m_undo->beginMacro(tr("Confirm %1 suggested classes").arg(page.size()));
-  for (auto it = byClass.begin(); it != byClass.end(); ++it) {
-    std::vector<std::int64_t> ids = it.value();
-    std::int64_t cls = it.key();
-    push(tr("Assign %1 clusters").arg(ids.size()), [ids, cls](Curation& c) {
-      EditResult a = c.assignClass(ids, cls);
-      return a;
-    });
+  // One edit (Curation::assignClasses): one undo step now and in the journal, so after a reload
+  // one undo still takes back the whole page.
+  std::vector<std::pair<std::vector<std::int64_t>, std::int64_t>> groups;
+  for (const auto& p : page) {
+    auto it = std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return g.second == p.second; });
+    if (it == groups.end()) groups.push_back({{p.first}, p.second});
+    else it->first.push_back(p.first);
   }
-  m_undo->endMacro();
+  push(tr("Confirm %1 suggested classes").arg(page.size()), [groups](Curation& c) { return c.assignClasses(groups); });
   return true;
 }
 

@@ -1,10 +1,12 @@
 #pragma once
-// A small declarative argument parser for the CLI's subcommands: options are declared with their
-// help text, parsing fails with a UsageError (exit code 2) on anything unknown or missing, or an
-// option given twice unless it is declared repeatable (its values accumulate: getAll).
+// The CLI's subcommand options, parsed by CLI11 (libcli11-dev; only args.cpp includes it). A command
+// declares each option once, with its help text and default, and what CLI11 checks for it: choices,
+// a required option, options that exclude each other, comma-separated integer lists, repeatable
+// options whose values accumulate. Parsing fails with a UsageError (exit code 2) naming the option
+// on anything unknown, missing, out of its choices or range, or given twice when it takes one value.
 
 #include <map>
-#include <optional>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -18,13 +20,25 @@ struct UsageError : std::runtime_error {
 class Args {
  public:
   Args(std::string command, std::string synopsis, std::string description);
+  ~Args();
+  Args(const Args&) = delete;
+  Args& operator=(const Args&) = delete;
+
   // Declares --name VALUE (metavar non-empty) or a flag --name (metavar empty).
   Args& option(const std::string& name, const std::string& metavar, const std::string& help,
                const std::string& defaultValue = "");
   // Declares --name VALUE that may be given several times; getAll() returns every value in order.
   Args& repeatable(const std::string& name, const std::string& metavar, const std::string& help);
+  // Declares --name A,B,... : integers in [lo, hi] separated by commas (getInts).
+  Args& intList(const std::string& name, const std::string& metavar, const std::string& help,
+                const std::string& defaultValue, int lo, int hi);
   // Declares positionals: min..max count (max < 0: unbounded).
   Args& positionals(const std::string& metavar, int min, int max, const std::string& help);
+  // Checks on declared options (CLI11 validators and conditions).
+  Args& choices(const std::string& name, const std::vector<std::string>& allowed);
+  Args& required(const std::string& name);
+  Args& excludes(const std::string& a, const std::string& b);  // not both
+  Args& together(const std::string& a, const std::string& b);  // both or neither
 
   // Parses argv after the subcommand. Returns false when --help was given (help printed to stdout).
   bool parse(int argc, char** argv);
@@ -33,24 +47,15 @@ class Args {
   // The value or the declared default; an undeclared name is a programming error (std::logic_error).
   std::string get(const std::string& name) const;
   std::vector<std::string> getAll(const std::string& name) const;  // a repeatable option's values
+  std::vector<int> getInts(const std::string& name) const;          // an intList's values (or its default)
   double getDouble(const std::string& name) const;
   long long getInt(const std::string& name) const;
-  const std::vector<std::string>& positional() const { return m_positional; }
+  const std::vector<std::string>& positional() const;
   std::string help() const;
 
  private:
-  struct Opt {
-    std::string metavar, help, def;
-    bool repeat = false;
-  };
-  const Opt& declared(const std::string& name) const;
-  std::string m_command, m_synopsis, m_description;
-  std::vector<std::pair<std::string, Opt>> m_opts;
-  std::map<std::string, std::string> m_values;
-  std::map<std::string, std::vector<std::string>> m_lists;
-  std::vector<std::string> m_positional;
-  std::string m_posMetavar, m_posHelp;
-  int m_posMin = 0, m_posMax = 0;
+  struct Impl;
+  std::unique_ptr<Impl> m;
 };
 
 // Runs an options struct's check() and turns its reef::Error into a UsageError (exit code 2): a bad

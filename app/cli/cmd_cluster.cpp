@@ -30,8 +30,8 @@ int cmdLinkage(int argc, char** argv) {
   args.option("cell-size", "C", "micro: points per coarse cell, each clustered by exact Ward", "16000");
   args.option("threads", "T", "threads (0 = all cores)", "0");
   args.option("json", "", "print timing and sizes as JSON");
+  args.required("out");
   if (!args.parse(argc, argv)) return 0;
-  if (!args.has("out")) throw UsageError("--out Z.npy is required");
   NpyFloats x = readNpyF32(args.positional()[0]);
   REEF_CHECK(x.shape.size() == 2, args.positional()[0], ": expected an N x D matrix, got ", x.shape.size(), " dimensions");
   REEF_CHECK(x.dtype == "<f4" || x.dtype == "<f8", args.positional()[0], ": expected float32 or float64, got ", x.dtype);

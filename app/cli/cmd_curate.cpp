@@ -45,8 +45,9 @@ int cmdExport(int argc, char** argv) {
   args.option("frames-dir", "DIR", "coralnet: write every frame the CSV names into DIR (new or empty)");
   args.option("labelset", "FILE", "coralnet: the labelset file (default: PATH's stem + _labelset.csv)");
   args.option("json", "", "print the results as JSON");
+  args.required("out");
   if (!args.parse(argc, argv)) return 0;
-  if (!args.has("out") || args.get("out").empty()) throw UsageError("--out PATH is required");
+  if (args.get("out").empty()) throw UsageError("--out PATH is required");
   ExportFormat format{};
   try {
     format = parseExportFormat(args.get("format"));
@@ -108,8 +109,9 @@ int cmdSimulate(int argc, char** argv) {
   args.option("loop-seed", "S", "seed of the loop's training", "0");
   args.option("threads", "T", "threads of the loop's training (0 = all cores)", "0");
   args.option("json", "", "print the results as JSON");
+  args.required("labels");
   if (!args.parse(argc, argv)) return 0;
-  if (!args.has("labels") || args.get("labels").empty()) throw UsageError("--labels FILE is required");
+  if (args.get("labels").empty()) throw UsageError("--labels FILE is required");
   SimulationOptions o;
   o.targetCoverage = args.getDouble("target");
   o.pageSize = static_cast<int>(args.getInt("page"));

@@ -99,8 +99,8 @@ int cmdDescribe(int argc, char** argv) {
   args.option("size", "N|WxH", "resize every image to NxN (or WxH) first; multiples of 32");
   declareBackendOptions(args);
   args.option("json", "", "print the result as JSON");
+  args.required("out");
   if (!args.parse(argc, argv)) return 0;
-  if (!args.has("out")) throw UsageError("--out OUT.npy is required");
   const std::string out = args.get("out");
   BackendOptions bo = backendOptionsFrom(args);
   cv::Size size;

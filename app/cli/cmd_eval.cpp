@@ -29,20 +29,6 @@ const char* kEvalUsage =
     "       reefsearch eval segment --images DIR --masks DIR [options]   heatmap segmentation table\n"
     "run 'reefsearch eval classify --help' or 'reefsearch eval segment --help' for the options.\n";
 
-std::vector<int> parseShots(const std::string& s) {
-  std::vector<int> out;
-  std::stringstream in(s);
-  std::string part;
-  while (std::getline(in, part, ',')) {
-    char* end = nullptr;
-    const long v = std::strtol(part.c_str(), &end, 10);
-    if (part.empty() || *end || v < 1 || v > 10000) throw UsageError("--shots expects positive integers like 1,5,10, got '" + s + "'");
-    out.push_back(static_cast<int>(v));
-  }
-  if (out.empty()) throw UsageError("--shots expects positive integers like 1,5,10");
-  return out;
-}
-
 std::vector<std::string> splitList(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream in(s);
@@ -68,7 +54,7 @@ void declareDescriptorOptions(Args& args) {
   args.option("batch", "N", "images per forward pass", std::to_string(d.batchSize));
   args.option("mode", "M", "resnet18 execution: script, channels_last or eager", d.mode);
   args.option("precision", "P", "resnet18 arithmetic: auto (bf16 where the CPU has it), fp32 or bf16", "auto");
-  args.option("shots", "N[,N...]", "exemplars per class", "1,5,10");
+  args.intList("shots", "N[,N...]", "exemplars per class", "1,5,10", 1, 10000);
   args.option("seed", "S", "seed of the exemplar draws", "0");
   args.option("json", "", "print the results as JSON");
 }
@@ -170,10 +156,11 @@ int runClassify(int argc, char** argv) {
               "group id from each patch's path relative to DIR (capture group 1, else the whole match), e.g. "
               "'^[^/]+/([^_]+)_' for <class>/<source>_<n>.jpg: queries never share a group with an exemplar");
   declareDescriptorOptions(args);
+  args.required("patches");
   if (!args.parse(argc, argv)) return 0;
-  if (!args.has("patches") || args.get("patches").empty()) throw UsageError("--patches DIR is required");
+  if (args.get("patches").empty()) throw UsageError("--patches DIR is empty");
   ClassifyOptions o;
-  o.shots = parseShots(args.get("shots"));
+  o.shots = args.getInts("shots");
   o.repeats = static_cast<int>(args.getInt("repeats"));
   o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
   try {
@@ -246,12 +233,10 @@ int runSegment(int argc, char** argv) {
   args.option("centre", "C", "heatmap centring: frame (against the image's mean descriptor, as searches) or none", "frame");
   args.option("size", "N", "square the images are letterboxed to (multiple of 32)", std::to_string(d.frameSize));
   declareDescriptorOptions(args);
+  args.required("images").required("masks").together("train-images", "train-masks").choices("centre", {"frame", "none"});
   if (!args.parse(argc, argv)) return 0;
-  if (!args.has("images") || !args.has("masks")) throw UsageError("--images DIR and --masks DIR are required");
-  if (args.has("train-images") != args.has("train-masks"))
-    throw UsageError("--train-images and --train-masks go together");
   SegmentOptions o;
-  o.shots = parseShots(args.get("shots"));
+  o.shots = args.getInts("shots");
   o.repeats = static_cast<int>(args.getInt("repeats"));
   o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
   o.purity = args.getDouble("purity");

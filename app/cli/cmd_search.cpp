@@ -31,11 +31,11 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-cv::Rect parseBox(const std::string& s) {
-  int v[4];
-  char tail = 0;
-  if (std::sscanf(s.c_str(), "%d,%d,%d,%d%c", &v[0], &v[1], &v[2], &v[3], &tail) != 4 || v[2] <= 0 || v[3] <= 0)
-    throw UsageError("--box expects X,Y,W,H in frame pixels (e.g. 100,80,128,128), got '" + s + "'");
+// --box X,Y,W,H (Args::intList: four integers, the size positive).
+cv::Rect boxOf(const Args& args) {
+  const auto v = args.getInts("box");
+  if (v.size() != 4 || v[2] <= 0 || v[3] <= 0)
+    throw UsageError("--box expects X,Y,W,H in frame pixels (e.g. 100,80,128,128), got '" + args.get("box") + "'");
   return {v[0], v[1], v[2], v[3]};
 }
 
@@ -98,7 +98,7 @@ int exemplarAdd(int argc, char** argv) {
   args.option("source", "ID", "a source id of the project (with --frame and --box)");
   args.option("file", "PATH", "any image or video file (with --box; videos with --frame)");
   args.option("frame", "N", "frame index (0-based)", "0");
-  args.option("box", "X,Y,W,H", "box in frame pixels");
+  args.intList("box", "X,Y,W,H", "box in frame pixels", "", -1000000, 1000000);
   args.option("negative", "", "a negative exemplar (\"not this\")");
   args.option("weight", "W", "user weight (> 0), multiplied with the rank weight", "1");
   args.option("rank", "R", "insert at rank R (default: append)", "0");
@@ -126,9 +126,9 @@ int exemplarAdd(int argc, char** argv) {
     ids = addSequenceExemplars(*project, search, positiveId(args.get("sequence"), "--sequence"), args.has("all"), add);
   } else if (args.has("source")) {
     ids.push_back(addSourceBoxExemplar(*project, search, positiveId(args.get("source"), "--source"), frame,
-                                       parseBox(args.get("box")), add));
+                                       boxOf(args), add));
   } else {
-    ids.push_back(addFileBoxExemplar(*project, search, args.get("file"), frame, parseBox(args.get("box")), add));
+    ids.push_back(addFileBoxExemplar(*project, search, args.get("file"), frame, boxOf(args), add));
   }
   if (args.has("json")) {
     Json a = Json::array();

@@ -63,7 +63,7 @@ int cmdTrain(int argc, char** argv) {
   args.option("mode", "M", "weak, clusters or sequences", d.mode);
   args.option("trainable", "T", "all (whole resnet18 trunk), last (layer3 + layer4) or head (classic backend); "
               "default: what fits the start");
-  args.option("head-widths", "W[,W]", "layer widths of a new classic head (ReLU between)", "128,64");
+  args.intList("head-widths", "W[,W]", "layer widths of a new classic head (ReLU between)", "128,64", 1, 4096);
   args.option("select", "S", "what picks the best epoch: few-shot (validation few-shot accuracy), triplet "
               "(validation triplet accuracy) or auto (few-shot when the validation side has classes)", "auto");
   args.option("repeats", "R", "few-shot repeats of the before / after evaluation", std::to_string(d.fewShotEpisodes));
@@ -95,27 +95,20 @@ int cmdTrain(int argc, char** argv) {
   args.option("restart", "", "discard an unfinished run with the same options instead of resuming it");
   args.option("reembed", "", "afterwards embed every sequence with the new model and re-cluster");
   args.option("json", "", "print the result as JSON");
+  args.choices("mode", {"weak", "clusters", "sequences"})
+      .choices("trainable", {"all", "last", "head"})
+      .choices("select", {"few-shot", "triplet", "auto"})
+      .choices("precision", {"auto", "fp32", "bf16"})
+      .choices("colour-jitter", {"on", "off", "auto"})
+      .excludes("from", "weights")
+      .excludes("augment", "no-augment");
   if (!args.parse(argc, argv)) return 0;
   TrainOptions o;
   o.mode = args.get("mode");
   o.trainable = args.get("trainable");
   o.fewShotEpisodes = static_cast<int>(args.getInt("repeats"));
   o.select = args.get("select");
-  o.headWidths.clear();
-  {
-    const std::string w = args.get("head-widths");
-    std::size_t at = 0;
-    while (at <= w.size()) {
-      const std::size_t comma = std::min(w.find(',', at), w.size());
-      const std::string part = w.substr(at, comma - at);
-      char* end = nullptr;
-      const long v = std::strtol(part.c_str(), &end, 10);
-      if (part.empty() || *end != '\0' || v < 1 || v > 4096)
-        throw UsageError("--head-widths expects widths in [1, 4096] separated by commas, e.g. 128,64; got '" + w + "'");
-      o.headWidths.push_back(static_cast<int>(v));
-      at = comma + 1;
-    }
-  }
+  o.headWidths = args.getInts("head-widths");
   o.epochs = static_cast<int>(args.getInt("epochs"));
   o.tripletsPerEpoch = static_cast<int>(args.getInt("triplets-per-epoch"));
   o.batch = static_cast<int>(args.getInt("batch"));
@@ -133,11 +126,9 @@ int cmdTrain(int argc, char** argv) {
   o.evalFolder = args.get("eval-folder");
   o.evalPerClass = static_cast<int>(args.getInt("eval-per-class"));
   o.name = args.get("name");
-  if (args.has("augment") && args.has("no-augment")) throw UsageError("--augment and --no-augment exclude each other");
   o.augment = args.has("augment") ? 1 : args.has("no-augment") ? 0 : -1;
   {
     const std::string cj = args.get("colour-jitter");
-    if (cj != "on" && cj != "off" && cj != "auto") throw UsageError("--colour-jitter must be on, off or auto, got '" + cj + "'");
     o.colourJitter = cj == "auto" ? -1 : cj == "on" ? 1 : 0;
   }
   o.restart = args.has("restart");

@@ -28,18 +28,20 @@ namespace {
 
 constexpr int kDescribeChunk = 256;
 
+// A class folder's images: core/video's one image-folder listing (regular files with an image
+// extension), sorted by path as before. `recursive` (only to recognise a split root) also looks
+// into sub-folders.
 std::vector<fs::path> imagesUnder(const fs::path& dir, bool recursive) {
   std::vector<fs::path> out;
-  std::error_code ec;
   if (recursive) {
+    std::error_code ec;
     for (fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
          !ec && it != end; it.increment(ec))
       if (it->is_regular_file(ec) && isImageFileName(it->path().string())) out.push_back(it->path());
+    REEF_CHECK(!ec, dir.string(), ": cannot list the folder (", ec.message(), ")");
   } else {
-    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
-      if (it->is_regular_file(ec) && isImageFileName(it->path().string())) out.push_back(it->path());
+    for (const auto& name : listImageNames(dir.string())) out.push_back(dir / name);
   }
-  REEF_CHECK(!ec, dir.string(), ": cannot list the folder (", ec.message(), ")");
   std::sort(out.begin(), out.end());
   return out;
 }

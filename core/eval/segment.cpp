@@ -30,14 +30,12 @@ std::map<std::string, std::string> imagesByStem(const std::string& dir, const ch
   std::error_code ec;
   REEF_CHECK(fs::is_directory(dir, ec), dir, ": no such ", what, " folder");
   std::map<std::string, std::string> out;
-  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    if (!it->is_regular_file(ec) || !isImageFileName(it->path().string())) continue;
-    const std::string stem = it->path().stem().string();
-    auto [pos, inserted] = out.emplace(stem, it->path().string());
-    REEF_CHECK(inserted, dir, ": two ", what, " files share the name '", stem, "' (", pos->second, ", ",
-               it->path().string(), ")");
+  for (const auto& name : listImageNames(dir)) {  // core/video's one image-folder listing
+    const fs::path path = fs::path(dir) / name;
+    const std::string stem = path.stem().string();
+    auto [pos, inserted] = out.emplace(stem, path.string());
+    REEF_CHECK(inserted, dir, ": two ", what, " files share the name '", stem, "' (", pos->second, ", ", path.string(), ")");
   }
-  REEF_CHECK(!ec, dir, ": cannot list the folder (", ec.message(), ")");
   REEF_CHECK(!out.empty(), dir, ": no ", what, " files in the folder");
   return out;
 }

@@ -312,17 +312,32 @@ EditResult Curation::moveSequences(const std::vector<std::int64_t>& sequencesIn,
 }
 
 EditResult Curation::assignClass(const std::vector<std::int64_t>& clustersIn, std::int64_t classId) {
+  return assignClasses({{clustersIn, classId}});
+}
+
+EditResult Curation::assignClasses(const std::vector<std::pair<std::vector<std::int64_t>, std::int64_t>>& groups) {
   Transaction tx(m_project.db());  // the reads that shape the edit and its writes: one lock
-  auto ids = unique(clustersIn);
-  REEF_CHECK(!ids.empty(), "assign: no clusters selected");
-  if (classId) requireClass(classId);
+  REEF_CHECK(!groups.empty(), "assign: no clusters selected");
   Json ops = Json::array();
-  for (auto id : ids) {
-    ClusterRow c = cluster(id);
-    if (c.classId == classId) continue;
-    ops.push(setOp("clusters", id, "class_id", c.classId ? Json(c.classId) : Json(), classId ? Json(classId) : Json()));
+  std::size_t clusters = 0;
+  std::vector<std::int64_t> seen;
+  for (const auto& [clustersIn, classId] : groups) {
+    auto ids = unique(clustersIn);
+    REEF_CHECK(!ids.empty(), "assign: no clusters selected");
+    if (classId) requireClass(classId);
+    for (auto id : ids) {
+      REEF_CHECK(std::find(seen.begin(), seen.end(), id) == seen.end(), "assign: cluster ", id, " is given two classes");
+      seen.push_back(id);
+      ClusterRow c = cluster(id);
+      if (c.classId == classId) continue;
+      ops.push(setOp("clusters", id, "class_id", c.classId ? Json(c.classId) : Json(), classId ? Json(classId) : Json()));
+    }
+    clusters += ids.size();
   }
-  return commit(tx, "assign", "assign " + std::to_string(ids.size()) + " clusters to class " + std::to_string(classId), ops);
+  const std::string summary = groups.size() == 1
+                                  ? "assign " + std::to_string(clusters) + " clusters to class " + std::to_string(groups[0].second)
+                                  : "assign " + std::to_string(clusters) + " clusters to " + std::to_string(groups.size()) + " classes";
+  return commit(tx, "assign", summary, ops);
 }
 
 EditResult Curation::setFlag(const std::vector<std::int64_t>& clustersIn, const char* field, bool value,

@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/util/json.h"
@@ -84,6 +85,10 @@ class Curation {
   EditResult moveSequences(const std::vector<std::int64_t>& sequences, std::int64_t toCluster);
   // Assigns clusters to a class (classId 0 clears the class).
   EditResult assignClass(const std::vector<std::int64_t>& clusters, std::int64_t classId);
+  // Several (clusters, class) groups as one edit: one journal entry, so one undo takes back all of
+  // them, also after the project was closed (a confirmed page of suggestions). A cluster may appear
+  // in one group only.
+  EditResult assignClasses(const std::vector<std::pair<std::vector<std::int64_t>, std::int64_t>>& groups);
   EditResult setReviewed(const std::vector<std::int64_t>& clusters, bool reviewed);
   EditResult setJunk(const std::vector<std::int64_t>& clusters, bool junk);
   EditResult renameCluster(std::int64_t cluster, const std::string& name);

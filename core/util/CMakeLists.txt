@@ -1,6 +1,8 @@
 reef_add_library(reef_util
   SOURCES npy.cpp fileio.cpp json.cpp csv.cpp plugin.cpp memory.cpp
-  DEPS Threads::Threads ${CMAKE_DL_LIBS})
+  DEPS Threads::Threads ${CMAKE_DL_LIBS}
+  # nlohmann/json: header-only, included by json.cpp alone (its 25,000 lines stay out of our headers).
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
 # plugin.cpp: the ABI string the LibTorch plugin must match, and where the build tree keeps it.
 # The commit the build was configured at joins the ABI string, so that a plugin of another commit
 # (whose structs may differ) is refused even while the version number stays the same.

@@ -1,6 +1,7 @@
 #pragma once
 // A small JSON value for machine-readable output (`--json`) and the parameter records stored with
-// every artefact. Objects keep insertion order so output is stable and diffable.
+// every artefact. Objects keep insertion order so output is stable and diffable. Reading and
+// writing text go through nlohmann/json (only json.cpp includes it).
 
 #include <cstdint>
 #include <map>
@@ -37,6 +38,7 @@ class Json {
   bool isArray() const { return m_type == Type::Array; }
   bool isString() const { return m_type == Type::String; }
   bool isNumber() const { return m_type == Type::Number; }
+  bool isIntegral() const { return m_type == Type::Number && m_integral; }  // written as / parsed from an integer
 
   // Reading. Each throws reef::Error("<what>: expected ...") on a type mismatch; `what` names the
   // value in messages ("model.safetensors header dtype").
@@ -58,14 +60,17 @@ class Json {
   size_t size() const;                                                 // array or object size
 
   static constexpr int kMaxDepth = 64;
-  // Parses one JSON document (RFC 8259; duplicate keys refused; nesting at most kMaxDepth). Any
-  // input either parses or throws reef::Error naming `what` and the byte offset (fuzz-safe).
+  // Parses one JSON document with nlohmann/json (RFC 8259, UTF-8 checked) and refuses what that
+  // allows: duplicate keys and nesting deeper than kMaxDepth. Any input either parses or throws
+  // reef::Error naming `what` and, for a grammar error, the byte offset (fuzz-safe).
   static Json parse(const std::string& text, const std::string& what = "JSON");
-  // Compact (indent < 0) or pretty-printed text.
+  // Compact (indent < 0) or pretty-printed text, written by nlohmann/json: doubles in the shortest
+  // form that reads back exactly, integral doubles below 2^53 as integers, NaN and infinity as
+  // null, bytes that are not UTF-8 as U+FFFD.
   std::string dump(int indent = -1) const;
 
  private:
-  void write(std::string& out, int indent, int depth) const;
+  friend class JsonSaxBuilder;  // json.cpp: builds values from the parser's events
   Type m_type = Type::Null;
   bool m_bool = false;
   double m_number = 0;

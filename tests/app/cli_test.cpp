@@ -88,6 +88,41 @@ TEST(Cli, EveryBadOptionValueIsAUsageError) {
   EXPECT_NE(twice.err.find("--clusters given twice"), std::string::npos) << twice.err;
 }
 
+// What CLI11 checks for the commands (app/cli/args.h): choices, options that exclude or need each
+// other, required options, integer lists, unknown options and values given to flags. Each is a usage
+// error (exit 2) naming the option, found before any work.
+TEST(Cli, TheParserChecksChoicesGroupsListsAndRequiredOptions) {
+  const std::string dir = tempDir();
+  ASSERT_EQ(run("new " + dir + "/u.reef").code, 0);
+  const std::string p = dir + "/u.reef";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"train " + p + " --mode nope", "--mode expects one of weak, clusters, sequences"},
+      {"train " + p + " --precision fp16", "--precision expects one of auto, fp32, bf16"},
+      {"train " + p + " --from a --weights random", "excludes"},
+      {"train " + p + " --augment --no-augment", "excludes"},
+      {"train " + p + " --head-widths 128,0", "--head-widths expects integers in [1, 4096]"},
+      {"train " + p + " --head-widths 12x", "--head-widths"},
+      {"train " + p + " --head-widths 64 --head-widths 32", "--head-widths given twice"},
+      {"linkage " + p, "--out is required"},
+      {"eval classify --patches " + dir + " --shots 1,0", "--shots expects integers in [1, 10000]"},
+      {"eval segment --images a --masks b --train-images c", "--train-images requires --train-masks"},
+      {"eval segment --images a --masks b --centre middle", "--centre expects one of frame, none"},
+      {"exemplar add " + p + " --file " + dir + "/f.png --box 1,2,3", "--box expects X,Y,W,H"},
+      {"info " + p + " --bogus", "unknown option --bogus"},
+      {"info " + p + " --json=yes", "--json takes no value"},
+  };
+  for (const auto& [command, message] : cases) {
+    CliRun r = run(command);
+    EXPECT_EQ(r.code, 2) << command << "\n" << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << command << "\n" << r.err;
+  }
+  // The help names each option's choices or range with its default.
+  CliRun help = run("train --help");
+  EXPECT_NE(help.out.find("--mode M\n      weak, clusters or sequences; one of weak, clusters, sequences (default: weak)"),
+            std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("integers in [1, 4096] separated by commas (default: 128,64)"), std::string::npos) << help.out;
+}
+
 TEST(Cli, HeatmapTakesEveryRepeatedExemplar) {
   const std::string dir = tempDir();
   cv::Mat frame(128, 192, CV_8UC3, cv::Scalar(30, 80, 40));

@@ -972,6 +972,7 @@ class WorkbenchTest : public QObject {
         }
       dlg->accept();
     });
+    const qint64 assignsBefore = count(path, "SELECT count(*) FROM journal WHERE kind = 'assign' AND undone = 0");
     QSignalSpy said(&w, &Workbench::statusMessage);
     w.showSuggestions();
     QVERIFY(second.looked);
@@ -980,6 +981,8 @@ class WorkbenchTest : public QObject {
     QVERIFY(!said.isEmpty());
     QVERIFY2(said.last().at(0).toString().contains(QStringLiteral("%1 tile(s) left without a class").arg(first.marked - 1)),
              qPrintable(said.last().at(0).toString()));
+    // The confirmed page is one journal entry: after a reload one undo takes back all of it.
+    QCOMPARE(count(path, "SELECT count(*) FROM journal WHERE kind = 'assign' AND undone = 0"), assignsBefore + 1);
     for (const auto& [cluster, suggested] : page) {
       const qint64 cls = count(path, "SELECT coalesce(class_id, 0) FROM clusters WHERE id = " + std::to_string(cluster));
       if (cluster == clicked) {

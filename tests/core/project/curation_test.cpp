@@ -126,6 +126,40 @@ TEST(Curation, HistorySurvivesReopening) {
   EXPECT_TRUE(c.canRedo());
 }
 
+// A page of suggestions confirmed is one edit: one journal entry, undone as a whole also after the
+// project was closed (before, one entry per class: a reload split the page into several undos).
+TEST(Curation, SeveralClassesAssignedAtOnceAreOneUndoAcrossReopening) {
+  std::string path = tempPath();
+  std::string initial, assigned;
+  {
+    auto p = makeProject(path, 30, 6);
+    Curation c(*p);
+    c.createClass("coral", "#ff8800");
+    const auto coral = c.lastCreatedClass();
+    c.createClass("sand", "#ffff00");
+    const auto sand = c.lastCreatedClass();
+    initial = snapshot(*p);
+    auto cl = c.clusters();
+    EXPECT_THROW(c.assignClasses({{{cl[0].id}, coral}, {{cl[0].id}, sand}}), Error);  // one class per cluster
+    EXPECT_THROW(c.assignClasses({{{cl[0].id}, 999}}), Error);
+    EXPECT_EQ(snapshot(*p), initial);
+    EditResult r = c.assignClasses({{{cl[0].id, cl[1].id}, coral}, {{cl[2].id}, sand}, {{cl[3].id}, coral}});
+    EXPECT_GT(r.journalId, 0);
+    assigned = snapshot(*p);
+    EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM clusters WHERE class_id = " + std::to_string(coral)), 3);
+    EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM clusters WHERE class_id = " + std::to_string(sand)), 1);
+  }
+  auto p = Project::open(path);
+  Curation c(*p);
+  auto h = c.history();
+  ASSERT_EQ(h.size(), 3u);  // two classes created, one assignment
+  EXPECT_EQ(h[2].kind, "assign");
+  c.undo();
+  EXPECT_EQ(snapshot(*p), initial);
+  c.redo();
+  EXPECT_EQ(snapshot(*p), assigned);
+}
+
 TEST(Curation, NewEditAfterUndoDropsTheRedoPath) {
   auto p = makeProject(tempPath(), 12, 4);
   Curation c(*p);

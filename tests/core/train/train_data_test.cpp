@@ -180,10 +180,16 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
     ASSERT_EQ(d.notes.size(), 1u);
     EXPECT_NE(d.notes[0].find("class 'lonely' has a single sequence"), std::string::npos) << d.notes[0];
     EXPECT_EQ(d.summary()["notes"].items().size(), 1u);
-    for (const auto& [group, members] : d.trainGroups)
-      if (group == cls) EXPECT_EQ(members.size(), 1u);
-    for (const auto& [group, members] : d.valGroups)
-      if (group == cls) EXPECT_EQ(members.size(), 1u);
+    for (const auto& [group, members] : d.trainGroups) {
+      if (group == cls) {
+        EXPECT_EQ(members.size(), 1u);
+      }
+    }
+    for (const auto& [group, members] : d.valGroups) {
+      if (group == cls) {
+        EXPECT_EQ(members.size(), 1u);
+      }
+    }
   }
   // Too few sequences for a split: a project with 8 sequences in two classes of one source.
   {

@@ -7,6 +7,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <cmath>
 #include <random>
 
 #include "core/util/error.h"
@@ -148,6 +149,36 @@ TEST(JsonStrict, RefusesBadInput) {
     ADD_FAILURE() << "parsed 100 levels";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("too deep"), std::string::npos) << e.what();
+  }
+}
+
+// The text goes through nlohmann/json: what it decides (numbers, UTF-8) and what we add (duplicate
+// keys, depth) both hold, and every message names the document.
+TEST(JsonStrict, NumbersAndTextThroughNlohmann) {
+  const double third = 1.0 / 3.0;
+  Json j = Json::object().set("third", third).set("tenth", 0.1).set("whole", 3.0).set("big", 1e300).set("nan", std::nan(""));
+  const std::string text = j.dump();
+  EXPECT_NE(text.find("\"tenth\":0.1,"), std::string::npos) << text;   // shortest form
+  EXPECT_NE(text.find("\"whole\":3,"), std::string::npos) << text;     // an integral double as an integer
+  EXPECT_NE(text.find("\"nan\":null"), std::string::npos) << text;
+  Json back = Json::parse(text, "t");
+  EXPECT_EQ(back["third"].asDouble(), third);  // exactly
+  EXPECT_EQ(back["big"].asDouble(), 1e300);
+  EXPECT_EQ(back["whole"].asInt(), 3);
+  EXPECT_EQ(Json::parse("18446744073709551615", "t").asDouble(), 18446744073709551615.0);  // past int64: a double
+  EXPECT_THROW(Json::parse("18446744073709551615", "t").asInt(), Error);
+  // Bytes that are not UTF-8: refused when read, replaced by U+FFFD when written.
+  EXPECT_THROW(Json::parse("\"\xff\"", "t"), Error);
+  EXPECT_EQ(Json(std::string("a\xff")).dump(), "\"a\xef\xbf\xbd\"");
+  for (const std::pair<const char*, const char*> c : {std::pair<const char*, const char*>{"{\"k\":1,\"k\":2}", "duplicate key 'k'"},
+                                                      {"[1,", "invalid JSON at offset"}}) {
+    try {
+      Json::parse(c.first, "the record");
+      ADD_FAILURE() << c.first;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("the record: invalid JSON"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.second), std::string::npos) << e.what();
+    }
   }
 }
 
