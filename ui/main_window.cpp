@@ -19,6 +19,8 @@
 #include <QStandardItemModel>
 #include <QStatusBar>
 #include <QTabWidget>
+#include <QUndoGroup>
+#include <QUndoStack>
 #include <QTableView>
 #include <QVBoxLayout>
 
@@ -293,10 +295,31 @@ void MainWindow::buildMenus() {
   file->addAction(m_quitAction);
   QMenu* edit = menuBar()->addMenu(tr("&Edit"));
   QMenu* curate = menuBar()->addMenu(tr("&Curate"));
+  // Edit > Undo / Redo follow the tab shown (Tiled's undo group): the workbench's edits there, the
+  // exemplar edits in the search tab. The keys themselves belong to each tab's own actions; the
+  // menu's shortcuts only show them (WidgetShortcut: they act while the menu has the focus).
+  m_undoGroup = new QUndoGroup(this);
+  m_undoGroup->addStack(m_workbench->undoStack());
+  m_undoGroup->addStack(m_searchTab->panel()->undoStack());
+  m_undoGroup->setActiveStack(m_workbench->undoStack());
+  connect(m_tabs, &QTabWidget::currentChanged, this, [this] {
+    m_undoGroup->setActiveStack(m_tabs->currentWidget() == m_searchTab ? m_searchTab->panel()->undoStack()
+                                                                        : m_workbench->undoStack());
+  });
+  QAction* undo = m_undoGroup->createUndoAction(edit, tr("&Undo"));
+  undo->setObjectName(QStringLiteral("editUndo"));
+  undo->setShortcut(QKeySequence::Undo);
+  QAction* redo = m_undoGroup->createRedoAction(edit, tr("&Redo"));
+  redo->setObjectName(QStringLiteral("editRedo"));
+  redo->setShortcut(QKeySequence(tr("Ctrl+Shift+Z")));
+  for (QAction* a : {undo, redo}) {
+    a->setShortcutContext(Qt::WidgetShortcut);
+    edit->addAction(a);
+  }
   for (QAction* a : m_workbench->actionList()) {
     const QString id = a->objectName();
-    if (id == QLatin1String("undo") || id == QLatin1String("redo") || id == QLatin1String("find")) edit->addAction(a);
-    else if (id != QLatin1String("help")) curate->addAction(a);
+    if (id == QLatin1String("find")) edit->addAction(a);
+    else if (id != QLatin1String("undo") && id != QLatin1String("redo") && id != QLatin1String("help")) curate->addAction(a);
   }
   QMenu* tools = menuBar()->addMenu(tr("&Tools"));
   QAction* evaluate = tools->addAction(tr("&Evaluate..."), this, [this] {

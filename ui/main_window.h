@@ -14,6 +14,7 @@ class QAction;
 class QLabel;
 class QMenu;
 class QTableView;
+class QUndoGroup;
 class QStandardItemModel;
 
 namespace reef {
@@ -96,6 +97,7 @@ class MainWindow : public QMainWindow {
   QLabel* m_header;
   Workbench* m_workbench;
   SearchTab* m_searchTab;
+  QUndoGroup* m_undoGroup = nullptr;  // Edit > Undo / Redo: the shown tab's stack
   class QTabWidget* m_tabs;
   std::int64_t m_clusteringsSeen = -1;
   QTableView* m_summaryView;

@@ -21,12 +21,15 @@
 #include <QStyledItemDelegate>
 #include <QTableView>
 #include <QTimer>
+#include <QUndoCommand>
+#include <QUndoStack>
 #include <QVBoxLayout>
 
 #include <algorithm>
 
 #include "core/project/project.h"
 #include "core/project/search_service.h"
+#include "core/util/error.h"
 #include "core/store/database.h"
 #include "core/project/queries.h"
 #include "ui/message_banner.h"
@@ -253,6 +256,7 @@ bool ExemplarModel::dropMimeData(const QMimeData* data, Qt::DropAction action, i
 SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
   setObjectName(QStringLiteral("searchPanel"));
   setMinimumWidth(440);
+  m_undo = new QUndoStack(this);
   m_model = new ExemplarModel(this);
   m_model->onWeight = [this](qint64 id, double w) {
     return run(tr("Set the weight"), [&] { setExemplarWeight(*m_project, id, w); });
@@ -370,7 +374,9 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
   connect(m_remove, &QPushButton::clicked, this, [this] {
     QVector<qint64> ids;
     for (const QModelIndex& i : m_table->selectionModel()->selectedRows()) ids << m_model->idAt(i.row());
+    m_undo->beginMacro(tr("Remove %n exemplar(s)", nullptr, ids.size()));  // one undo for the selection
     for (qint64 id : ids) removeRow(m_model->rowOf(id));
+    m_undo->endMacro();
   });
   auto addAction = [this](const QKeySequence& key, std::function<void()> f) {
     addPanelAction(this, m_table, QString(), QString(), key, std::move(f));
@@ -387,6 +393,7 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
 }
 
 void SearchPanel::setProject(Project* project) {
+  if (project != m_project) m_undo->clear();  // a history belongs to one project
   m_project = project;
   m_search = QStringLiteral("default");
   setEnabled(project != nullptr);
@@ -398,13 +405,44 @@ int SearchPanel::currentRow() const {
   return i.isValid() ? i.row() : -1;
 }
 
-bool SearchPanel::run(const QString& what, const std::function<void()>& edit) {
+// One exemplar edit as an undo command: the search before and after, put back by undo / redo.
+class ExemplarEditCommand : public QUndoCommand {
+ public:
+  ExemplarEditCommand(SearchPanel* panel, const QString& text, SearchSnapshot before, SearchSnapshot after, bool settings)
+      : QUndoCommand(text), m_panel(panel), m_before(std::move(before)), m_after(std::move(after)), m_settings(settings) {}
+  void undo() override { m_panel->restoreSnapshot(m_before, text(), true); }
+  void redo() override {
+    if (m_first) {  // the edit itself already ran
+      m_first = false;
+      return;
+    }
+    m_panel->restoreSnapshot(m_after, text(), false);
+  }
+  int id() const override { return m_settings ? 1 : -1; }
+  bool mergeWith(const QUndoCommand* other) override {
+    const auto* o = static_cast<const ExemplarEditCommand*>(other);
+    if (!o->m_settings || o->m_after.search != m_after.search) return false;
+    m_after = o->m_after;
+    return true;
+  }
+
+ private:
+  SearchPanel* m_panel;
+  SearchSnapshot m_before, m_after;
+  bool m_settings;
+  bool m_first = true;
+};
+
+bool SearchPanel::run(const QString& what, const std::function<void()>& edit, bool settingsEdit) {
   if (!m_project) {
     m_lastError = tr("Open a project first.");
     Q_EMIT statusMessage(m_lastError);
     return false;
   }
+  const std::string search = m_search.toStdString();
+  SearchSnapshot before;
   try {
+    before = snapshotSearch(*m_project, search);
     edit();
   } catch (const std::exception& e) {
     m_lastError = tr("%1: %2").arg(what, QString::fromUtf8(e.what()));
@@ -413,8 +451,39 @@ bool SearchPanel::run(const QString& what, const std::function<void()>& edit) {
     return false;
   }
   m_lastError.clear();
+  try {
+    SearchSnapshot after = snapshotSearch(*m_project, search);
+    if (after != before) m_undo->push(new ExemplarEditCommand(this, what, std::move(before), std::move(after), settingsEdit));
+  } catch (const std::exception& e) {
+    Q_EMIT statusMessage(tr("%1: done, but it cannot be undone (%2)").arg(what, QString::fromUtf8(e.what())));
+  }
   reload();
   Q_EMIT exemplarsChanged();
+  return true;
+}
+
+bool SearchPanel::restoreSnapshot(const SearchSnapshot& snapshot, const QString& what, bool undo) {
+  const QString verb = undo ? tr("Undo") : tr("Redo");
+  try {
+    if (!m_project) throw Error("no project is open");
+    restoreSearch(*m_project, snapshot);
+  } catch (const std::exception& e) {
+    // The project changed under the history (another program, a deleted patch): the history is
+    // dropped (after this command returns) so it never replays onto a state it does not know.
+    m_lastError = tr("%1 %2: refused, nothing changed (%3); the exemplar history was cleared").arg(verb, what, QString::fromUtf8(e.what()));
+    Q_EMIT statusMessage(m_lastError);
+    QTimer::singleShot(0, m_undo, &QUndoStack::clear);
+    return false;
+  }
+  m_lastError.clear();
+  const QString search = QString::fromStdString(snapshot.search);
+  if (search != m_search) {
+    m_search = search;
+    fillSearches();
+  }
+  reload();
+  Q_EMIT exemplarsChanged();
+  Q_EMIT statusMessage(tr("%1: %2 (search '%3').").arg(verb, what, search));
   return true;
 }
 
@@ -494,7 +563,7 @@ void SearchPanel::saveSettings() {
   s.centre = parseCentre(m_centre->currentData().toString().toStdString());
   const bool holdChanged = s.holdSeconds != m_hold->value();
   s.holdSeconds = m_hold->value();
-  if (run(tr("Save the search settings"), [&] { setSearchSettings(*m_project, s); }) && holdChanged)
+  if (run(tr("Save the search settings"), [&] { setSearchSettings(*m_project, s); }, true) && holdChanged)
     Q_EMIT searchChanged(m_search, m_settings.holdSeconds);
 }
 
@@ -643,6 +712,18 @@ SearchTab::SearchTab(QWidget* parent) : QWidget(parent) {
   layout->addWidget(m_banner);
   layout->addWidget(split);
   connect(this, &SearchTab::statusMessage, m_banner, &MessageBanner::showMessage);
+  // Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y) in this tab undo and redo exemplar edits (the workbench's keys
+  // act in the workbench tab; Edit > Undo follows the tab shown, ui/main_window.cpp).
+  QAction* undo = m_panel->undoStack()->createUndoAction(this, tr("&Undo"));
+  undo->setShortcut(QKeySequence::Undo);
+  undo->setObjectName(QStringLiteral("searchUndo"));
+  QAction* redo = m_panel->undoStack()->createRedoAction(this, tr("&Redo"));
+  redo->setShortcuts({QKeySequence(tr("Ctrl+Shift+Z")), QKeySequence(tr("Ctrl+Y"))});
+  redo->setObjectName(QStringLiteral("searchRedo"));
+  for (QAction* a : {undo, redo}) {
+    a->setShortcutContext(Qt::WidgetWithChildrenShortcut);
+    addAction(a);
+  }
   connect(m_panel, &SearchPanel::exemplarsChanged, this, [this] {
     m_preview->setKnownBoxes(m_panel->knownBoxes());
     m_preview->exemplarsChanged();

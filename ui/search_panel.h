@@ -18,11 +18,13 @@
 #include <memory>
 #include <vector>
 
+#include "core/project/search_service.h"
 #include "core/search/exemplars.h"
 #include "ui/preview_view.h"
 
 class QComboBox;
 class QDoubleSpinBox;
+class QUndoStack;
 class QLabel;
 class QPushButton;
 class QTableView;
@@ -109,6 +111,10 @@ class SearchPanel : public QWidget {
   bool setRankRule(const QString& rule);
   bool setNegativeGain(double gain);
 
+  // Every exemplar edit (add, remove, move, reorder, weight, negative, the search's settings) is
+  // one command here: undo puts the search back as it was (core snapshotSearch / restoreSearch), for
+  // the session. Successive settings edits (a spin box stepping) merge into one.
+  QUndoStack* undoStack() const { return m_undo; }
   ExemplarModel* model() const { return m_model; }
   QTableView* table() const { return m_table; }
   QString lastError() const { return m_lastError; }
@@ -123,7 +129,10 @@ class SearchPanel : public QWidget {
   void statusMessage(const QString& message);
 
  private:
-  bool run(const QString& what, const std::function<void()>& edit);
+  bool run(const QString& what, const std::function<void()>& edit, bool settingsEdit = false);
+  friend class ExemplarEditCommand;
+  // Undo / redo: puts `snapshot` back and shows its search. False (and says why) when refused.
+  bool restoreSnapshot(const SearchSnapshot& snapshot, const QString& what, bool undo);
   void fillSearches();
   void showSettings();
   void saveSettings();
@@ -148,6 +157,7 @@ class SearchPanel : public QWidget {
   QPushButton* m_down;
   QPushButton* m_remove;
   bool m_filling = false;
+  QUndoStack* m_undo = nullptr;
 };
 
 // The "Search" tab: the search panel and the live preview side by side, on one project connection

@@ -25,6 +25,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "core/project/embed_service.h"
 #include "core/project/model_service.h"
@@ -121,24 +122,28 @@ void TrainDialog::buildUi() {
 
   auto* runBox = new QGroupBox(tr("Run"), this);
   auto* runForm = new QFormLayout(runBox);
-  auto spin = [&](int lo, int hi, int value, const char* name) {
+  // Ranges, defaults and tooltips from TrainOptions' table (core/util/options.h): bound once there.
+  const auto& table = TrainOptions::table();
+  auto spin = [&](const char* key, const char* name) {
+    const auto& f = table.at(key);
     auto* s = new QSpinBox(runBox);
-    s->setRange(lo, hi);
-    s->setValue(value);
+    s->setRange(static_cast<int>(f.lo), static_cast<int>(std::min(f.hi, 2147483647.0)));
+    s->setValue(static_cast<int>(f.get(d).asInt()));
+    s->setToolTip(QString::fromStdString(f.help));
     s->setObjectName(QLatin1String(name));
     return s;
   };
-  m_epochs = spin(0, 10000, d.epochs, "epochs");
+  m_epochs = spin("epochs", "epochs");
   m_epochs->setSpecialValueText(tr("auto (head 20, resnet18 10)"));
-  m_triplets = spin(1, 10000000, d.tripletsPerEpoch, "triplets");
+  m_triplets = spin("triplets_per_epoch", "triplets");
   m_triplets->setSingleStep(100);
-  m_batch = spin(2, 1024, d.batch, "batch");
-  m_seed = spin(0, 2147483647, static_cast<int>(d.seed), "seed");
-  m_patience = spin(0, 10000, d.patience, "patience");
+  m_batch = spin("batch", "batch");
+  m_seed = spin("seed", "seed");
+  m_patience = spin("patience", "patience");
   m_patience->setSpecialValueText(tr("auto (head 5, resnet18 3)"));
-  m_size = spin(32, 512, d.inputSize, "size");
-  m_size->setSingleStep(32);
-  m_threads = spin(0, 256, d.threads, "threads");
+  m_size = spin("input_size", "size");
+  m_size->setSingleStep(table.at("input_size").multipleOf);
+  m_threads = spin("threads", "threads");
   m_threads->setSpecialValueText(tr("all cores"));
   auto pair = [&](QWidget* a, const QString& label, QWidget* b) {
     auto* row = new QHBoxLayout;
@@ -428,12 +433,42 @@ QString TrainDialog::check(const TrainOptions& o) {
                              .arg(s["val_sequences"].asInt())
                              .arg(s["dropped_at_split"].asInt())
                              .arg(s["patches"].asInt()));
+  } catch (const OptionError& e) {
+    // The core names the field; the form names it by its label.
+    const QString message = QStringLiteral("%1: %2").arg(fieldLabel(e.field()), QString::fromStdString(e.rest()));
+    setStatus(message, true);
+    return message;
   } catch (const std::exception& e) {
     const QString message = QString::fromUtf8(e.what());
     setStatus(message, true);
     return message;
   }
   return QString();
+}
+
+QString TrainDialog::fieldLabel(const std::string& key) {
+  static const std::map<std::string, const char*> labels = {
+      {"mode", QT_TR_NOOP("Mode")},
+      {"trainable", QT_TR_NOOP("Trainable")},
+      {"from", QT_TR_NOOP("Start from")},
+      {"weights", QT_TR_NOOP("Weights file")},
+      {"seed", QT_TR_NOOP("Seed")},
+      {"epochs", QT_TR_NOOP("Epochs")},
+      {"triplets_per_epoch", QT_TR_NOOP("Triplets / epoch")},
+      {"batch", QT_TR_NOOP("Batch")},
+      {"lr", QT_TR_NOOP("Learning rate")},
+      {"margin", QT_TR_NOOP("Margin")},
+      {"val_fraction", QT_TR_NOOP("Validation share")},
+      {"patience", QT_TR_NOOP("Patience")},
+      {"input_size", QT_TR_NOOP("Patch size")},
+      {"threads", QT_TR_NOOP("Threads")},
+      {"augment", QT_TR_NOOP("Augment")},
+      {"eval_folder", QT_TR_NOOP("Eval folder")},
+      {"name", QT_TR_NOOP("Model name")},
+      {"precision", QT_TR_NOOP("Tools > ResNet18 precision")},
+  };
+  auto it = labels.find(key);
+  return it != labels.end() ? tr(it->second) : QString::fromStdString(key);
 }
 
 bool TrainDialog::start() { return startWith(options()); }
@@ -490,29 +525,9 @@ bool TrainDialog::resumeUnfinished() {
       return false;
     }
     const Json params = runs.front().params;
-    // The options that identify the run (TrainOptions::toJson); the rest keeps the form's values.
-    const Json& j = params["options"];
-    o.mode = j["mode"].asString();
-    o.trainable = j["trainable"].asString();
-    o.from = j["from"].asString();
-    o.weights = j["weights"].asString();
-    o.seed = static_cast<std::uint64_t>(j["seed"].asInt());
-    o.epochs = static_cast<int>(j["epochs"].asInt());
-    o.tripletsPerEpoch = static_cast<int>(j["triplets_per_epoch"].asInt());
-    o.batch = static_cast<int>(j["batch"].asInt());
-    o.lr = j["lr"].asDouble();
-    o.margin = j["margin"].asDouble();
-    o.valFraction = j["val_fraction"].asDouble();
-    if (const Json* v = j.find("val_triplets")) o.valTriplets = static_cast<int>(v->asInt());
-    o.patience = static_cast<int>(j["patience"].asInt());
-    o.inputSize = static_cast<int>(j["input_size"].asInt());
-    o.augment = j["augment"].asBool() ? 1 : 0;
-    if (const Json* hw = j.find("head_widths")) {
-      o.headWidths.clear();
-      for (const auto& w : hw->items()) o.headWidths.push_back(static_cast<int>(w.asInt()));
-    }
-    if (const Json* fr = j.find("few_shot_repeats")) o.fewShotEpisodes = static_cast<int>(fr->asInt());
-    if (const Json* cj = j.find("colour_jitter")) o.colourJitter = static_cast<int>(cj->asInt());
+    // The options that identify the run (the stored record, read through TrainOptions' table); the
+    // fields it does not store keep the form's values.
+    o = TrainOptions::table().fromJson(params["options"], o);
     o.restart = false;
     setOptions(o);  // shown; the exact values (beyond the boxes' precision) start the run
   } catch (const std::exception& e) {

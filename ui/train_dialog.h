@@ -19,6 +19,7 @@
 #include <QWidget>
 
 #include <memory>
+#include <string>
 
 #include "ui/train_curve_view.h"
 
@@ -73,6 +74,9 @@ class TrainDialog : public QDialog {
   QComboBox* modeBox() const { return m_mode; }
   QComboBox* trainableBox() const { return m_trainable; }
   QComboBox* startBox() const { return m_start; }
+  // The form's label of a TrainOptions field (its table key): the core's OptionError messages name
+  // the key, the dialog shows "Label: must be ...".
+  static QString fieldLabel(const std::string& key);
   QSpinBox* epochsBox() const { return m_epochs; }
   QSpinBox* tripletsBox() const { return m_triplets; }
   QSpinBox* batchBox() const { return m_batch; }

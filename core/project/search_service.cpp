@@ -1,6 +1,7 @@
 #include "core/project/search_service.h"
 
 #include <opencv2/imgcodecs.hpp>
+#include <sqlite3.h>
 
 #include <algorithm>
 #include <cmath>
@@ -401,6 +402,99 @@ void removeExemplar(Project& project, std::int64_t id) {
   d.bind(1, id);
   d.run();
   compactRanks(db, e.search);
+  tx.commit();
+}
+
+namespace {
+
+// Every row of `table` where `column` = `key`, every column, by raw SQLite value (the C API: the
+// Statement wrapper reads typed columns, this keeps each value's own type).
+void snapshotRows(Database& db, const std::string& table, const std::string& column, const std::string& key,
+                  const std::string& order, std::vector<std::string>* columns, std::vector<SearchSnapshot::Row>* rows) {
+  columns->clear();
+  rows->clear();
+  const std::string sql = "SELECT * FROM " + table + " WHERE " + column + " = ? ORDER BY " + order;
+  sqlite3_stmt* st = nullptr;
+  int rc = sqlite3_prepare_v2(db.handle(), sql.c_str(), -1, &st, nullptr);
+  struct Finalize {
+    sqlite3_stmt* s;
+    ~Finalize() { sqlite3_finalize(s); }
+  } finalize{st};
+  REEF_CHECK(rc == SQLITE_OK, db.path(), ": cannot read ", table, " (", sqlite3_errmsg(db.handle()), ")");
+  sqlite3_bind_text(st, 1, key.data(), static_cast<int>(key.size()), SQLITE_TRANSIENT);
+  const int n = sqlite3_column_count(st);
+  for (int c = 0; c < n; ++c) columns->push_back(sqlite3_column_name(st, c));
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+    SearchSnapshot::Row row(static_cast<size_t>(n));
+    for (int c = 0; c < n; ++c) {
+      auto& v = row[static_cast<size_t>(c)];
+      v.type = sqlite3_column_type(st, c);
+      if (v.type == SQLITE_INTEGER) v.integer = sqlite3_column_int64(st, c);
+      else if (v.type == SQLITE_FLOAT) v.real = sqlite3_column_double(st, c);
+      else if (v.type == SQLITE_TEXT || v.type == SQLITE_BLOB) {
+        const void* p = v.type == SQLITE_TEXT ? static_cast<const void*>(sqlite3_column_text(st, c)) : sqlite3_column_blob(st, c);
+        const int size = sqlite3_column_bytes(st, c);
+        if (p && size > 0) v.bytes.assign(static_cast<const char*>(p), static_cast<size_t>(size));
+      }
+    }
+    rows->push_back(std::move(row));
+  }
+  REEF_CHECK(rc == SQLITE_DONE, db.path(), ": cannot read ", table, " (", sqlite3_errmsg(db.handle()), ")");
+}
+
+void insertRows(Database& db, const std::string& table, const std::vector<std::string>& columns,
+                const std::vector<SearchSnapshot::Row>& rows) {
+  if (rows.empty()) return;
+  std::string names, marks;
+  for (size_t c = 0; c < columns.size(); ++c) {
+    names += (c ? ", " : "") + columns[c];
+    marks += c ? ", ?" : "?";
+  }
+  auto& ins = db.prepare("INSERT INTO " + table + " (" + names + ") VALUES (" + marks + ")");
+  for (const auto& row : rows) {
+    REEF_CHECK(row.size() == columns.size(), "restore: a row of ", table, " with ", row.size(), " values");
+    for (size_t c = 0; c < row.size(); ++c) {
+      const int i = static_cast<int>(c) + 1;
+      const auto& v = row[c];
+      if (v.type == SQLITE_INTEGER) ins.bind(i, v.integer);
+      else if (v.type == SQLITE_FLOAT) ins.bind(i, v.real);
+      else if (v.type == SQLITE_TEXT) ins.bind(i, v.bytes);
+      else if (v.type == SQLITE_BLOB) ins.bindBlob(i, v.bytes.data(), v.bytes.size());
+      else ins.bindNull(i);
+    }
+    ins.run();
+  }
+}
+
+}  // namespace
+
+SearchSnapshot snapshotSearch(Project& project, const std::string& search) {
+  Database& db = project.db();
+  ReadTransaction tx(db);
+  SearchSnapshot s;
+  s.search = search;
+  snapshotRows(db, "exemplars", "search", search, "id", &s.exemplarColumns, &s.exemplars);
+  snapshotRows(db, "searches", "name", search, "name", &s.settingsColumns, &s.settings);
+  return s;
+}
+
+void restoreSearch(Project& project, const SearchSnapshot& snapshot) {
+  Database& db = project.db();
+  Transaction tx(db);
+  // The columns must be the ones this project has (a snapshot is taken and used in one session).
+  SearchSnapshot now;
+  snapshotRows(db, "exemplars", "search", snapshot.search, "id", &now.exemplarColumns, &now.exemplars);
+  snapshotRows(db, "searches", "name", snapshot.search, "name", &now.settingsColumns, &now.settings);
+  REEF_CHECK(now.exemplarColumns == snapshot.exemplarColumns && now.settingsColumns == snapshot.settingsColumns,
+             db.path(), ": the exemplar tables changed shape; the edit cannot be undone");
+  auto& de = db.prepare("DELETE FROM exemplars WHERE search = ?");
+  de.bind(1, snapshot.search);
+  de.run();
+  auto& ds = db.prepare("DELETE FROM searches WHERE name = ?");
+  ds.bind(1, snapshot.search);
+  ds.run();
+  insertRows(db, "searches", snapshot.settingsColumns, snapshot.settings);
+  insertRows(db, "exemplars", snapshot.exemplarColumns, snapshot.exemplars);
   tx.commit();
 }
 

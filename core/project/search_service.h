@@ -77,6 +77,34 @@ void setExemplarLabel(Project& project, std::int64_t id, const std::string& labe
 // Removes an exemplar; the ranks after it close up. One transaction.
 void removeExemplar(Project& project, std::int64_t id);
 
+// A search exactly as stored: its exemplar rows (ids, ranks, weights, stored crops: every column)
+// and its settings row. What an undo of an exemplar edit puts back (ui/search_panel's undo stack).
+struct SearchSnapshot {
+  struct Value {
+    int type = 5;  // SQLITE_INTEGER 1, FLOAT 2, TEXT 3, BLOB 4, NULL 5
+    std::int64_t integer = 0;
+    double real = 0;
+    std::string bytes;
+    bool operator==(const Value& o) const {
+      return type == o.type && integer == o.integer && real == o.real && bytes == o.bytes;
+    }
+  };
+  using Row = std::vector<Value>;
+  std::string search;
+  std::vector<std::string> exemplarColumns, settingsColumns;
+  std::vector<Row> exemplars;  // by id
+  std::vector<Row> settings;   // none (defaults) or one
+  bool operator==(const SearchSnapshot& o) const {
+    return search == o.search && exemplarColumns == o.exemplarColumns && settingsColumns == o.settingsColumns &&
+           exemplars == o.exemplars && settings == o.settings;
+  }
+  bool operator!=(const SearchSnapshot& o) const { return !(*this == o); }
+};
+SearchSnapshot snapshotSearch(Project& project, const std::string& search);
+// Puts a search back as `snapshot` has it (rows replaced, same ids), in one transaction. reef::Error
+// (nothing changed) when the project no longer allows it, e.g. a patch an exemplar pointed at is gone.
+void restoreSearch(Project& project, const SearchSnapshot& snapshot);
+
 // The image an exemplar is described from (BGR, sides multiples of 32): the patch image, or the
 // stored crop. reef::Error when it cannot be decoded.
 cv::Mat loadExemplarImage(Project& project, const Exemplar& exemplar);

@@ -22,63 +22,100 @@
 
 namespace reef {
 
-void TrainOptions::check() const {
-  REEF_CHECK(mode == "weak" || mode == "clusters" || mode == "sequences", "--mode must be weak, clusters or sequences, got '",
-             mode, "'");
-  REEF_CHECK(trainable.empty() || trainable == "all" || trainable == "last" || trainable == "head",
-             "--trainable must be all, last or head, got '", trainable, "'");
-  REEF_CHECK(from.empty() || weights.empty(), "--from and --weights exclude each other (one starting point)");
-  REEF_CHECK(trainable != "head" || weights.empty(), "--trainable head trains the classic backend's head; --weights is "
-             "for resnet18");
-  REEF_CHECK(epochs >= 0 && epochs <= 10000, "--epochs must be in [1, 10000] (0 = what fits), got ", epochs);
-  REEF_CHECK(tripletsPerEpoch >= 1 && tripletsPerEpoch <= 10000000, "--triplets-per-epoch must be in [1, 1e7], got ",
-             tripletsPerEpoch);
-  REEF_CHECK(batch >= 2 && batch <= 1024, "batch must be in [2, 1024] triplets, got ", batch);
-  REEF_CHECK(lr > 0 && lr < 1, "learning rate must be in (0, 1), got ", lr);
-  resolvePrecision(precision);
-  REEF_CHECK(margin > 0 && margin <= 2, "margin must be in (0, 2], got ", margin);
-  REEF_CHECK(valFraction > 0 && valFraction < 1, "validation fraction must be in (0, 1), got ", valFraction);
-  REEF_CHECK(valTriplets >= 10 && valTriplets <= 100000, "validation triplets must be in [10, 100000], got ", valTriplets);
-  REEF_CHECK(patience >= 0, "patience must be >= 1 (0 = what fits), got ", patience);
-  REEF_CHECK(augment >= -1 && augment <= 1, "augment must be -1 (what fits), 0 or 1");
-  REEF_CHECK(inputSize >= 32 && inputSize <= 512 && inputSize % 32 == 0, "input size must be a multiple of 32 in [32, 512]");
-  REEF_CHECK(threads >= 0 && threads <= 256, "threads must be in [0, 256]");
-  REEF_CHECK(fewShotEpisodes >= 1, "few-shot episodes must be >= 1");
-  REEF_CHECK(colourJitter >= -1 && colourJitter <= 1, "colour jitter must be -1 (auto), 0 or 1");
-  REEF_CHECK(select == "auto" || select == "few-shot" || select == "triplet",
-             "--select must be auto, few-shot or triplet, got '", select, "'");
-  REEF_CHECK(evalPerClass >= 0, "eval images per class must be >= 0");
-  REEF_CHECK(!headWidths.empty() && headWidths.size() <= 4, "--head-widths takes 1 to 4 layer widths");
-  for (int w : headWidths) REEF_CHECK(w >= 1 && w <= 4096, "--head-widths: each width must be in [1, 4096], got ", w);
+// Every field of TrainOptions, bound once (core/util/options.h). The stored order and forms are the
+// ones the run key has always been made of (TrainOptions::toJson), so unfinished runs still resume.
+const OptionTable<TrainOptions>& TrainOptions::table() {
+  using O = TrainOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .text("mode", &O::mode, "weak, clusters or sequences", {"weak", "clusters", "sequences"})
+          .metavar("M")
+          .text("trainable", &O::trainable,
+                "all (whole resnet18 trunk), last (layer3 + layer4) or head (classic backend); default: what fits the start",
+                {"all", "last", "head"}, true)
+          .metavar("T")
+          .text("from", &O::from, "start from this model of the project")
+          .metavar("MODEL")
+          .text("weights", &O::weights, "start from this resnet18 weight file (.pth / .safetensors) or 'random'")
+          .metavar("FILE")
+          .also([](const O& o) -> std::string {
+            if (!o.from.empty() && !o.weights.empty()) return "excludes from: one starting point";
+            if (o.trainable == "head" && !o.weights.empty())
+              return "is a resnet18 file; it does not go with trainable head (the classic backend's head)";
+            return "";
+          })
+          .uint64("seed", &O::seed, "seed of sampling, augmentation and random init")
+          .metavar("S")
+          .integer("epochs", &O::epochs, "maximum epochs (0 = what fits: 20 for the head, 10 for resnet18)", 0, 10000)
+          .integer("triplets_per_epoch", &O::tripletsPerEpoch, "triplets per epoch", 1, 10000000)
+          .integer("batch", &O::batch, "triplets per optimisation step", 2, 1024)
+          .real("lr", &O::lr, "Adam learning rate (the paper's 6e-4)", 0, 1, true, true)
+          .metavar("LR")
+          .real("margin", &O::margin, "triplet margin on the cosine distance (the paper's 0.5)", 0, 2, true, false)
+          .metavar("M")
+          .real("val_fraction", &O::valFraction, "fraction of each source's sequences (the last ones) for validation", 0, 1,
+                true, true)
+          .metavar("F")
+          .integer("val_triplets", &O::valTriplets, "fixed validation triplets", 10, 100000)
+          .integer("patience", &O::patience,
+                   "stop after N epochs without a better validation accuracy (0 = 5 for the head, 3 for resnet18)", 0, 10000)
+          .integer("input_size", &O::inputSize, "patch input size in pixels", 32, 512, 32)
+          .cliFlag("size")
+          // Stored resolved (withTrainDefaults): on or off.
+          .custom("augment", "augmentation: 1 on, 0 off, -1 what fits (off for the head, on for resnet18)",
+                  [](const O& o) { return Json(o.augment != 0); },
+                  [](O& o, const Json& j) { o.augment = j.asBool("augment") ? 1 : 0; },
+                  [](const O& o) { return o.augment >= -1 && o.augment <= 1 ? std::string() : "must be -1 (what fits), 0 or 1"; })
+          .custom("colour_jitter", "colour jitter in the augmentation: 1 on, 0 off, -1 what fits (off for the head)",
+                  [](const O& o) { return Json(o.colourJitter); },
+                  [](O& o, const Json& j) { o.colourJitter = static_cast<int>(j.asInt("colour_jitter")); },
+                  [](const O& o) {
+                    return o.colourJitter >= -1 && o.colourJitter <= 1 ? std::string() : "must be -1 (what fits), 0 or 1";
+                  })
+          .constant("optimizer", "adam(0.9, 0.999, 1e-8)")
+          .constant("distance", "cosine on L2-normalised flattened descriptors")
+          .constant("mining", "semi-hard in batch")
+          .constant("batchnorm", "eval mode: running statistics frozen, affine trained")
+          .intList("head_widths", &O::headWidths, "layer widths of a new classic head (ReLU between)", 1, 4096, 1, 4)
+          .metavar("W[,W]")
+          .integer("few_shot_repeats", &O::fewShotEpisodes, "few-shot repeats of the before / after evaluation", 1, 100000)
+          .cliFlag("repeats")
+          .metavar("R")
+          .text("select", &O::select,
+                "what picks the best epoch: few-shot (validation few-shot accuracy), triplet (validation triplet "
+                "accuracy) or auto (few-shot when the validation side has classes)",
+                {"auto", "few-shot", "triplet"})
+          .constant("selection", "best validation few-shot accuracy (eval classify's rule), else triplet accuracy")
+          // Not part of the stored record (nor of the run key).
+          .integer("threads", &O::threads, "compute threads (0 = all cores)", 0, 256)
+          .notStored()
+          .metavar("T")
+          .text("precision", &O::precision,
+                "resnet18 trunk arithmetic: auto (bf16 autocast where the CPU has bf16 instructions), fp32 or bf16 "
+                "(fp32 master weights and Adam state either way; the classic head trains in fp32)",
+                {"auto", "fp32", "bf16"})
+          .notStored()
+          .cliFlag("")  // the CLI's default is auto, the library's fp32: cmd_train declares it
+          .text("eval_folder", &O::evalFolder, "also report few-shot accuracy on labelled images DIR/<class>/<image>")
+          .notStored()
+          .metavar("DIR")
+          .integer("eval_per_class", &O::evalPerClass, "at most N images per class of --eval-folder (0 = all)", 0, 100000000)
+          .notStored()
+          .text("name", &O::name, "name of the new model (default <mode>-<trainable>-run<id>)")
+          .notStored()
+          .metavar("NAME")
+          .flag("restart", &O::restart, "discard an unfinished run with the same options instead of resuming it")
+          .notStored()
+          .flag("reembed", &O::reembed, "afterwards embed every sequence with the new model and re-cluster")
+          .notStored();
+  return t;
 }
 
-Json TrainOptions::toJson() const {
-  return Json::object()
-      .set("mode", mode)
-      .set("trainable", trainable)
-      .set("from", from)
-      .set("weights", weights)
-      .set("seed", static_cast<std::int64_t>(seed))
-      .set("epochs", epochs)
-      .set("triplets_per_epoch", tripletsPerEpoch)
-      .set("batch", batch)
-      .set("lr", lr)
-      .set("margin", margin)
-      .set("val_fraction", valFraction)
-      .set("val_triplets", valTriplets)
-      .set("patience", patience)
-      .set("input_size", inputSize)
-      .set("augment", augment != 0)
-      .set("colour_jitter", colourJitter)
-      .set("optimizer", "adam(0.9, 0.999, 1e-8)")
-      .set("distance", "cosine on L2-normalised flattened descriptors")
-      .set("mining", "semi-hard in batch")
-      .set("batchnorm", "eval mode: running statistics frozen, affine trained")
-      .set("head_widths", headWidthsJson())
-      .set("few_shot_repeats", fewShotEpisodes)
-      .set("select", select)
-      .set("selection", "best validation few-shot accuracy (eval classify's rule), else triplet accuracy");
-}
+void TrainOptions::check() const { table().check(*this); }
+
+Json TrainOptions::toJson() const { return table().toJson(*this); }
+
+TrainOptions TrainOptions::fromJson(const Json& j) { return table().fromJson(j); }
 
 // bf16 runs say so; fp32 runs keep the keys they had before precision existed.
 Json trainOptionsKeyJson(const TrainOptions& o) {

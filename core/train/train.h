@@ -24,6 +24,7 @@
 #include "core/embed/model_blob.h"
 #include "core/embed/weights.h"
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -69,8 +70,14 @@ struct TrainOptions {
   std::vector<int> headWidths = {128, 64};  // a new classic head's layers (ReLU between)
   std::string name;                 // the new model's name; "" = "<mode>-<trainable>-run<id>"
 
-  void check() const;  // reef::Error naming the bad field
-  Json toJson() const;
+  // Each field bound once to its key, help, range and check (core/util/options.h); the CLI, the
+  // train dialog and the stored record read it.
+  static const OptionTable<TrainOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
+  Json toJson() const;  // the stored record (part of the run key)
+  // The options of a stored record (a train_runs row's "options"); fields it lacks keep their
+  // defaults, the fields it never stores (threads, name, ...) too.
+  static TrainOptions fromJson(const Json& j);
   Json headWidthsJson() const;
 };
 

@@ -104,6 +104,10 @@ TEST(Cli, TheParserChecksChoicesGroupsListsAndRequiredOptions) {
       {"train " + p + " --head-widths 12x", "--head-widths"},
       {"train " + p + " --head-widths 64 --head-widths 32", "--head-widths given twice"},
       {"linkage " + p, "--out is required"},
+      // The core's field-named checks, worded with the flags (TrainOptions' table).
+      {"train " + p + " --batch 1", "--batch must be in [2, 1024], got 1"},
+      {"train " + p + " --size 100", "--size must be a multiple of 32 in [32, 512], got 100"},
+      {"train " + p + " --head-widths 8,8,8,8,8", "--head-widths takes 1 to 4 values, got 5"},
       {"eval classify --patches " + dir + " --shots 1,0", "--shots expects integers in [1, 10000]"},
       {"eval segment --images a --masks b --train-images c", "--train-images requires --train-masks"},
       {"eval segment --images a --masks b --centre middle", "--centre expects one of frame, none"},

@@ -20,6 +20,7 @@
 #include <QTabWidget>
 #include <QTableView>
 #include <QTemporaryDir>
+#include <QUndoStack>
 #include <QtTest>
 
 #include <opencv2/imgcodecs.hpp>
@@ -279,6 +280,100 @@ class SearchTabTest : public QObject {
     QCOMPARE(m->rowCount(), 0);
     QVERIFY(panel->setSearch(QStringLiteral("default")));
     QCOMPARE(m->rowCount(), 3);
+  }
+
+  // Every exemplar edit is one undo step (SearchPanel::undoStack, core snapshotSearch /
+  // restoreSearch): the project goes back to exactly what it held, crops and ids included, and redo
+  // forward again; successive settings edits merge into one step; Ctrl+Z in the tab undoes.
+  void exemplarEditsAreUndoable() {
+    QString path = freshProject();
+    std::vector<std::int64_t> seqs;
+    {
+      auto p = Project::open(path.toStdString());
+      auto& q = p->db().prepare("SELECT id FROM sequences ORDER BY id LIMIT 3");
+      while (q.step()) seqs.push_back(q.int64(0));
+      q.reset();
+    }
+    SearchTab tab;
+    QVERIFY(tab.setProject(path));
+    SearchPanel* panel = tab.panel();
+    QUndoStack* undo = panel->undoStack();
+    auto state = [&] {
+      Database db(path.toStdString(), OpenMode::ReadOnly);
+      std::string out;
+      auto& q = db.prepare("SELECT id, rank, weight, negative, coalesce(patch_id, 0), length(coalesce(image, '')) FROM exemplars "
+                           "WHERE search = 'default' ORDER BY id");
+      while (q.step())
+        out += std::to_string(q.int64(0)) + ":" + std::to_string(q.int64(1)) + ":" + std::to_string(q.real(2)) + ":" +
+               std::to_string(q.int64(3)) + ":" + std::to_string(q.int64(4)) + ":" + std::to_string(q.int64(5)) + ";";
+      q.reset();
+      auto& r = db.prepare("SELECT coalesce((SELECT rank_rule || '/' || negative_gain FROM searches WHERE name = 'default'), '-')");
+      r.step();
+      out += r.text(0);
+      r.reset();
+      return out;
+    };
+    const std::string empty = state();
+    QVERIFY(panel->addSequences({seqs[0], seqs[1], seqs[2]}, false));
+    const std::string added = state();
+    QVERIFY(added != empty);
+    QCOMPARE(undo->count(), 1);  // the three adds are one step
+    QVERIFY(panel->setWeight(1, 2.5));
+    const std::string weighted = state();
+    QVERIFY(panel->moveRow(2, 0));
+    const std::string moved = state();
+    QVERIFY(panel->removeRow(0));
+    const std::string removed = state();
+    QCOMPARE(panel->model()->rowCount(), 2);
+    QCOMPARE(undo->count(), 4);
+    QCOMPARE(undo->undoText(), QStringLiteral("Remove"));
+    // Undo walks back through every state, the removed exemplar coming back with its id and rank.
+    undo->undo();
+    QCOMPARE(state(), moved);
+    QCOMPARE(panel->model()->rowCount(), 3);
+    undo->undo();
+    QCOMPARE(state(), weighted);
+    undo->undo();
+    QCOMPARE(state(), added);
+    undo->undo();
+    QCOMPARE(state(), empty);
+    QCOMPARE(panel->model()->rowCount(), 0);
+    QVERIFY(!undo->canUndo());
+    // Redo forward again.
+    undo->redo();
+    undo->redo();
+    QCOMPARE(state(), weighted);
+    // A new edit after undos drops the redo path.
+    QVERIFY(panel->setNegative(0, true));
+    QVERIFY(!undo->canRedo());
+    // Settings edits in a row (a spin box stepping) are one step.
+    const std::string beforeSettings = state();
+    const int steps = undo->count();
+    QVERIFY(panel->setNegativeGain(1.5));
+    QVERIFY(panel->setNegativeGain(2.0));
+    QVERIFY(panel->setRankRule(QStringLiteral("equal")));
+    QCOMPARE(undo->count(), steps + 1);
+    QVERIFY(state() != beforeSettings);
+    // Ctrl+Z in the tab undoes it.
+    tab.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&tab));
+    panel->table()->setFocus();
+    QTest::keyClick(panel->table(), Qt::Key_Z, Qt::ControlModifier);
+    QTRY_COMPARE(state(), beforeSettings);
+    // An undo the project no longer allows (the exemplar's patch deleted elsewhere) is refused with
+    // a message, changes nothing, and clears the history.
+    {
+      auto p = Project::open(path.toStdString());
+      p->db().exec("PRAGMA foreign_keys = ON");
+      const std::int64_t patch = p->db().queryInt("SELECT patch_id FROM exemplars WHERE search = 'default' ORDER BY rank LIMIT 1");
+      p->db().exec("DELETE FROM patches WHERE id = " + std::to_string(patch));
+    }
+    panel->reload();
+    const std::string afterDelete = state();
+    undo->undo();  // the negative flag, on an exemplar whose patch is gone
+    QCOMPARE(state(), afterDelete);
+    QVERIFY(panel->lastError().contains(QStringLiteral("refused")));
+    QTRY_COMPARE(undo->count(), 0);
   }
 
   void previewPeakFollowsTheDrawnExemplars() {

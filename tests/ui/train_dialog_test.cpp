@@ -126,6 +126,18 @@ class TrainDialogTest : public QObject {
     QCOMPARE(back.toJson().dump(), o.toJson().dump());
     QCOMPARE(back.reembed, true);
     QCOMPARE(back.name, std::string("mine"));
+    // The form's ranges are TrainOptions' table's (bound once in core/util/options.h).
+    const auto& table = TrainOptions::table();
+    for (const auto& [box, key] : std::vector<std::pair<QSpinBox*, const char*>>{
+             {d->epochsBox(), "epochs"}, {d->tripletsBox(), "triplets_per_epoch"}, {d->batchBox(), "batch"},
+             {d->patienceBox(), "patience"}, {d->threadsBox(), "threads"}}) {
+      QCOMPARE(box->minimum(), int(table.at(key).lo));
+      QCOMPARE(box->maximum(), int(table.at(key).hi));
+      QCOMPARE(box->toolTip(), QString::fromStdString(table.at(key).help));
+    }
+    // The core names a bad field by its key; the form words it with the field's label.
+    QCOMPARE(TrainDialog::fieldLabel("triplets_per_epoch"), QStringLiteral("Triplets / epoch"));
+    QCOMPARE(TrainDialog::fieldLabel("weights"), QStringLiteral("Weights file"));
     d->close();
   }
 

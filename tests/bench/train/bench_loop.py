@@ -47,6 +47,36 @@ def natural_key(s):
     return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", s)]
 
 
+def descriptor_bound(proj, truth_csv):
+    """How well the current model's sequence embeddings can tell the true classes apart at all: the
+    leave-one-out 1-NN accuracy (cosine) and 5-fold cross-validated accuracy of classifiers fitted on
+    the true labels themselves (scikit-learn). No labelling flow that moves whole clusters, nor any
+    operator trained on the person's labels, does better than a classifier given the truth."""
+    import numpy as np
+    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.model_selection import cross_val_score
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+    truth = {int(r["sequence_id"]): r["class"] for r in csv.DictReader(open(truth_csv))}
+    db = sqlite3.connect(proj)
+    model = db.execute("SELECT model_id FROM clusterings WHERE is_current = 1").fetchone()[0]
+    rows = [(sid, np.frombuffer(b, dtype=np.float32)) for sid, b in
+            db.execute("SELECT sequence_id, data FROM embeddings WHERE model_id = ?", (model,)) if sid in truth]
+    db.close()
+    X = np.stack([v for _, v in rows]).astype(np.float64)
+    X /= np.linalg.norm(X, axis=1, keepdims=True) + 1e-12
+    y = np.array([truth[sid] for sid, _ in rows])
+    S = X @ X.T
+    np.fill_diagonal(S, -np.inf)
+    nn1 = float(np.mean(y[S.argmax(1)] == y))
+    lda = make_pipeline(StandardScaler(), LinearDiscriminantAnalysis(solver="eigen", shrinkage="auto"))
+    logreg = make_pipeline(StandardScaler(), LogisticRegression(C=0.1, max_iter=3000))
+    return {"sequences": len(y), "nn1": nn1, "lda_cv": float(cross_val_score(lda, X, y, cv=5).mean()),
+            "logreg_cv": float(cross_val_score(logreg, X, y, cv=5).mean()),
+            "majority": collections.Counter(y).most_common(1)[0][1] / len(y)}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default="build")
@@ -99,7 +129,12 @@ def main():
           f"cluster {t_cluster:.1f} s")
 
     results = {"cpu": model, "flags": flags, "sequences": len(kinds), "with_truth": len(votes),
-               "classes": dict(classes), "runs": {}}
+               "classes": dict(classes), "runs": {}, "bound": descriptor_bound(proj, truth)}
+    b = results["bound"]
+    print(f"What the classic sequence embeddings allow against these labels ({b['sequences']} sequences): "
+          f"leave-one-out 1-NN {b['nn1']:.3f}; a classifier fitted on the true labels themselves, 5-fold CV: "
+          f"shrinkage LDA {b['lda_cv']:.3f}, logistic regression {b['logreg_cv']:.3f} (majority class {b['majority']:.3f}). "
+          f"0.95 coverage needs the person to place the rest one by one.")
     o, t = run([R, "simulate", proj, "--labels", truth, "--json"])
     results["runs"]["one pass"] = json.loads(o)
     results["runs"]["one pass"]["wall_seconds"] = t

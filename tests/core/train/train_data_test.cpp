@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <tuple>
+#include <vector>
+
 #include <set>
 
 #include "core/project/model_service.h"
@@ -256,7 +260,71 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
   TrainOptions o;
   o.trainable = "head";
   o.weights = "x.pth";
-  EXPECT_NE(errorOf([&] { o.check(); }).find("--weights is for resnet18"), std::string::npos);
+  EXPECT_NE(errorOf([&] { o.check(); }).find("weights is a resnet18 file"), std::string::npos);
+}
+
+// TrainOptions' table (core/util/options.h): the stored record keeps the exact form the run keys of
+// earlier versions were made of, reads back into the same options, and a bad field is an OptionError
+// naming its key, which each front end words its own way.
+TEST(TrainOptionsTable, StoredRecordRoundTripAndFieldNamedErrors) {
+  const TrainOptions d;
+  EXPECT_EQ(d.toJson().dump(),
+            "{\"mode\":\"weak\",\"trainable\":\"\",\"from\":\"\",\"weights\":\"\",\"seed\":0,\"epochs\":0,"
+            "\"triplets_per_epoch\":2000,\"batch\":16,\"lr\":0.0006,\"margin\":0.5,\"val_fraction\":0.2,"
+            "\"val_triplets\":300,\"patience\":0,\"input_size\":128,\"augment\":true,\"colour_jitter\":-1,"
+            "\"optimizer\":\"adam(0.9, 0.999, 1e-8)\",\"distance\":\"cosine on L2-normalised flattened descriptors\","
+            "\"mining\":\"semi-hard in batch\",\"batchnorm\":\"eval mode: running statistics frozen, affine trained\","
+            "\"head_widths\":[128,64],\"few_shot_repeats\":10,\"select\":\"auto\","
+            "\"selection\":\"best validation few-shot accuracy (eval classify's rule), else triplet accuracy\"}");
+  TrainOptions o;
+  o.mode = "sequences";
+  o.trainable = "head";
+  o.seed = 42;
+  o.epochs = 7;
+  o.lr = 3e-4;
+  o.augment = 0;
+  o.colourJitter = 1;
+  o.headWidths = {96, 32, 16};
+  o.fewShotEpisodes = 4;
+  o.threads = 3;      // not stored
+  o.name = "mine";    // not stored
+  const TrainOptions back = TrainOptions::fromJson(Json::parse(o.toJson().dump(), "record"));
+  EXPECT_EQ(back.toJson().dump(), o.toJson().dump());
+  EXPECT_EQ(back.mode, "sequences");
+  EXPECT_EQ(back.seed, 42u);
+  EXPECT_EQ(back.lr, 3e-4);
+  EXPECT_EQ(back.augment, 0);
+  EXPECT_EQ(back.colourJitter, 1);
+  EXPECT_EQ(back.headWidths, (std::vector<int>{96, 32, 16}));
+  EXPECT_EQ(back.threads, d.threads);
+  EXPECT_EQ(back.name, "");
+  // A record from before a field existed keeps that field's default.
+  EXPECT_EQ(TrainOptions::fromJson(Json::parse("{\"mode\":\"clusters\"}", "old")).valTriplets, d.valTriplets);
+  // Type errors and bad values name the field.
+  try {
+    TrainOptions::fromJson(Json::parse("{\"batch\":\"many\"}", "record"));
+    ADD_FAILURE() << "a string batch was read";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.field(), "batch");
+  }
+  for (const auto& [edit, field, rest] : std::vector<std::tuple<std::function<void(TrainOptions&)>, std::string, std::string>>{
+           {[](TrainOptions& t) { t.batch = 1; }, "batch", "must be in [2, 1024], got 1"},
+           {[](TrainOptions& t) { t.inputSize = 100; }, "input_size", "must be a multiple of 32 in [32, 512], got 100"},
+           {[](TrainOptions& t) { t.lr = 0; }, "lr", "must be in (0, 1), got 0"},
+           {[](TrainOptions& t) { t.mode = "x"; }, "mode", "must be one of weak, clusters, sequences, got 'x'"},
+           {[](TrainOptions& t) { t.headWidths = {1, 2, 3, 4, 5}; }, "head_widths", "takes 1 to 4 values, got 5"},
+           {[](TrainOptions& t) { t.from = "m"; t.weights = "random"; }, "weights", "excludes from"}}) {
+    TrainOptions t;
+    edit(t);
+    try {
+      t.check();
+      ADD_FAILURE() << field << " passed";
+    } catch (const OptionError& e) {
+      EXPECT_EQ(e.field(), field);
+      EXPECT_EQ(std::string(e.what()).rfind(field + " ", 0), 0u) << e.what();
+      EXPECT_NE(e.rest().find(rest), std::string::npos) << e.rest();
+    }
+  }
 }
 
 }  // namespace

@@ -1,0 +1,81 @@
+#pragma once
+// An options struct's table (core/util/options.h) as CLI options: each field with a flag becomes
+// --flag (its help, metavar and the struct's default; choices and integer lists checked by CLI11),
+// read back into the struct, and the struct's check() worded with the flags: the core's
+// "batch must be in [2, 1024], got 1" is "--batch must be in [2, 1024], got 1" here.
+
+#include <string>
+
+#include "app/cli/args.h"
+#include "core/util/options.h"
+
+namespace reef::cli {
+
+template <class T>
+void declareTable(Args& args, const OptionTable<T>& table) {
+  const T d{};
+  for (const auto& f : table.fields()) {
+    if (f.flag.empty()) continue;
+    const Json def = f.get(d);
+    switch (f.kind) {
+      case OptionKind::Bool: args.option(f.flag, "", f.help); break;
+      case OptionKind::IntList: {
+        std::string s;
+        for (const auto& v : def.items()) s += (s.empty() ? "" : ",") + std::to_string(v.asInt());
+        args.intList(f.flag, f.metavar, f.help, s, static_cast<int>(f.lo), static_cast<int>(f.hi));
+        break;
+      }
+      case OptionKind::Text:
+        args.option(f.flag, f.metavar, f.help, def.asString());
+        if (!f.choices.empty()) args.choices(f.flag, f.choices);
+        break;
+      case OptionKind::Double: args.option(f.flag, f.metavar, f.help, def.dump()); break;
+      default: args.option(f.flag, f.metavar, f.help, def.dump()); break;
+    }
+  }
+}
+
+// `o` with every field given on the command line set (the others keep o's values).
+template <class T>
+T readTable(const Args& args, const OptionTable<T>& table, T o = T{}) {
+  for (const auto& f : table.fields()) {
+    if (f.flag.empty() || !args.has(f.flag)) continue;
+    Json v;
+    switch (f.kind) {
+      case OptionKind::Bool: v = Json(true); break;
+      case OptionKind::Int:
+      case OptionKind::UInt64: v = Json(static_cast<std::int64_t>(args.getInt(f.flag))); break;
+      case OptionKind::Double: v = Json(args.getDouble(f.flag)); break;
+      case OptionKind::IntList: {
+        v = Json::array();
+        for (int x : args.getInts(f.flag)) v.push(x);
+        break;
+      }
+      default: v = Json(args.get(f.flag)); break;
+    }
+    try {
+      table.set(o, f, v);
+    } catch (const OptionError& e) {
+      throw UsageError("--" + f.flag + " " + e.rest());
+    }
+  }
+  return o;
+}
+
+// o.check() with the core's field names worded as this CLI's flags; a usage error (exit 2).
+template <class T>
+void checkTable(const OptionTable<T>& table, const T& o) {
+  try {
+    o.check();
+  } catch (const OptionError& e) {
+    const auto* f = table.find(e.field());
+    std::string flag = f && !f->flag.empty() ? f->flag : e.field();
+    for (auto& c : flag)
+      if (c == '_') c = '-';
+    throw UsageError("--" + flag + " " + e.rest());
+  } catch (const std::exception& e) {
+    throw UsageError(e.what());
+  }
+}
+
+}  // namespace reef::cli

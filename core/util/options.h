@@ -1,0 +1,285 @@
+#pragma once
+// One options struct's fields, each bound once (COLMAP's option manager is the model): its key (the
+// stored JSON's, and what every front end names it after), its help text, its range or choices and
+// its check. The default is the struct's own initialiser. The stored JSON (toJson / fromJson), the
+// CLI's options (app/cli/options_cli.h: --key-with-dashes unless the table names another flag) and
+// the GUI's form (ranges, the labels in messages) all read the table, so a field is written once.
+//
+//   static const OptionTable<TrainOptions> t = OptionTable<TrainOptions>()
+//       .text("mode", &TrainOptions::mode, "weak, clusters or sequences", {"weak", "clusters", "sequences"})
+//       .integer("batch", &TrainOptions::batch, "triplets per optimisation step", 2, 1024);
+//
+// A bad value is an OptionError whose message starts with the field's key ("batch must be in
+// [2, 1024], got 1"); each front end words it its own way (the CLI "--batch must be ...", the train
+// dialog "Batch: must be ...").
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/util/error.h"
+#include "core/util/json.h"
+
+namespace reef {
+
+class OptionError : public Error {
+ public:
+  OptionError(std::string field, const std::string& message) : Error(message), m_field(std::move(field)) {}
+  const std::string& field() const { return m_field; }
+  // The message without the leading key: "must be in [2, 1024], got 1".
+  std::string rest() const {
+    std::string m = what();
+    if (m.compare(0, m_field.size(), m_field) == 0) m.erase(0, m_field.size());
+    while (!m.empty() && m.front() == ' ') m.erase(0, 1);
+    return m;
+  }
+
+ private:
+  std::string m_field;
+};
+
+enum class OptionKind { Int, UInt64, Double, Bool, Text, IntList, Custom, Constant };
+
+template <class T>
+class OptionTable {
+ public:
+  struct Field {
+    std::string key, help, metavar;
+    std::string flag;            // the CLI's name ("" = the CLI declares it itself)
+    OptionKind kind = OptionKind::Custom;
+    bool stored = true;          // written by toJson (and read by fromJson)
+    double lo = 0, hi = 0;       // Int / Double / IntList range (Double: lo < v when loOpen)
+    bool loOpen = false, hiOpen = false;
+    int multipleOf = 0;          // Int: a multiple of this (0 = any)
+    std::size_t minCount = 0, maxCount = 0;  // IntList
+    std::vector<std::string> choices;        // Text: allowed values ("" allowed when allowEmpty)
+    bool allowEmpty = false;
+    std::function<Json(const T&)> get;
+    std::function<void(T&, const Json&)> set;         // from a stored value (type errors name the key)
+    std::function<std::string(const T&)> check;       // "" or what is wrong, without the key
+    std::string range() const;                        // "[2, 1024]", "(0, 1)", "one of a, b"
+  };
+
+  OptionTable& integer(const std::string& key, int T::*m, const std::string& help, int lo, int hi, int multipleOf = 0) {
+    Field f = base(key, help, OptionKind::Int, "N");
+    f.lo = lo;
+    f.hi = hi;
+    f.multipleOf = multipleOf;
+    f.get = [m](const T& o) { return Json(o.*m); };
+    f.set = [m, key](T& o, const Json& j) { o.*m = static_cast<int>(j.asInt(key)); };
+    f.check = [m, lo, hi, multipleOf](const T& o) {
+      const int v = o.*m;
+      if (v < lo || v > hi || (multipleOf && v % multipleOf))
+        return "must be " + std::string(multipleOf ? "a multiple of " + std::to_string(multipleOf) + " " : "") + "in [" +
+               std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v);
+      return std::string();
+    };
+    return push(std::move(f));
+  }
+  OptionTable& uint64(const std::string& key, std::uint64_t T::*m, const std::string& help) {
+    Field f = base(key, help, OptionKind::UInt64, "N");
+    f.lo = 0;
+    f.hi = 9.2e18;
+    f.get = [m](const T& o) { return Json(static_cast<std::int64_t>(o.*m)); };
+    f.set = [m, key](T& o, const Json& j) {
+      const std::int64_t v = j.asInt(key);
+      if (v < 0) throw OptionError(key, key + " must be >= 0, got " + std::to_string(v));
+      o.*m = static_cast<std::uint64_t>(v);
+    };
+    return push(std::move(f));
+  }
+  OptionTable& real(const std::string& key, double T::*m, const std::string& help, double lo, double hi, bool loOpen,
+                    bool hiOpen) {
+    Field f = base(key, help, OptionKind::Double, "X");
+    f.lo = lo;
+    f.hi = hi;
+    f.loOpen = loOpen;
+    f.hiOpen = hiOpen;
+    f.get = [m](const T& o) { return Json(o.*m); };
+    f.set = [m, key](T& o, const Json& j) { o.*m = j.asDouble(key); };
+    const std::string r = f.range();
+    f.check = [m, lo, hi, loOpen, hiOpen, r](const T& o) {
+      const double v = o.*m;
+      const bool ok = std::isfinite(v) && (loOpen ? v > lo : v >= lo) && (hiOpen ? v < hi : v <= hi);
+      return ok ? std::string() : "must be in " + r + ", got " + Json(v).dump();
+    };
+    return push(std::move(f));
+  }
+  OptionTable& flag(const std::string& key, bool T::*m, const std::string& help) {
+    Field f = base(key, help, OptionKind::Bool, "");
+    f.get = [m](const T& o) { return Json(o.*m); };
+    f.set = [m, key](T& o, const Json& j) { o.*m = j.asBool(key); };
+    return push(std::move(f));
+  }
+  // A string; with choices, one of them ("" too when allowEmpty: "what fits").
+  OptionTable& text(const std::string& key, std::string T::*m, const std::string& help,
+                    std::vector<std::string> choices = {}, bool allowEmpty = false) {
+    Field f = base(key, help, OptionKind::Text, "S");
+    f.choices = choices;
+    f.allowEmpty = allowEmpty;
+    f.get = [m](const T& o) { return Json(o.*m); };
+    f.set = [m, key](T& o, const Json& j) { o.*m = j.asString(key); };
+    const std::string r = f.range();
+    f.check = [m, choices, allowEmpty, r](const T& o) {
+      const std::string& v = o.*m;
+      if (choices.empty() || (allowEmpty && v.empty()) || std::find(choices.begin(), choices.end(), v) != choices.end())
+        return std::string();
+      return "must be " + r + ", got '" + v + "'";
+    };
+    return push(std::move(f));
+  }
+  OptionTable& intList(const std::string& key, std::vector<int> T::*m, const std::string& help, int lo, int hi,
+                       std::size_t minCount, std::size_t maxCount) {
+    Field f = base(key, help, OptionKind::IntList, "N[,N...]");
+    f.lo = lo;
+    f.hi = hi;
+    f.minCount = minCount;
+    f.maxCount = maxCount;
+    f.get = [m](const T& o) {
+      Json a = Json::array();
+      for (int v : o.*m) a.push(v);
+      return a;
+    };
+    f.set = [m, key](T& o, const Json& j) {
+      (o.*m).clear();
+      for (const auto& v : j.items(key)) (o.*m).push_back(static_cast<int>(v.asInt(key)));
+    };
+    f.check = [m, lo, hi, minCount, maxCount](const T& o) {
+      const auto& v = o.*m;
+      if (v.size() < minCount || v.size() > maxCount)
+        return "takes " + std::to_string(minCount) + " to " + std::to_string(maxCount) + " values, got " + std::to_string(v.size());
+      for (int x : v)
+        if (x < lo || x > hi)
+          return "values must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(x);
+      return std::string();
+    };
+    return push(std::move(f));
+  }
+  // A field stored in its own way (e.g. a tri-state written as a boolean once resolved).
+  OptionTable& custom(const std::string& key, const std::string& help, std::function<Json(const T&)> get,
+                      std::function<void(T&, const Json&)> set, std::function<std::string(const T&)> check) {
+    Field f = base(key, help, OptionKind::Custom, "");
+    f.flag.clear();
+    f.get = std::move(get);
+    f.set = std::move(set);
+    f.check = std::move(check);
+    return push(std::move(f));
+  }
+  // A fixed description written with the record (the optimiser, the distance): never read back.
+  OptionTable& constant(const std::string& key, Json value) {
+    Field f = base(key, "", OptionKind::Constant, "");
+    f.flag.clear();
+    f.get = [value](const T&) { return value; };
+    return push(std::move(f));
+  }
+
+  // Modifiers of the field added last.
+  OptionTable& notStored() { return last([](Field& f) { f.stored = false; }); }
+  OptionTable& cliFlag(const std::string& flag) { return last([&](Field& f) { f.flag = flag; }); }
+  OptionTable& metavar(const std::string& mv) { return last([&](Field& f) { f.metavar = mv; }); }
+  // A check of its own (also run for a field whose range the table knows): "" or what is wrong.
+  OptionTable& also(std::function<std::string(const T&)> extra) {
+    return last([&](Field& f) {
+      auto first = f.check;
+      f.check = [first, extra](const T& o) {
+        std::string m = first ? first(o) : std::string();
+        return m.empty() ? extra(o) : m;
+      };
+    });
+  }
+
+  const std::vector<Field>& fields() const { return m_fields; }
+  const Field* find(const std::string& key) const {
+    for (const auto& f : m_fields)
+      if (f.key == key) return &f;
+    return nullptr;
+  }
+  const Field& at(const std::string& key) const {
+    const Field* f = find(key);
+    if (!f) throw std::logic_error("option table: no field '" + key + "'");
+    return *f;
+  }
+
+  // The stored fields (and constants), in table order.
+  Json toJson(const T& o) const {
+    Json j = Json::object();
+    for (const auto& f : m_fields)
+      if (f.stored) j.set(f.key, f.get(o));
+    return j;
+  }
+  // `base` with every stored field present in `j` read back (absent ones keep base's value: a
+  // record written before the field existed). A value of the wrong type is an OptionError naming it.
+  T fromJson(const Json& j, T base = T{}) const {
+    for (const auto& f : m_fields) {
+      if (!f.stored || f.kind == OptionKind::Constant || !f.set) continue;
+      const Json* v = j.find(f.key);
+      if (!v) continue;
+      set(base, f, *v);
+    }
+    return base;
+  }
+  // Sets one field from a value, turning a type error into an OptionError naming the field.
+  void set(T& o, const Field& f, const Json& v) const {
+    try {
+      f.set(o, v);
+    } catch (const OptionError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw OptionError(f.key, f.key + ": " + e.what());
+    }
+  }
+  // The first field whose value is wrong, as an OptionError whose message starts with its key.
+  void check(const T& o) const {
+    for (const auto& f : m_fields) {
+      if (!f.check) continue;
+      const std::string m = f.check(o);
+      if (!m.empty()) throw OptionError(f.key, f.key + " " + m);
+    }
+  }
+
+ private:
+  Field base(const std::string& key, const std::string& help, OptionKind kind, const std::string& metavar) {
+    if (find(key)) throw std::logic_error("option table: field '" + key + "' bound twice");
+    Field f;
+    f.key = key;
+    f.help = help;
+    f.kind = kind;
+    f.metavar = metavar;
+    f.flag = key;
+    std::replace(f.flag.begin(), f.flag.end(), '_', '-');
+    return f;
+  }
+  OptionTable& push(Field f) {
+    m_fields.push_back(std::move(f));
+    return *this;
+  }
+  template <class Fn>
+  OptionTable& last(Fn fn) {
+    if (m_fields.empty()) throw std::logic_error("option table: a modifier before any field");
+    fn(m_fields.back());
+    return *this;
+  }
+  std::vector<Field> m_fields;
+};
+
+template <class T>
+std::string OptionTable<T>::Field::range() const {
+  auto num = [](double v) { return Json(v).dump(); };
+  switch (kind) {
+    case OptionKind::Int:
+    case OptionKind::IntList: return "[" + num(lo) + ", " + num(hi) + "]";
+    case OptionKind::Double: return std::string(loOpen ? "(" : "[") + num(lo) + ", " + num(hi) + (hiOpen ? ")" : "]");
+    case OptionKind::Text: {
+      std::string s;
+      for (const auto& c : choices) s += (s.empty() ? "" : ", ") + c;
+      return choices.empty() ? std::string() : "one of " + s;
+    }
+    default: return std::string();
+  }
+}
+
+}  // namespace reef
