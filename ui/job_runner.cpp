@@ -15,6 +15,9 @@ class JobRunner::Context : public JobContext {
     Q_EMIT m_runner->progress(done, total, QString::fromStdString(text));
   }
   void note(const std::string& text) override { Q_EMIT m_runner->noted(QString::fromStdString(text)); }
+  void event(const std::string& kind, const Json& payload) override {
+    Q_EMIT m_runner->eventOccurred(QString::fromStdString(kind), QString::fromStdString(payload.dump()));
+  }
 
  private:
   JobRunner* m_runner;

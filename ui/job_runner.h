@@ -36,6 +36,8 @@ class JobRunner : public QObject {
   void started(const QString& title);
   void progress(qint64 done, qint64 total, const QString& text);
   void noted(const QString& text);
+  // A typed progress event (JobContext::event): its kind and its payload as JSON text.
+  void eventOccurred(const QString& kind, const QString& payload);
   // ok: the job completed; cancelled: the user stopped it; message: the error text otherwise.
   void finished(bool ok, bool cancelled, const QString& message);
 

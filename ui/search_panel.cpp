@@ -453,7 +453,10 @@ bool SearchPanel::run(const QString& what, const std::function<void()>& edit, bo
   m_lastError.clear();
   try {
     SearchSnapshot after = snapshotSearch(*m_project, search);
-    if (after != before) m_undo->push(new ExemplarEditCommand(this, what, std::move(before), std::move(after), settingsEdit));
+    if (after != before) {
+      m_undo->push(new ExemplarEditCommand(this, what, std::move(before), std::move(after), settingsEdit));
+      if (!settingsEdit) Q_EMIT statusMessage(tr("%1: done (Ctrl+Z undoes it).").arg(what));
+    }
   } catch (const std::exception& e) {
     Q_EMIT statusMessage(tr("%1: done, but it cannot be undone (%2)").arg(what, QString::fromUtf8(e.what())));
   }
@@ -464,6 +467,7 @@ bool SearchPanel::run(const QString& what, const std::function<void()>& edit, bo
 
 bool SearchPanel::restoreSnapshot(const SearchSnapshot& snapshot, const QString& what, bool undo) {
   const QString verb = undo ? tr("Undo") : tr("Redo");
+  const QString done = undo ? tr("Undone") : tr("Redone");
   try {
     if (!m_project) throw Error("no project is open");
     restoreSearch(*m_project, snapshot);
@@ -483,7 +487,7 @@ bool SearchPanel::restoreSnapshot(const SearchSnapshot& snapshot, const QString&
   }
   reload();
   Q_EMIT exemplarsChanged();
-  Q_EMIT statusMessage(tr("%1: %2 (search '%3').").arg(verb, what, search));
+  Q_EMIT statusMessage(tr("%1: %2 (search '%3').").arg(done, what, search));
   return true;
 }
 
@@ -596,11 +600,13 @@ bool SearchPanel::addSequences(const QVector<qint64>& sequences, bool negative, 
   ExemplarAdd add;
   add.negative = negative;
   size_t added = 0;
-  bool ok = run(negative ? tr("Add negative exemplars") : tr("Add exemplars"), [&] {
+  bool ok = run(negative ? tr("Add negative exemplars of %n sequence(s)", nullptr, sequences.size())
+                         : tr("Add exemplars of %n sequence(s)", nullptr, sequences.size()), [&] {
     for (qint64 s : sequences) added += addSequenceExemplars(*m_project, m_search.toStdString(), s, allPatches, add).size();
   });
   if (ok)
-    Q_EMIT statusMessage(tr("Added %n exemplar(s) to search '%1'", nullptr, static_cast<int>(added)).arg(m_search));
+    Q_EMIT statusMessage(tr("Added %n exemplar(s) to search '%1' (Ctrl+Z in the search tab undoes it)", nullptr,
+                            static_cast<int>(added)).arg(m_search));
   return ok;
 }
 
@@ -672,7 +678,7 @@ bool SearchPanel::setNegative(int row, bool negative) {
 bool SearchPanel::removeRow(int row) {
   if (row < 0 || row >= m_model->rowCount()) return false;
   const qint64 id = m_model->idAt(row);
-  return run(tr("Remove"), [&] { removeExemplar(*m_project, id); });
+  return run(tr("Remove an exemplar"), [&] { removeExemplar(*m_project, id); });
 }
 
 QVector<PreviewPanel::KnownBox> SearchPanel::knownBoxes() const {

@@ -18,7 +18,6 @@
 #include <QPlainTextEdit>
 #include <QProgressBar>
 #include <QPushButton>
-#include <QRegularExpression>
 #include <QSpinBox>
 #include <QStandardItemModel>
 #include <QVBoxLayout>
@@ -70,6 +69,7 @@ TrainDialog::TrainDialog(JobRunner* runner, const QString& projectPath, QWidget*
   buildUi();
   connect(m_runner, &JobRunner::progress, this, &TrainDialog::onProgress);
   connect(m_runner, &JobRunner::noted, this, &TrainDialog::onNote);
+  connect(m_runner, &JobRunner::eventOccurred, this, &TrainDialog::onEvent);
   connect(m_runner, &JobRunner::finished, this, &TrainDialog::onFinished);
   connect(m_runner, &JobRunner::started, this, [this] { updateButtons(); });
   reload();
@@ -567,37 +567,39 @@ void TrainDialog::onProgress(qint64 done, qint64 total, const QString& text) {
     m_progress->setRange(0, 0);
   }
   setStatus(text);
-  // "epoch E/N: loss L, val triplet accuracy A": A is the latest validation accuracy, i.e. that
-  // of epoch E-1 (epoch 0 = the starting model, evaluated before training).
-  static const QRegularExpression re(
-      QStringLiteral("^epoch (\\d+)/(\\d+): loss ([-+0-9.eE]+), val triplet accuracy ([-+0-9.eE]+)"));
-  const auto m = re.match(text);
-  if (!m.hasMatch()) return;
-  const int epoch = m.captured(1).toInt();
-  m_lastEpochSeen = epoch;
-  m_curve->setRunningLoss(epoch, m.captured(3).toDouble());
-  const bool known = std::any_of(m_curve->points().begin(), m_curve->points().end(),
-                                 [&](const TrainCurveView::Point& p) { return p.epoch == epoch - 1 && p.accuracy >= 0; });
-  if (!known) m_curve->setPoint({epoch - 1, -1, m.captured(4).toDouble()});
 }
 
 void TrainDialog::onNote(const QString& text) {
   if (!m_running) return;
   m_log->appendPlainText(text);
-  // After every checkpoint: "epoch E: loss L, val triplet accuracy A[, val few-shot F] (best B at
-  // epoch K); checkpoint stored" (the few-shot score picks the best epoch when there is one).
-  static const QRegularExpression checkpoint(QStringLiteral(
-      "^epoch (\\d+): loss ([-+0-9.eE]+), val triplet accuracy ([-+0-9.eE]+)(?:, val few-shot [-+0-9.eE]+)? "
-      "\\(best [-+0-9.eE]+ at epoch (\\d+)\\)"));
-  static const QRegularExpression resuming(QStringLiteral("^resuming training run (\\d+) after epoch (\\d+)"));
-  auto m = checkpoint.match(text);
-  if (m.hasMatch()) {
-    m_curve->setPoint({m.captured(1).toInt(), m.captured(2).toDouble(), m.captured(3).toDouble()});
-    m_curve->setBestEpoch(m.captured(4).toInt());
+}
+
+void TrainDialog::onEvent(const QString& kind, const QString& payload) {
+  if (!m_running || kind != QLatin1String("train")) return;
+  TrainEvent e;
+  try {
+    e = TrainEvent::fromJson(Json::parse(payload.toStdString(), "train event"));
+  } catch (const std::exception& ex) {
+    m_log->appendPlainText(tr("unreadable progress event: %1").arg(QString::fromUtf8(ex.what())));
     return;
   }
-  m = resuming.match(text);
-  if (m.hasMatch()) loadRunCurve(m.captured(1).toLongLong());
+  switch (e.kind) {
+    case TrainEvent::Kind::Batch: {
+      // Within epoch E: the running loss, and the latest validation accuracy (that of epoch E-1;
+      // epoch 0 = the starting model, evaluated before training).
+      m_lastEpochSeen = e.epoch;
+      m_curve->setRunningLoss(e.epoch, e.loss);
+      const bool known = std::any_of(m_curve->points().begin(), m_curve->points().end(),
+                                     [&](const TrainCurveView::Point& p) { return p.epoch == e.epoch - 1 && p.accuracy >= 0; });
+      if (!known) m_curve->setPoint({e.epoch - 1, -1, e.valTripletAccuracy});
+      break;
+    }
+    case TrainEvent::Kind::Checkpoint:
+      m_curve->setPoint({e.epoch, e.loss, e.valTripletAccuracy});
+      m_curve->setBestEpoch(e.bestEpoch);
+      break;
+    case TrainEvent::Kind::Resumed: loadRunCurve(e.runId); break;
+  }
 }
 
 void TrainDialog::loadRunCurve(qint64 runId) {

@@ -100,6 +100,7 @@ class TrainDialog : public QDialog {
   void setStatus(const QString& text, bool error = false);
   void onProgress(qint64 done, qint64 total, const QString& text);
   void onNote(const QString& text);
+  void onEvent(const QString& kind, const QString& payload);  // core/train's TrainEvent: the curve
   void onFinished(bool ok, bool cancelled, const QString& message);
   void loadRunCurve(qint64 runId);
   void showReport();

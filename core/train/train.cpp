@@ -111,6 +111,34 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
   return t;
 }
 
+Json TrainEvent::toJson() const {
+  const char* k = kind == Kind::Resumed ? "resumed" : kind == Kind::Batch ? "batch" : "checkpoint";
+  return Json::object()
+      .set("kind", k)
+      .set("run_id", runId)
+      .set("epoch", epoch)
+      .set("epochs", epochs)
+      .set("best_epoch", bestEpoch)
+      .set("loss", loss)
+      .set("val_triplet_accuracy", valTripletAccuracy)
+      .set("val_few_shot", valFewShot);
+}
+
+TrainEvent TrainEvent::fromJson(const Json& j) {
+  TrainEvent e;
+  const std::string& k = j["kind"].asString("train event kind");
+  REEF_CHECK(k == "resumed" || k == "batch" || k == "checkpoint", "train event: unknown kind '", k, "'");
+  e.kind = k == "resumed" ? Kind::Resumed : k == "batch" ? Kind::Batch : Kind::Checkpoint;
+  e.runId = j["run_id"].asInt("train event run_id");
+  e.epoch = static_cast<int>(j["epoch"].asInt("train event epoch"));
+  e.epochs = static_cast<int>(j["epochs"].asInt("train event epochs"));
+  e.bestEpoch = static_cast<int>(j["best_epoch"].asInt("train event best_epoch"));
+  e.loss = j["loss"].asDouble("train event loss");
+  e.valTripletAccuracy = j["val_triplet_accuracy"].asDouble("train event val_triplet_accuracy");
+  e.valFewShot = j["val_few_shot"].asDouble("train event val_few_shot");
+  return e;
+}
+
 void TrainOptions::check() const { table().check(*this); }
 
 Json TrainOptions::toJson() const { return table().toJson(*this); }
@@ -514,6 +542,14 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
     before = saved.before;
     r.resumed = true;
     r.resumedFromEpoch = epoch;
+    // The event first, then the text: a front end has drawn it by the time the line arrives.
+    TrainEvent ev;
+    ev.kind = TrainEvent::Kind::Resumed;
+    ev.runId = r.runId;
+    ev.epoch = epoch;
+    ev.epochs = o.epochs;
+    ev.bestEpoch = bestEpoch;
+    ctx.event("train", ev.toJson());
     ctx.note("resuming training run " + std::to_string(r.runId) + " after epoch " + std::to_string(epoch));
   }
   if (!r.resumed) {
@@ -577,6 +613,15 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
       char text[160];
       std::snprintf(text, sizeof text, "epoch %d/%d: loss %.4f, val triplet accuracy %.3f", e, o.epochs,
                     lossSum / static_cast<double>(steps), lastAcc());
+      TrainEvent ev;
+      ev.kind = TrainEvent::Kind::Batch;
+      ev.runId = r.runId;
+      ev.epoch = e;
+      ev.epochs = o.epochs;
+      ev.bestEpoch = bestEpoch;
+      ev.loss = lossSum / static_cast<double>(steps);
+      ev.valTripletAccuracy = lastAcc();
+      ctx.event("train", ev.toJson());
       ctx.report(done, total, text);
     }
     const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - te).count();
@@ -625,6 +670,18 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
     else
       std::snprintf(text, sizeof text, "epoch %d: loss %.4f, val triplet accuracy %.3f (best %.3f at epoch %d); checkpoint stored",
                     e, steps ? lossSum / static_cast<double>(steps) : 0.0, acc, bestAcc(), bestEpoch);
+    {
+      TrainEvent ev;
+      ev.kind = TrainEvent::Kind::Checkpoint;
+      ev.runId = r.runId;
+      ev.epoch = e;
+      ev.epochs = o.epochs;
+      ev.bestEpoch = bestEpoch;
+      ev.loss = steps ? lossSum / static_cast<double>(steps) : 0.0;
+      ev.valTripletAccuracy = acc;
+      ev.valFewShot = score;
+      ctx.event("train", ev.toJson());
+    }
     ctx.note(text);
     epoch = e;
   }

@@ -81,6 +81,22 @@ struct TrainOptions {
   Json headWidthsJson() const;
 };
 
+// What a run reports as it goes, for a front end that draws it: JobContext::event("train",
+// TrainEvent::toJson()). The text of report() / note() stays what people read (the CLI prints it).
+struct TrainEvent {
+  enum class Kind {
+    Resumed,     // an unfinished run continues: runId, epoch = the last checkpointed epoch
+    Batch,       // within an epoch: epoch, epochs, loss so far, the latest validation accuracy
+    Checkpoint,  // an epoch ended and was stored: epoch, loss, valTripletAccuracy, valFewShot, bestEpoch
+  };
+  Kind kind = Kind::Batch;
+  std::int64_t runId = 0;
+  int epoch = 0, epochs = 0, bestEpoch = 0;
+  double loss = -1, valTripletAccuracy = -1, valFewShot = -1;  // -1: not known
+  Json toJson() const;
+  static TrainEvent fromJson(const Json& j);  // reef::Error naming what is missing
+};
+
 struct TrainReport {
   std::int64_t runId = 0, modelId = 0, parentId = 0;
   std::string modelName, startModel, device, trainable;

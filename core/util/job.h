@@ -12,6 +12,7 @@
 #include <string>
 
 #include "core/util/error.h"
+#include "core/util/json.h"
 
 namespace reef {
 
@@ -23,6 +24,12 @@ class JobContext {
   virtual void report(std::int64_t done, std::int64_t total, const std::string& text) = 0;
   // A line of information for the user (not progress): "skipping x", "loaded weights".
   virtual void note(const std::string& text) { (void)text; }
+  // A typed progress event for a front end that draws it (e.g. kind "train": core/train's
+  // TrainEvent::toJson). The text of report() and note() stays what people read.
+  virtual void event(const std::string& kind, const Json& payload) {
+    (void)kind;
+    (void)payload;
+  }
 
   bool cancelled() const { return m_cancel.load(std::memory_order_relaxed); }
   void cancel() { m_cancel.store(true, std::memory_order_relaxed); }
@@ -46,18 +53,23 @@ class CallbackJobContext : public JobContext {
  public:
   using ReportFn = std::function<void(std::int64_t, std::int64_t, const std::string&)>;
   using NoteFn = std::function<void(const std::string&)>;
-  CallbackJobContext(ReportFn report, NoteFn note = {})
-      : m_report(std::move(report)), m_note(std::move(note)) {}
+  using EventFn = std::function<void(const std::string&, const Json&)>;
+  CallbackJobContext(ReportFn report, NoteFn note = {}, EventFn event = {})
+      : m_report(std::move(report)), m_note(std::move(note)), m_event(std::move(event)) {}
   void report(std::int64_t done, std::int64_t total, const std::string& text) override {
     if (m_report) m_report(done, total, text);
   }
   void note(const std::string& text) override {
     if (m_note) m_note(text);
   }
+  void event(const std::string& kind, const Json& payload) override {
+    if (m_event) m_event(kind, payload);
+  }
 
  private:
   ReportFn m_report;
   NoteFn m_note;
+  EventFn m_event;
 };
 
 }  // namespace reef

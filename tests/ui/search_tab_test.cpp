@@ -326,7 +326,7 @@ class SearchTabTest : public QObject {
     const std::string removed = state();
     QCOMPARE(panel->model()->rowCount(), 2);
     QCOMPARE(undo->count(), 4);
-    QCOMPARE(undo->undoText(), QStringLiteral("Remove"));
+    QCOMPARE(undo->undoText(), QStringLiteral("Remove an exemplar"));
     // Undo walks back through every state, the removed exemplar coming back with its id and rank.
     undo->undo();
     QCOMPARE(state(), moved);

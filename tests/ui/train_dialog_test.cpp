@@ -277,7 +277,7 @@ class TrainDialogTest : public QObject {
     QVERIFY(r->epochsRun >= 1);
     QCOMPARE(checkpoints, r->epochsRun);
     for (int k = 0; k < checkpoints; ++k) QCOMPARE(lossPointsAtCheckpoint[k], k + 1);
-    // The live points (parsed from the progress) are the run's curve, to the printed precision.
+    // The live points (from the run's typed events, TrainEvent) are the run's curve.
     QCOMPARE(live.size(), static_cast<int>(r->curve.size()));
     for (int k = 0; k < live.size(); ++k) {
       const Json& c = r->curve[static_cast<size_t>(k)];
