@@ -301,10 +301,12 @@ void MainWindow::buildMenus() {
   m_undoGroup = new QUndoGroup(this);
   m_undoGroup->addStack(m_workbench->undoStack());
   m_undoGroup->addStack(m_searchTab->panel()->undoStack());
-  m_undoGroup->setActiveStack(m_workbench->undoStack());
+  m_undoGroup->setActiveStack(m_tabs->currentWidget() == m_workbench ? m_workbench->undoStack() : nullptr);
   connect(m_tabs, &QTabWidget::currentChanged, this, [this] {
-    m_undoGroup->setActiveStack(m_tabs->currentWidget() == m_searchTab ? m_searchTab->panel()->undoStack()
-                                                                        : m_workbench->undoStack());
+    QWidget* shown = m_tabs->currentWidget();
+    m_undoGroup->setActiveStack(shown == m_searchTab   ? m_searchTab->panel()->undoStack()
+                                : shown == m_workbench ? m_workbench->undoStack()
+                                                       : nullptr);  // the overview has no edits
   });
   QAction* undo = m_undoGroup->createUndoAction(edit, tr("&Undo"));
   undo->setObjectName(QStringLiteral("editUndo"));

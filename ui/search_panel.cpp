@@ -257,6 +257,7 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
   setObjectName(QStringLiteral("searchPanel"));
   setMinimumWidth(440);
   m_undo = new QUndoStack(this);
+  m_undo->setUndoLimit(200);  // each step holds two copies of the search (stored crops included)
   m_model = new ExemplarModel(this);
   m_model->onWeight = [this](qint64 id, double w) {
     return run(tr("Set the weight"), [&] { setExemplarWeight(*m_project, id, w); });
@@ -374,6 +375,7 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
   connect(m_remove, &QPushButton::clicked, this, [this] {
     QVector<qint64> ids;
     for (const QModelIndex& i : m_table->selectionModel()->selectedRows()) ids << m_model->idAt(i.row());
+    if (ids.isEmpty()) return;
     m_undo->beginMacro(tr("Remove %n exemplar(s)", nullptr, ids.size()));  // one undo for the selection
     for (qint64 id : ids) removeRow(m_model->rowOf(id));
     m_undo->endMacro();
@@ -487,6 +489,7 @@ bool SearchPanel::restoreSnapshot(const SearchSnapshot& snapshot, const QString&
   }
   reload();
   Q_EMIT exemplarsChanged();
+  Q_EMIT searchChanged(m_search, m_settings.holdSeconds);  // the preview follows the search and its hold time
   Q_EMIT statusMessage(tr("%1: %2 (search '%3').").arg(done, what, search));
   return true;
 }

@@ -2,11 +2,25 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cerrno>
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
 
 namespace reef::cli {
+
+namespace {
+
+// A base-10 integer, the whole text (CLI11's own cast would also take 010 as octal and 0x10).
+bool decimal(const std::string& text, long long* v) {
+  if (text.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  *v = std::strtoll(text.c_str(), &end, 10);
+  return errno == 0 && end == text.c_str() + text.size();
+}
+
+}  // namespace
 
 struct Args::Impl {
   struct Opt {
@@ -89,8 +103,8 @@ Args& Args::intList(const std::string& name, const std::string& metavar, const s
                     const auto parts = CLI::detail::split(text, ',');
                     if (text.empty() || parts.empty()) return "an empty list";
                     for (const auto& p : parts) {
-                      int v = 0;
-                      if (!CLI::detail::lexical_cast(p, v)) return "'" + p + "' is not an integer";
+                      long long v = 0;
+                      if (!decimal(p, &v)) return "'" + p + "' is not an integer";
                       if (v < lo || v > hi) return std::to_string(v) + " is out of range";
                     }
                     return "";
@@ -140,6 +154,16 @@ bool Args::parse(int argc, char** argv) {
       std::cout << help();
       return false;
     }
+  // A value given to a flag (--json=yes, --json=): CLI11 would take it as the flag's truth value.
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--") break;
+    const auto eq = a.find('=');
+    if (a.rfind("--", 0) != 0 || eq == std::string::npos) continue;
+    for (auto& o : m->opts)
+      if (o->flag && a.compare(2, eq - 2, o->name) == 0 && eq - 2 == o->name.size())
+        throw UsageError("--" + o->name + " takes no value" + m->seeHelp());
+  }
   std::vector<std::string> args;
   for (int i = argc - 1; i >= 0; --i) args.emplace_back(argv[i]);  // CLI11 takes them reversed
   try {
@@ -198,9 +222,9 @@ std::vector<int> Args::getInts(const std::string& name) const {
   std::vector<int> out;
   if (text.empty()) return out;
   for (const auto& part : CLI::detail::split(text, ',')) {
-    int v = 0;
-    if (!CLI::detail::lexical_cast(part, v)) throw std::logic_error("reefsearch " + m->command + ": bad default of --" + name);
-    out.push_back(v);
+    long long v = 0;
+    if (!decimal(part, &v)) throw std::logic_error("reefsearch " + m->command + ": bad default of --" + name);
+    out.push_back(static_cast<int>(v));
   }
   return out;
 }

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "app/cli/args.h"
+#include "app/cli/options_cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
 #include "core/cluster/micro_ward.h"
@@ -92,25 +93,18 @@ int cmdCluster(int argc, char** argv) {
             "dendrogram, the cut, the clusters and their members; the result becomes the clustering\n"
             "the workbench curates (the previous one and its history stay in the project).");
   args.positionals("PROJECT.reef", 1, 1, "the project");
-  args.option("clusters", "K", "cut into K clusters (default: about one per 20 sequences, at most 1000)");
-  args.option("height", "H", "cut at this Ward height instead");
+  // ClusterOptions' table (core/util/options.h): --model, --clusters, --height, --method, --threads.
+  declareTable(args, ClusterOptions::table());
   args.option("pca", "N", "reduce to N principal components first: 0 = off, auto = 256 when the embeddings have more than 1024 dimensions", "auto");
-  args.option("model", "NAME", "whose embeddings (default: the newest model with embeddings)");
-  args.option("threads", "T", "threads (0 = all cores)", "0");
-  args.option("method", "M", "Ward: auto (exact up to 200,000 sequences, micro above), exact or micro", "auto");
   args.option("no-inherit", "", "do not carry the classes of the current clustering over (default: every labelled "
               "sequence keeps its class, each new cluster gets its labelled members' majority class)");
   args.option("json", "", "print the result as JSON");
+  args.excludes("clusters", "height");
   if (!args.parse(argc, argv)) return 0;
-  ClusterOptions o;
+  ClusterOptions o = readTable(args, ClusterOptions::table());
   o.inherit = !args.has("no-inherit");
-  if (args.has("clusters")) o.clusters = static_cast<int>(args.getInt("clusters"));
-  if (args.has("height")) o.height = args.getDouble("height");
   o.pca = args.get("pca") == "auto" ? -1 : static_cast<int>(args.getInt("pca"));
-  o.model = args.get("model");
-  o.threads = static_cast<int>(args.getInt("threads"));
-  o.wardMethod = args.get("method");
-  checkOptions(o);
+  checkTable(ClusterOptions::table(), o, {{"pca", "pca"}});
   auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
   ClusterReport r;
   {

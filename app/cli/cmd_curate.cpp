@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "app/cli/args.h"
+#include "app/cli/options_cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
 #include "core/project/export.h"
@@ -83,7 +84,6 @@ int cmdExport(int argc, char** argv) {
 }
 
 int cmdSimulate(int argc, char** argv) {
-  SimulationOptions d;
   Args args("simulate", "PROJECT.reef --labels FILE [--target C] [--page N] [--merge-review N] [--keep] [--json]",
             "Runs a scripted annotator who knows the true class of every sequence (FILE: a CSV\n"
             "sequence_id,class) through two flows, each on its own copy of the project, and counts\n"
@@ -97,14 +97,10 @@ int cmdSimulate(int argc, char** argv) {
             "The project itself is only read.");
   args.positionals("PROJECT.reef", 1, 1, "the project (with a current clustering and embeddings)");
   args.option("labels", "FILE", "ground truth CSV: sequence_id,class");
-  args.option("target", "C", "coverage to reach, in (0, 1]", std::to_string(d.targetCoverage));
-  args.option("page", "N", "tiles per suggestion page", std::to_string(d.pageSize));
-  args.option("merge-review", "N", "merge candidates the person reviews (-1: clusters / 10)", std::to_string(d.mergeReview));
-  args.option("seed-per-class", "N", "clusters per class labelled before trusting suggestions", std::to_string(d.seedPerClass));
-  args.option("work-dir", "DIR", "folder for the two working copies (default: a new one under $TMPDIR)");
-  args.option("keep", "", "keep the two working copies (their paths are printed)");
+  // SimulationOptions' table (core/util/options.h): --target, --page, --merge-review, --seed-per-class,
+  // --loop, --work-dir, --keep.
+  declareTable(args, SimulationOptions::table());
   args.option("no-corrections", "", "no correction phase (labelling whole clusters only)");
-  args.option("loop", "C", "run the workbench flow as the loop: pass 1 to coverage C, train, re-cluster, pass 2");
   args.option("loop-epochs", "N", "epochs of the loop's training (0 = what fits)", "0");
   args.option("loop-seed", "S", "seed of the loop's training", "0");
   args.option("threads", "T", "threads of the loop's training (0 = all cores)", "0");
@@ -112,20 +108,9 @@ int cmdSimulate(int argc, char** argv) {
   args.required("labels");
   if (!args.parse(argc, argv)) return 0;
   if (args.get("labels").empty()) throw UsageError("--labels FILE is required");
-  SimulationOptions o;
-  o.targetCoverage = args.getDouble("target");
-  o.pageSize = static_cast<int>(args.getInt("page"));
-  o.mergeReview = static_cast<int>(args.getInt("merge-review"));
-  o.seedPerClass = static_cast<int>(args.getInt("seed-per-class"));
-  o.workDir = args.get("work-dir");
-  o.keepCopies = args.has("keep");
+  SimulationOptions o = readTable(args, SimulationOptions::table());
   o.corrections = !args.has("no-corrections");
-  if (args.has("loop")) o.loopPass1Coverage = args.getDouble("loop");
-  try {
-    o.check();
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
+  checkTable(SimulationOptions::table(), o);
   LoopStep step;
   if (o.loopPass1Coverage > 0) {
     TrainOptions to;
@@ -134,7 +119,12 @@ int cmdSimulate(int argc, char** argv) {
     to.epochs = static_cast<int>(args.getInt("loop-epochs"));
     to.seed = static_cast<std::uint64_t>(args.getInt("loop-seed"));
     to.threads = static_cast<int>(args.getInt("threads"));
-    to.check();
+    try {
+      to.check();
+    } catch (const OptionError& e) {  // the loop's training options, worded with this command's flags
+      const std::string flag = e.field() == "epochs" ? "loop-epochs" : e.field() == "seed" ? "loop-seed" : e.field();
+      throw UsageError("--" + flag + " " + e.rest());
+    }
     step = [to](Project& copy, JobContext& ctx) {
       const TrainReport tr = trainModel(copy, to, ctx);
       return Json::object()

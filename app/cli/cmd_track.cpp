@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "app/cli/args.h"
+#include "app/cli/options_cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
 #include "core/project/combine.h"
@@ -14,7 +15,6 @@
 namespace reef::cli {
 
 int cmdTrack(int argc, char** argv) {
-  ImportOptions d;
   Args args("track",
             "PROJECT.reef SOURCE... [--fps F] [--scale S] [--features N] [--best K] [--max-distance D]\n"
             "       [--random-per-frame R] [--max-frames M] [--replace] [--json]",
@@ -22,32 +22,15 @@ int cmdTrack(int argc, char** argv) {
             "sequences (plus random patches where keypoints are sparse) in the project. One\n"
             "transaction per source: Ctrl-C or a failure keeps the sources already finished.");
   args.positionals("PROJECT.reef SOURCE...", 2, -1, "the project, then video files or image folders");
-  args.option("fps", "F", "sampling rate in frames per second", "10");
-  args.option("scale", "S", "downscale factor before detection in (0,1]; 0 = automatic (long side <= 1280)", "0");
-  args.option("features", "N", "ORB keypoints per frame", std::to_string(d.track.orbFeatures));
-  args.option("best", "K", "best matches kept per frame", std::to_string(d.track.maxMatches));
-  args.option("max-distance", "D", "largest Hamming distance of a match (of 256 bits)", std::to_string(d.track.maxDistance));
-  args.option("random-per-frame", "R", "random patches per sampled frame where keypoints are sparse",
-              std::to_string(d.track.randomPerFrame));
-  args.option("max-frames", "M", "at most this many sampled frames per source (0 = all)", "0");
+  // ImportOptions' table (core/util/options.h): the frame source's, the tracker's and the encoding.
+  declareTable(args, ImportOptions::table());
   args.option("no-ransac", "", "keep matches inconsistent with the frame-to-frame motion (as the paper did)");
-  args.option("encoding", "E", "patch image encoding: jpg (quality 95) or png", d.encoding);
-  args.option("replace", "", "track a source again that the project already has");
   args.option("json", "", "print the results as JSON");
   if (!args.parse(argc, argv)) return 0;
 
-  ImportOptions o;
-  o.frames.targetFps = args.getDouble("fps");
-  o.frames.downscale = args.getDouble("scale");
-  o.frames.maxFrames = args.getInt("max-frames");
-  o.track.orbFeatures = static_cast<int>(args.getInt("features"));
-  o.track.maxMatches = static_cast<int>(args.getInt("best"));
-  o.track.maxDistance = static_cast<int>(args.getInt("max-distance"));
-  o.track.randomPerFrame = static_cast<int>(args.getInt("random-per-frame"));
+  ImportOptions o = readTable(args, ImportOptions::table());
   o.track.ransac = !args.has("no-ransac");
-  o.encoding = args.get("encoding");
-  o.replace = args.has("replace");
-  checkOptions(o);
+  checkTable(ImportOptions::table(), o);
 
   const auto& pos = args.positional();
   auto project = Project::open(pos[0], OpenMode::ReadWrite);

@@ -80,7 +80,7 @@ int cmdTrain(int argc, char** argv) {
     const std::string cj = args.get("colour-jitter");
     o.colourJitter = cj == "auto" ? -1 : cj == "on" ? 1 : 0;
   }
-  checkTable(TrainOptions::table(), o);
+  checkTable(TrainOptions::table(), o, {{"precision", "precision"}, {"colour_jitter", "colour-jitter"}});
   auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
   TrainReport r;
   {

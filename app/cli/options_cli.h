@@ -4,6 +4,7 @@
 // read back into the struct, and the struct's check() worded with the flags: the core's
 // "batch must be in [2, 1024], got 1" is "--batch must be in [2, 1024], got 1" here.
 
+#include <map>
 #include <string>
 
 #include "app/cli/args.h"
@@ -62,16 +63,18 @@ T readTable(const Args& args, const OptionTable<T>& table, T o = T{}) {
   return o;
 }
 
-// o.check() with the core's field names worded as this CLI's flags; a usage error (exit 2).
+// o.check() with the core's field names worded as this CLI's flags; a usage error (exit 2). `own`
+// names the flags a command declares by hand for a field (cluster's --pca for "pca"); a field with
+// no flag here keeps the core's wording (its key).
 template <class T>
-void checkTable(const OptionTable<T>& table, const T& o) {
+void checkTable(const OptionTable<T>& table, const T& o, const std::map<std::string, std::string>& own = {}) {
   try {
     o.check();
   } catch (const OptionError& e) {
     const auto* f = table.find(e.field());
-    std::string flag = f && !f->flag.empty() ? f->flag : e.field();
-    for (auto& c : flag)
-      if (c == '_') c = '-';
+    const auto it = own.find(e.field());
+    const std::string flag = it != own.end() ? it->second : f && !f->flag.empty() ? f->flag : std::string();
+    if (flag.empty()) throw UsageError(e.what());
     throw UsageError("--" + flag + " " + e.rest());
   } catch (const std::exception& e) {
     throw UsageError(e.what());

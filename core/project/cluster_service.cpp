@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <set>
@@ -39,19 +40,46 @@ std::int64_t bucketOf(std::int64_t size) {
 
 }  // namespace
 
-void ClusterOptions::check() const {
-  REEF_CHECK(clusters >= 0, "--clusters must be positive");
-  REEF_CHECK(height >= 0 && std::isfinite(height), "--height must be a positive number");
-  REEF_CHECK(!(clusters > 0 && height > 0), "give either --clusters or --height, not both");
-  REEF_CHECK(pca >= -1 && pca <= 4096, "--pca must be between 0 (off) and 4096, or auto");
-  REEF_CHECK(threads >= 0 && threads <= 256, "threads must be between 0 and 256");
-  parseWardMethod(wardMethod);
+// Every field of ClusterOptions, bound once (core/util/options.h); the stored record keeps the keys
+// and order it always had.
+const OptionTable<ClusterOptions>& ClusterOptions::table() {
+  using O = ClusterOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .text("model", &O::model, "whose embeddings (default: the newest model with embeddings)")
+          .metavar("NAME")
+          .integer("clusters", &O::clusters, "cut into K clusters (0: about one per 20 sequences, at most 1000)", 0,
+                   kOptionUnbounded)
+          .metavar("K")
+          .real("height", &O::height, "cut at this Ward height instead (0: cut by the cluster count)", 0,
+                std::numeric_limits<double>::infinity(), false, false)
+          .metavar("H")
+          .also([](const O& o) -> std::string {
+            return o.clusters > 0 && o.height > 0 ? "excludes clusters: give one of them" : "";
+          })
+          .integer("pca", &O::pca,
+                   "reduce to N principal components first: 0 = off, -1 = auto (256 when the embeddings have more than "
+                   "1024 dimensions)",
+                   -1, 4096)
+          .cliFlag("")  // the CLI's "auto"
+          .constant("method", "ward")
+          .text("ward_method", &O::wardMethod, "Ward: auto (exact up to 200,000 sequences, micro above), exact or micro",
+                {"auto", "exact", "micro"})
+          .cliFlag("method")
+          .metavar("M")
+          .flag("inherit", &O::inherit,
+                "carry the classes of the current clustering over (every labelled sequence keeps its class, each new "
+                "cluster gets its labelled members' majority class)")
+          .cliFlag("")  // the CLI's --no-inherit
+          .integer("threads", &O::threads, "threads (0 = all cores)", 0, 256)
+          .notStored()
+          .metavar("T");
+  return t;
 }
 
-Json ClusterOptions::toJson() const {
-  return Json::object().set("model", model).set("clusters", clusters).set("height", height).set("pca", pca)
-      .set("method", "ward").set("ward_method", wardMethod).set("inherit", inherit);
-}
+void ClusterOptions::check() const { table().check(*this); }
+
+Json ClusterOptions::toJson() const { return table().toJson(*this); }
 
 int defaultClusterCount(std::int64_t n) {
   // Over-clustering: about one cluster per 20 sequences, at least 2, at most 1000 (what a person

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -37,7 +38,9 @@ struct ClusterOptions {
   std::string wardMethod = "auto";
   // Carry the person's work of the previous current clustering over (inheritLabels).
   bool inherit = true;
-  void check() const;
+  // Each field bound once (core/util/options.h): the CLI's options, the stored record, the checks.
+  static const OptionTable<ClusterOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
   Json toJson() const;
 };
 

@@ -12,37 +12,22 @@
 
 namespace reef {
 
-void ImportOptions::check() const {
-  frames.check();
-  track.check();
-  REEF_CHECK(encoding == "jpg" || encoding == "png", "patch encoding must be jpg or png, not '", encoding, "'");
+const OptionTable<ImportOptions>& ImportOptions::table() {
+  using O = ImportOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .nest(&O::frames, FrameSourceOptions::table())
+          .nest(&O::track, TrackOptions::table())
+          .text("encoding", &O::encoding, "patch image encoding: jpg (quality 95) or png", {"jpg", "png"})
+          .metavar("E")
+          .flag("replace", &O::replace, "track a source again that the project already has")
+          .notStored();
+  return t;
 }
 
-Json ImportOptions::toJson() const {
-  return Json::object()
-      .set("target_fps", frames.targetFps)
-      .set("downscale", frames.downscale)
-      .set("auto_max_side", frames.autoMaxSide)
-      .set("max_frames", static_cast<std::int64_t>(frames.maxFrames))
-      .set("folder_fps", frames.folderFps)
-      .set("orb_features", track.orbFeatures)
-      .set("orb_scale_factor", static_cast<double>(track.orbScaleFactor))
-      .set("orb_levels", track.orbLevels)
-      .set("orb_fast_threshold", track.orbFastThreshold)
-      .set("max_matches", track.maxMatches)
-      .set("max_distance", track.maxDistance)
-      .set("ransac", track.ransac)
-      .set("ransac_threshold", track.ransacThreshold)
-      .set("prefer_continuation", track.preferContinuation)
-      .set("patch_size", track.patchSize)
-      .set("nms_iou", track.nmsIou)
-      .set("min_length", track.minLength)
-      .set("max_length", track.maxLength)
-      .set("random_per_frame", track.randomPerFrame)
-      .set("random_candidates", track.randomCandidates)
-      .set("seed", static_cast<std::int64_t>(track.seed))
-      .set("encoding", encoding);
-}
+void ImportOptions::check() const { table().check(*this); }
+
+Json ImportOptions::toJson() const { return table().toJson(*this); }
 
 Json ImportReport::toJson() const {
   Json hist = Json::object();

@@ -22,8 +22,10 @@ struct ImportOptions {
   TrackOptions track;
   bool replace = false;       // re-import a source the project already has (its old data is removed)
   std::string encoding = "jpg";  // patch image encoding: "jpg" (quality 95) or "png" (lossless)
-  void check() const;
-  Json toJson() const;
+  // The frame source's and the tracker's tables nested, then the encoding (core/util/options.h).
+  static const OptionTable<ImportOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
+  Json toJson() const;  // the record stored with each source
 };
 
 struct ImportReport {

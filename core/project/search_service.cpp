@@ -447,7 +447,9 @@ void insertRows(Database& db, const std::string& table, const std::vector<std::s
   if (rows.empty()) return;
   std::string names, marks;
   for (size_t c = 0; c < columns.size(); ++c) {
-    names += (c ? ", " : "") + columns[c];
+    std::string quoted = "\"";  // an identifier, quoted (the names come from the project file's own schema)
+    for (char ch : columns[c]) quoted += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+    names += (c ? ", " : "") + quoted + "\"";
     marks += c ? ", ?" : "?";
   }
   auto& ins = db.prepare("INSERT INTO " + table + " (" + names + ") VALUES (" + marks + ")");

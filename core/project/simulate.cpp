@@ -28,27 +28,50 @@ namespace reef {
 
 // --- options and results -----------------------------------------------------------------------
 
-void SimulationOptions::check() const {
-  REEF_CHECK(targetCoverage > 0 && targetCoverage <= 1, "simulate: target coverage must be in (0, 1]");
-  REEF_CHECK(paperMaxClasses >= 1, "simulate: the paper flow needs at least one class key");
-  REEF_CHECK(pageSize >= 1, "simulate: page size must be at least 1");
-  REEF_CHECK(seedPerClass >= 0, "simulate: seeds per class must be >= 0");
-  REEF_CHECK(loopPass1Coverage >= 0 && loopPass1Coverage < targetCoverage,
-             "simulate: the loop's first-pass coverage must be in [0, target)");
+// Every field of SimulationOptions, bound once (core/util/options.h).
+const OptionTable<SimulationOptions>& SimulationOptions::table() {
+  using O = SimulationOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .real("target_coverage", &O::targetCoverage, "coverage to reach", 0, 1, true, false)
+          .cliFlag("target")
+          .metavar("C")
+          .integer("paper_max_classes", &O::paperMaxClasses, "class keys of the paper's tool", 1, kOptionUnbounded)
+          .cliFlag("")
+          .integer("page_size", &O::pageSize, "tiles per suggestion page", 1, kOptionUnbounded)
+          .cliFlag("page")
+          .integer("merge_review", &O::mergeReview, "merge candidates the person reviews (-1: clusters / 10)", -1,
+                   kOptionUnbounded)
+          .real("merge_min_similarity", &O::mergeMinSimilarity, "the merge queue stops below this similarity", -1, 1,
+                false, false)
+          .cliFlag("")
+          .integer("seed_per_class", &O::seedPerClass, "clusters per class labelled before trusting suggestions", 0,
+                   kOptionUnbounded)
+          .integer("seed_max", &O::seedMax, "at most this many seeded clusters (-1: 3 x classes)", -1,
+                   kOptionUnbounded)
+          .cliFlag("")
+          .flag("corrections", &O::corrections, "the correction phase (move misplaced sequences out)")
+          .cliFlag("")  // the CLI's --no-corrections
+          .real("loop_pass1_coverage", &O::loopPass1Coverage,
+                "run the workbench flow as the loop: pass 1 to coverage C, train, re-cluster, pass 2 (0: no loop)", 0, 1,
+                false, true)
+          .cliFlag("loop")
+          .metavar("C")
+          .also([](const O& o) -> std::string {
+            return o.loopPass1Coverage < o.targetCoverage ? "" : "must be below the target coverage";
+          })
+          .text("work_dir", &O::workDir, "folder for the two working copies (default: a new one under $TMPDIR)")
+          .notStored()
+          .metavar("DIR")
+          .flag("keep_copies", &O::keepCopies, "keep the two working copies (their paths are printed)")
+          .notStored()
+          .cliFlag("keep");
+  return t;
 }
 
-Json SimulationOptions::toJson() const {
-  return Json::object()
-      .set("target_coverage", targetCoverage)
-      .set("paper_max_classes", paperMaxClasses)
-      .set("page_size", pageSize)
-      .set("merge_review", mergeReview)
-      .set("merge_min_similarity", mergeMinSimilarity)
-      .set("seed_per_class", seedPerClass)
-      .set("seed_max", seedMax)
-      .set("corrections", corrections)
-      .set("loop_pass1_coverage", loopPass1Coverage);
-}
+void SimulationOptions::check() const { table().check(*this); }
+
+Json SimulationOptions::toJson() const { return table().toJson(*this); }
 
 Json FlowResult::toJson() const {
   Json j = Json::object()

@@ -49,6 +49,7 @@
 #include <string>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -69,7 +70,9 @@ struct SimulationOptions {
   // The loop (with a LoopStep): the workbench flow labels to this coverage, the step trains and
   // re-clusters, a second pass labels to the target on the new clustering. 0 = no loop.
   double loopPass1Coverage = 0;
-  void check() const;
+  // Each field bound once (core/util/options.h): the CLI's options, the report's record, the checks.
+  static const OptionTable<SimulationOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
   Json toJson() const;
 };
 

@@ -16,33 +16,60 @@
 
 namespace reef {
 
-void TrackOptions::check() const {
-  REEF_CHECK(orbFeatures >= 10 && orbFeatures <= 100000, "TrackOptions.orbFeatures = ", orbFeatures,
-             ": must be in [10, 100000]");
-  REEF_CHECK(orbScaleFactor > 1.0f && orbScaleFactor <= 2.0f, "TrackOptions.orbScaleFactor = ", orbScaleFactor,
-             ": must be in (1, 2]");
-  REEF_CHECK(orbLevels >= 1 && orbLevels <= 16, "TrackOptions.orbLevels = ", orbLevels, ": must be in [1, 16]");
-  REEF_CHECK(orbFastThreshold >= 1 && orbFastThreshold <= 255, "TrackOptions.orbFastThreshold = ",
-             orbFastThreshold, ": must be in [1, 255]");
-  REEF_CHECK(maxMatches >= 1 && maxMatches <= 10000, "TrackOptions.maxMatches = ", maxMatches,
-             ": must be in [1, 10000]");
-  REEF_CHECK(maxDistance >= 0 && maxDistance <= 256, "TrackOptions.maxDistance = ", maxDistance,
-             ": must be in [0, 256] (Hamming distance of 256-bit ORB descriptors)");
-  REEF_CHECK(std::isfinite(ransacThreshold) && ransacThreshold > 0.0 && ransacThreshold <= 100.0,
-             "TrackOptions.ransacThreshold = ", ransacThreshold, ": must be in (0, 100] pixels");
-  REEF_CHECK(patchSize >= 8 && patchSize <= 1024, "TrackOptions.patchSize = ", patchSize, ": must be in [8, 1024]");
-  REEF_CHECK(std::isfinite(nmsIou) && nmsIou >= 0.0 && nmsIou <= 1.0, "TrackOptions.nmsIou = ", nmsIou,
-             ": must be in [0, 1]");
-  REEF_CHECK(minLength >= 2, "TrackOptions.minLength = ", minLength, ": must be >= 2");
-  REEF_CHECK(maxLength >= minLength, "TrackOptions.maxLength = ", maxLength, ": must be >= minLength (",
-             minLength, ")");
-  REEF_CHECK(randomPerFrame >= 0 && randomPerFrame <= 1000, "TrackOptions.randomPerFrame = ", randomPerFrame,
-             ": must be in [0, 1000]");
-  REEF_CHECK(randomCandidates >= randomPerFrame && randomCandidates <= 100000, "TrackOptions.randomCandidates = ",
-             randomCandidates, ": must be in [randomPerFrame, 100000]");
-  REEF_CHECK(randomMaxKeypoints >= -1, "TrackOptions.randomMaxKeypoints = ", randomMaxKeypoints,
-             ": must be >= 0, or -1 for no limit");
+const OptionTable<TrackOptions>& TrackOptions::table() {
+  using O = TrackOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .integer("orb_features", &O::orbFeatures, "ORB keypoints per frame", 10, 100000)
+          .cliFlag("features")
+          .real("orb_scale_factor", &O::orbScaleFactor, "ORB pyramid decimation ratio", 1, 2, true, false)
+          .cliFlag("")
+          .integer("orb_levels", &O::orbLevels, "ORB pyramid levels", 1, 16)
+          .cliFlag("")
+          .integer("orb_fast_threshold", &O::orbFastThreshold, "ORB FAST threshold", 1, 255)
+          .cliFlag("")
+          .integer("max_matches", &O::maxMatches, "best matches kept per frame", 1, 10000)
+          .cliFlag("best")
+          .metavar("K")
+          .integer("max_distance", &O::maxDistance, "largest Hamming distance of a match (of 256 bits)", 0, 256)
+          .metavar("D")
+          .flag("ransac", &O::ransac, "keep only matches consistent with the frame-to-frame motion (RANSAC)")
+          .cliFlag("")  // the CLI's --no-ransac
+          .real("ransac_threshold", &O::ransacThreshold, "RANSAC reprojection threshold in pixels", 0, 100, true, false)
+          .cliFlag("")
+          .flag("prefer_continuation", &O::preferContinuation, "prefer continuing a sequence over starting one")
+          .cliFlag("")
+          .integer("patch_size", &O::patchSize, "side of the square patch in detection-frame pixels", 8, 1024)
+          .cliFlag("")
+          .real("nms_iou", &O::nmsIou, "boxes overlapping more than this are suppressed", 0, 1, false, false)
+          .cliFlag("")
+          .integer("min_length", &O::minLength, "sequences with fewer patches are dropped", 2, kOptionUnbounded)
+          .cliFlag("")
+          .integer("max_length", &O::maxLength, "sequences are emitted when they reach this length", 2, kOptionUnbounded)
+          .cliFlag("")
+          .also([](const O& o) -> std::string {
+            return o.maxLength >= o.minLength ? "" : "must be >= min_length (" + std::to_string(o.minLength) + ")";
+          })
+          .integer("random_per_frame", &O::randomPerFrame, "random patches per sampled frame where keypoints are sparse", 0,
+                   1000)
+          .metavar("R")
+          .integer("random_candidates", &O::randomCandidates, "candidate boxes drawn per frame", 0, 100000)
+          .cliFlag("")
+          .also([](const O& o) -> std::string {
+            return o.randomCandidates >= o.randomPerFrame
+                       ? ""
+                       : "must be >= random_per_frame (" + std::to_string(o.randomPerFrame) + ")";
+          })
+          .integer("random_max_keypoints", &O::randomMaxKeypoints,
+                   "candidates with more keypoints are refused (-1 = no limit)", -1, kOptionUnbounded)
+          .notStored()
+          .cliFlag("")
+          .uint64("seed", &O::seed, "random patch placement")
+          .cliFlag("");
+  return t;
 }
+
+void TrackOptions::check() const { table().check(*this); }
 
 double boxIou(const cv::Rect& a, const cv::Rect& b) {
   const double inter = (a & b).area();

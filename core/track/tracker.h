@@ -75,7 +75,9 @@ struct TrackOptions {
   int randomMaxKeypoints = -1;    // candidates with more keypoints are refused (-1 = no limit)
   std::uint64_t seed = 1;         // random patch placement (deterministic per seed and frame)
 
-  // Throws reef::Error naming the bad field.
+  // Each field bound once (core/util/options.h): key, help, range, check.
+  static const OptionTable<TrackOptions>& table();
+  // The first bad field, as an OptionError whose message starts with its key.
   void check() const;
 };
 

@@ -58,7 +58,8 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .metavar("F")
           .integer("val_triplets", &O::valTriplets, "fixed validation triplets", 10, 100000)
           .integer("patience", &O::patience,
-                   "stop after N epochs without a better validation accuracy (0 = 5 for the head, 3 for resnet18)", 0, 10000)
+                   "stop after N epochs without a better validation accuracy (0 = 5 for the head, 3 for resnet18)", 0,
+                   kOptionUnbounded)
           .integer("input_size", &O::inputSize, "patch input size in pixels", 32, 512, 32)
           .cliFlag("size")
           // Stored resolved (withTrainDefaults): on or off.
@@ -78,7 +79,8 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .constant("batchnorm", "eval mode: running statistics frozen, affine trained")
           .intList("head_widths", &O::headWidths, "layer widths of a new classic head (ReLU between)", 1, 4096, 1, 4)
           .metavar("W[,W]")
-          .integer("few_shot_repeats", &O::fewShotEpisodes, "few-shot repeats of the before / after evaluation", 1, 100000)
+          .integer("few_shot_repeats", &O::fewShotEpisodes, "few-shot repeats of the before / after evaluation", 1,
+                   kOptionUnbounded)
           .cliFlag("repeats")
           .metavar("R")
           .text("select", &O::select,
@@ -99,7 +101,8 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .text("eval_folder", &O::evalFolder, "also report few-shot accuracy on labelled images DIR/<class>/<image>")
           .notStored()
           .metavar("DIR")
-          .integer("eval_per_class", &O::evalPerClass, "at most N images per class of --eval-folder (0 = all)", 0, 100000000)
+          .integer("eval_per_class", &O::evalPerClass, "at most N images per class of --eval-folder (0 = all)", 0,
+                   kOptionUnbounded)
           .notStored()
           .text("name", &O::name, "name of the new model (default <mode>-<trainable>-run<id>)")
           .notStored()

@@ -1,6 +1,7 @@
 #include "core/util/json.h"
 
 #include <cctype>
+#include <charconv>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -31,46 +32,107 @@ Json& Json::push(Json value) {
   return *this;
 }
 
+// Writing stays ours: strings keep their bytes as they are (a file name from another locale that
+// is not UTF-8 must come back byte for byte, and reads back: see parse), doubles as they always
+// were written. nlohmann/json's writer would replace or drop such bytes and print doubles another way.
 namespace {
 
-using Ordered = nlohmann::ordered_json;
-
-// Our value as nlohmann's (insertion order kept). Integral doubles below 2^53 are written as
-// integers, as before; non-finite numbers as null (JSON has no NaN or infinity).
-Ordered toNlohmann(const Json& j) {
-  switch (j.type()) {
-    case Json::Type::Null: return nullptr;
-    case Json::Type::Bool: return j.asBool();
-    case Json::Type::Number: {
-      const double d = j.asDouble();
-      if (!std::isfinite(d)) return nullptr;
-      if (j.isIntegral()) return j.asInt();
-      if (std::fabs(d) < 9e15 && d == std::floor(d)) return static_cast<std::int64_t>(d);
-      return d;
-    }
-    case Json::Type::String: return j.asString();
-    case Json::Type::Array: {
-      Ordered a = Ordered::array();
-      for (const auto& v : j.items()) a.push_back(toNlohmann(v));
-      return a;
-    }
-    case Json::Type::Object: {
-      Ordered o = Ordered::object();
-      for (const auto& [k, v] : j.members()) o.emplace(k, toNlohmann(v));
-      return o;
+// Appends s as a JSON string literal: runs of plain bytes in one append, escapes where needed.
+void appendQuoted(std::string& out, const std::string& s) {
+  out += '"';
+  size_t run = 0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c >= 0x20 && c != '"' && c != '\\') continue;
+    out.append(s, run, i - run);
+    run = i + 1;
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\r': out += "\\r"; break;
+      case '\t': out += "\\t"; break;
+      default: {
+        char buf[8];
+        std::snprintf(buf, sizeof buf, "\\u%04x", c);
+        out += buf;
+      }
     }
   }
-  return nullptr;
+  out.append(s, run, s.size() - run);
+  out += '"';
 }
-
-// Bytes that are not UTF-8 (a file name from another locale) are written as U+FFFD.
-constexpr auto kInvalidUtf8 = nlohmann::json::error_handler_t::replace;
 
 }  // namespace
 
-std::string jsonQuote(const std::string& s) { return Ordered(s).dump(-1, ' ', false, kInvalidUtf8); }
+std::string jsonQuote(const std::string& s) {
+  std::string out;
+  appendQuoted(out, s);
+  return out;
+}
 
-std::string Json::dump(int indent) const { return toNlohmann(*this).dump(indent, ' ', false, kInvalidUtf8); }
+std::string Json::dump(int indent) const {
+  std::string out;
+  write(out, indent, 0);
+  return out;
+}
+
+void Json::write(std::string& out, int indent, int depth) const {
+  auto newline = [&](int d) {
+    if (indent < 0) return;
+    out += '\n';
+    out.append(static_cast<size_t>(indent * d), ' ');
+  };
+  switch (m_type) {
+    case Type::Null: out += "null"; break;
+    case Type::Bool: out += m_bool ? "true" : "false"; break;
+    case Type::Number: {
+      if (!std::isfinite(m_number)) {
+        out += "null";  // JSON has no NaN or infinity
+      } else if (m_integral) {
+        out += std::to_string(static_cast<long long>(m_int));
+      } else if (std::fabs(m_number) < 9e15 && m_number == std::floor(m_number)) {
+        out += std::to_string(static_cast<long long>(m_number));  // integral doubles as integers
+      } else {
+        // Nine significant digits when they read back exactly (short, stable), else 17: the text
+        // earlier versions wrote (%.9g / %.17g; stored records and run keys stay the same), by
+        // std::to_chars, which is specified as printf's %g and needs no locale.
+        char buf[40];
+        auto r = std::to_chars(buf, buf + sizeof buf, m_number, std::chars_format::general, 9);
+        double back = 0;
+        std::from_chars(buf, r.ptr, back);
+        if (back != m_number) r = std::to_chars(buf, buf + sizeof buf, m_number, std::chars_format::general, 17);
+        out.append(buf, r.ptr);
+      }
+      break;
+    }
+    case Type::String: appendQuoted(out, m_string); break;
+    case Type::Array: {
+      out += '[';
+      for (size_t i = 0; i < m_items.size(); ++i) {
+        if (i) out += ',';
+        newline(depth + 1);
+        m_items[i].write(out, indent, depth + 1);
+      }
+      if (!m_items.empty()) newline(depth);
+      out += ']';
+      break;
+    }
+    case Type::Object: {
+      out += '{';
+      for (size_t i = 0; i < m_fields.size(); ++i) {
+        if (i) out += ',';
+        newline(depth + 1);
+        appendQuoted(out, m_fields[i].first);
+        out += indent < 0 ? ":" : ": ";
+        m_fields[i].second.write(out, indent, depth + 1);
+      }
+      if (!m_fields.empty()) newline(depth);
+      out += '}';
+      break;
+    }
+  }
+}
 
 bool Json::asBool(const std::string& what) const {
   REEF_CHECK(m_type == Type::Bool, what, ": expected a boolean");
@@ -199,15 +261,113 @@ class JsonSaxBuilder {
   std::size_t m_errorOffset = 0;  // nlohmann's position of a grammar error (0: not known)
 };
 
-Json Json::parse(const std::string& text, const std::string& what) {
-  JsonSaxBuilder b(what);
-  bool ok = false;
-  try {
-    ok = nlohmann::json::sax_parse(text, &b, nlohmann::json::input_format_t::json, /*strict=*/true);
-  } catch (const nlohmann::json::exception& e) {
-    REEF_FAIL(what, ": invalid JSON (", e.what(), ")");
+namespace {
+
+// Bytes that are not UTF-8 (a file name from another locale, written byte for byte by dump()) would
+// stop nlohmann's parser. Each such byte b becomes the private-use character U+F700 + b before the
+// parse and is turned back into b in the strings afterwards (the same idea as Python's
+// "surrogateescape"). Only a document that is not UTF-8 pays for this; in it, a real U+F780-U+F7FF
+// would come back as a byte too.
+constexpr unsigned kEscapeBase = 0xF700;
+
+// The length of the valid UTF-8 sequence at s[i] (RFC 3629: no overlongs, surrogates or > U+10FFFF), 0 if none.
+size_t utf8Length(const std::string& s, size_t i) {
+  const auto b = [&](size_t k) { return k < s.size() ? static_cast<unsigned char>(s[k]) : 0u; };
+  const unsigned c = b(i);
+  auto cont = [&](size_t k, unsigned lo = 0x80, unsigned hi = 0xBF) { return b(k) >= lo && b(k) <= hi; };
+  if (c < 0x80) return 1;
+  if (c >= 0xC2 && c <= 0xDF) return cont(i + 1) ? 2 : 0;
+  if (c == 0xE0) return cont(i + 1, 0xA0) && cont(i + 2) ? 3 : 0;
+  if ((c >= 0xE1 && c <= 0xEC) || c == 0xEE || c == 0xEF) return cont(i + 1) && cont(i + 2) ? 3 : 0;
+  if (c == 0xED) return cont(i + 1, 0x80, 0x9F) && cont(i + 2) ? 3 : 0;
+  if (c == 0xF0) return cont(i + 1, 0x90) && cont(i + 2) && cont(i + 3) ? 4 : 0;
+  if (c >= 0xF1 && c <= 0xF3) return cont(i + 1) && cont(i + 2) && cont(i + 3) ? 4 : 0;
+  if (c == 0xF4) return cont(i + 1, 0x80, 0x8F) && cont(i + 2) && cont(i + 3) ? 4 : 0;
+  return 0;
+}
+
+std::string escapeInvalidBytes(const std::string& text) {
+  std::string out;
+  out.reserve(text.size() + text.size() / 8);
+  for (size_t i = 0; i < text.size();) {
+    const size_t n = utf8Length(text, i);
+    if (n) {
+      out.append(text, i, n);
+      i += n;
+      continue;
+    }
+    const unsigned cp = kEscapeBase + static_cast<unsigned char>(text[i++]);
+    out += static_cast<char>(0xE0 | (cp >> 12));
+    out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+    out += static_cast<char>(0x80 | (cp & 0x3F));
   }
-  return b.take(ok);
+  return out;
+}
+
+void unescapeInvalidBytes(std::string& s) {
+  std::string out;
+  bool changed = false;
+  for (size_t i = 0; i < s.size();) {
+    const auto c0 = static_cast<unsigned char>(s[i]);
+    if (c0 == 0xEF && i + 2 < s.size()) {
+      const unsigned cp = ((c0 & 0x0Fu) << 12) | ((static_cast<unsigned char>(s[i + 1]) & 0x3Fu) << 6) |
+                          (static_cast<unsigned char>(s[i + 2]) & 0x3Fu);
+      if (cp >= kEscapeBase + 0x80 && cp <= kEscapeBase + 0xFF) {
+        if (!changed) out.assign(s, 0, i);
+        changed = true;
+        out += static_cast<char>(cp - kEscapeBase);
+        i += 3;
+        continue;
+      }
+    }
+    if (changed) out += s[i];
+    ++i;
+  }
+  if (changed) s.swap(out);
+}
+
+}  // namespace
+
+// Walks a parsed value and turns the escaped bytes back (unescapeInvalidBytes).
+class JsonByteRestorer {
+ public:
+  static void run(Json& j) {
+    if (j.m_type == Json::Type::String) unescapeInvalidBytes(j.m_string);
+    for (auto& v : j.m_items) run(v);
+    for (auto& [k, v] : j.m_fields) {
+      unescapeInvalidBytes(k);
+      run(v);
+    }
+  }
+};
+
+Json Json::parse(const std::string& text, const std::string& what) {
+  auto once = [&](const std::string& t, bool* utf8Error) {
+    JsonSaxBuilder b(what);
+    bool ok = false;
+    try {
+      ok = nlohmann::json::sax_parse(t, &b, nlohmann::json::input_format_t::json, /*strict=*/true);
+    } catch (const nlohmann::json::exception& e) {
+      REEF_FAIL(what, ": invalid JSON (", e.what(), ")");
+    }
+    if (!ok && utf8Error) {
+      try {
+        return b.take(ok);
+      } catch (const Error& e) {
+        *utf8Error = std::string(e.what()).find("ill-formed UTF-8") != std::string::npos;
+        if (!*utf8Error) throw;
+        return Json();
+      }
+    }
+    return b.take(ok);
+  };
+  bool utf8Error = false;
+  Json j = once(text, &utf8Error);
+  if (!utf8Error) return j;
+  // Not UTF-8: a document written byte for byte from another locale's names (see above).
+  j = once(escapeInvalidBytes(text), nullptr);
+  JsonByteRestorer::run(j);
+  return j;
 }
 
 }  // namespace reef

@@ -1,7 +1,7 @@
 #pragma once
 // A small JSON value for machine-readable output (`--json`) and the parameter records stored with
-// every artefact. Objects keep insertion order so output is stable and diffable. Reading and
-// writing text go through nlohmann/json (only json.cpp includes it).
+// every artefact. Objects keep insertion order so output is stable and diffable. Reading goes
+// through nlohmann/json's parser (only json.cpp includes it); writing is ours (json.cpp).
 
 #include <cstdint>
 #include <map>
@@ -60,17 +60,20 @@ class Json {
   size_t size() const;                                                 // array or object size
 
   static constexpr int kMaxDepth = 64;
-  // Parses one JSON document with nlohmann/json (RFC 8259, UTF-8 checked) and refuses what that
-  // allows: duplicate keys and nesting deeper than kMaxDepth. Any input either parses or throws
+  // Parses one JSON document with nlohmann/json (RFC 8259) and refuses what that allows: duplicate
+  // keys and nesting deeper than kMaxDepth. String bytes that are not UTF-8 (as dump() writes a
+  // name from another locale) are read back as they are. Any input either parses or throws
   // reef::Error naming `what` and, for a grammar error, the byte offset (fuzz-safe).
   static Json parse(const std::string& text, const std::string& what = "JSON");
-  // Compact (indent < 0) or pretty-printed text, written by nlohmann/json: doubles in the shortest
-  // form that reads back exactly, integral doubles below 2^53 as integers, NaN and infinity as
-  // null, bytes that are not UTF-8 as U+FFFD.
+  // Compact (indent < 0) or pretty-printed text: doubles with 9 significant digits when those read
+  // back exactly, else 17 (as always); integral doubles below 2^53 as integers, NaN and infinity as
+  // null, string bytes as they are (also bytes that are not UTF-8, which parse() reads back).
   std::string dump(int indent = -1) const;
 
  private:
-  friend class JsonSaxBuilder;  // json.cpp: builds values from the parser's events
+  friend class JsonSaxBuilder;    // json.cpp: builds values from the parser's events
+  friend class JsonByteRestorer;  // json.cpp: bytes that were not UTF-8, put back after the parse
+  void write(std::string& out, int indent, int depth) const;
   Type m_type = Type::Null;
   bool m_bool = false;
   double m_number = 0;

@@ -44,38 +44,54 @@ class OptionError : public Error {
 
 enum class OptionKind { Int, UInt64, Double, Bool, Text, IntList, Custom, Constant };
 
+// An integer field's hi at or above this has no upper bound (INT_MAX).
+constexpr long long kOptionUnbounded = 2147483647LL;
+
+// What a field is, apart from how it reaches its struct (shared by the tables of nested structs).
+struct OptionFieldInfo {
+  std::string key, help, metavar;
+  std::string flag;            // the CLI's name ("" = the CLI declares it itself)
+  OptionKind kind = OptionKind::Custom;
+  bool stored = true;          // written by toJson (and read by fromJson)
+  double lo = 0, hi = 0;       // Int / Double / IntList range (Double: lo < v when loOpen)
+  bool loOpen = false, hiOpen = false;
+  int multipleOf = 0;          // Int: a multiple of this (0 = any)
+  std::size_t minCount = 0, maxCount = 0;  // IntList
+  std::vector<std::string> choices;        // Text: allowed values ("" allowed when allowEmpty)
+  bool allowEmpty = false;
+};
+
+inline std::string optionRange(const OptionFieldInfo& f);
+
 template <class T>
 class OptionTable {
  public:
-  struct Field {
-    std::string key, help, metavar;
-    std::string flag;            // the CLI's name ("" = the CLI declares it itself)
-    OptionKind kind = OptionKind::Custom;
-    bool stored = true;          // written by toJson (and read by fromJson)
-    double lo = 0, hi = 0;       // Int / Double / IntList range (Double: lo < v when loOpen)
-    bool loOpen = false, hiOpen = false;
-    int multipleOf = 0;          // Int: a multiple of this (0 = any)
-    std::size_t minCount = 0, maxCount = 0;  // IntList
-    std::vector<std::string> choices;        // Text: allowed values ("" allowed when allowEmpty)
-    bool allowEmpty = false;
+  struct Field : OptionFieldInfo {
     std::function<Json(const T&)> get;
     std::function<void(T&, const Json&)> set;         // from a stored value (type errors name the key)
     std::function<std::string(const T&)> check;       // "" or what is wrong, without the key
-    std::string range() const;                        // "[2, 1024]", "(0, 1)", "one of a, b"
+    std::string range() const { return optionRange(*this); }  // "[2, 1024]", "(0, 1)", "one of a, b"
   };
 
-  OptionTable& integer(const std::string& key, int T::*m, const std::string& help, int lo, int hi, int multipleOf = 0) {
+  // An integer member (int or std::int64_t) in [lo, hi], optionally a multiple of `multipleOf`;
+  // hi >= kOptionUnbounded: no upper bound (said as ">= lo").
+  template <class I>
+  OptionTable& integer(const std::string& key, I T::*m, const std::string& help, long long lo, long long hi,
+                       int multipleOf = 0) {
     Field f = base(key, help, OptionKind::Int, "N");
-    f.lo = lo;
-    f.hi = hi;
+    f.lo = static_cast<double>(lo);
+    f.hi = static_cast<double>(hi);
     f.multipleOf = multipleOf;
-    f.get = [m](const T& o) { return Json(o.*m); };
-    f.set = [m, key](T& o, const Json& j) { o.*m = static_cast<int>(j.asInt(key)); };
+    f.get = [m](const T& o) { return Json(static_cast<std::int64_t>(o.*m)); };
+    f.set = [m, key](T& o, const Json& j) { o.*m = static_cast<I>(j.asInt(key)); };
     f.check = [m, lo, hi, multipleOf](const T& o) {
-      const int v = o.*m;
-      if (v < lo || v > hi || (multipleOf && v % multipleOf))
-        return "must be " + std::string(multipleOf ? "a multiple of " + std::to_string(multipleOf) + " " : "") + "in [" +
-               std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v);
+      const long long v = o.*m;
+      if (v < lo || v > hi || (multipleOf && v % multipleOf)) {
+        const std::string range = hi >= kOptionUnbounded ? ">= " + std::to_string(lo)
+                                                         : "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+        return "must be " + std::string(multipleOf ? "a multiple of " + std::to_string(multipleOf) + " " : "") + range +
+               ", got " + std::to_string(v);
+      }
       return std::string();
     };
     return push(std::move(f));
@@ -92,20 +108,22 @@ class OptionTable {
     };
     return push(std::move(f));
   }
-  OptionTable& real(const std::string& key, double T::*m, const std::string& help, double lo, double hi, bool loOpen,
+  // A double in [lo, hi] (open ends as asked); hi = infinity: no upper bound (finite values only).
+  template <class F>
+  OptionTable& real(const std::string& key, F T::*m, const std::string& help, double lo, double hi, bool loOpen,
                     bool hiOpen) {
     Field f = base(key, help, OptionKind::Double, "X");
     f.lo = lo;
     f.hi = hi;
     f.loOpen = loOpen;
     f.hiOpen = hiOpen;
-    f.get = [m](const T& o) { return Json(o.*m); };
-    f.set = [m, key](T& o, const Json& j) { o.*m = j.asDouble(key); };
+    f.get = [m](const T& o) { return Json(static_cast<double>(o.*m)); };
+    f.set = [m, key](T& o, const Json& j) { o.*m = static_cast<F>(j.asDouble(key)); };
     const std::string r = f.range();
     f.check = [m, lo, hi, loOpen, hiOpen, r](const T& o) {
-      const double v = o.*m;
-      const bool ok = std::isfinite(v) && (loOpen ? v > lo : v >= lo) && (hiOpen ? v < hi : v <= hi);
-      return ok ? std::string() : "must be in " + r + ", got " + Json(v).dump();
+      const double v = static_cast<double>(o.*m);
+      const bool ok = std::isfinite(v) && (loOpen ? v > lo : v >= lo) && (std::isinf(hi) || (hiOpen ? v < hi : v <= hi));
+      return ok ? std::string() : "must be " + std::string(std::isinf(hi) ? "" : "in ") + r + ", got " + Json(v).dump();
     };
     return push(std::move(f));
   }
@@ -175,6 +193,20 @@ class OptionTable {
     f.flag.clear();
     f.get = [value](const T&) { return value; };
     return push(std::move(f));
+  }
+
+  // Every field of a nested struct's table, reached through `member` (keys stay the inner table's).
+  template <class U>
+  OptionTable& nest(U T::*member, const OptionTable<U>& inner) {
+    for (const auto& in : inner.fields()) {
+      Field f = base(in.key, in.help, in.kind, in.metavar);
+      static_cast<OptionFieldInfo&>(f) = static_cast<const OptionFieldInfo&>(in);
+      if (in.get) f.get = [member, g = in.get](const T& o) { return g(o.*member); };
+      if (in.set) f.set = [member, st = in.set](T& o, const Json& j) { st(o.*member, j); };
+      if (in.check) f.check = [member, c = in.check](const T& o) { return c(o.*member); };
+      push(std::move(f));
+    }
+    return *this;
   }
 
   // Modifiers of the field added last.
@@ -266,17 +298,20 @@ class OptionTable {
   std::vector<Field> m_fields;
 };
 
-template <class T>
-std::string OptionTable<T>::Field::range() const {
+inline std::string optionRange(const OptionFieldInfo& f) {
   auto num = [](double v) { return Json(v).dump(); };
-  switch (kind) {
+  switch (f.kind) {
     case OptionKind::Int:
-    case OptionKind::IntList: return "[" + num(lo) + ", " + num(hi) + "]";
-    case OptionKind::Double: return std::string(loOpen ? "(" : "[") + num(lo) + ", " + num(hi) + (hiOpen ? ")" : "]");
+      if (f.hi >= static_cast<double>(kOptionUnbounded)) return ">= " + num(f.lo);
+      return "[" + num(f.lo) + ", " + num(f.hi) + "]";
+    case OptionKind::IntList: return "[" + num(f.lo) + ", " + num(f.hi) + "]";
+    case OptionKind::Double:
+      if (std::isinf(f.hi)) return std::string(f.loOpen ? "> " : ">= ") + num(f.lo);  // no upper bound
+      return std::string(f.loOpen ? "(" : "[") + num(f.lo) + ", " + num(f.hi) + (f.hiOpen ? ")" : "]");
     case OptionKind::Text: {
       std::string s;
-      for (const auto& c : choices) s += (s.empty() ? "" : ", ") + c;
-      return choices.empty() ? std::string() : "one of " + s;
+      for (const auto& c : f.choices) s += (s.empty() ? "" : ", ") + c;
+      return f.choices.empty() ? std::string() : "one of " + s;
     }
     default: return std::string();
   }

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <system_error>
 
 #include "core/util/error.h"
@@ -39,16 +40,33 @@ const char* sourceKindName(SourceKind kind) {
   return "unknown";
 }
 
-void FrameSourceOptions::check() const {
-  REEF_CHECK(validRate(targetFps), "targetFps = ", targetFps, ": must be in (0, 1000] frames per second");
-  REEF_CHECK(std::isfinite(downscale) && downscale >= 0.0 && downscale <= 1.0, "downscale = ", downscale,
-             ": must be in (0, 1], or 0 for automatic");
-  REEF_CHECK(autoMaxSide >= kMinFrameSide, "autoMaxSide = ", autoMaxSide, ": must be >= ", kMinFrameSide);
-  REEF_CHECK(maxFrames >= 0, "maxFrames = ", maxFrames, ": must be >= 0 (0 = no limit)");
-  REEF_CHECK(validRate(folderFps), "folderFps = ", folderFps, ": must be in (0, 1000] frames per second");
-  REEF_CHECK(fpsOverride == 0.0 || validRate(fpsOverride), "fpsOverride = ", fpsOverride,
-             ": must be 0 (use the file's) or in (0, 1000]");
+const OptionTable<FrameSourceOptions>& FrameSourceOptions::table() {
+  using O = FrameSourceOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .real("target_fps", &O::targetFps, "sampling rate in frames per second", 0, kMaxFps, true, false)
+          .cliFlag("fps")
+          .metavar("F")
+          .real("downscale", &O::downscale, "downscale factor before detection in (0,1]; 0 = automatic (long side <= 1280)",
+                0, 1, false, false)
+          .cliFlag("scale")
+          .metavar("S")
+          .integer("auto_max_side", &O::autoMaxSide, "long side in pixels that automatic downscaling allows", kMinFrameSide,
+                   kOptionUnbounded)
+          .cliFlag("")
+          .integer("max_frames", &O::maxFrames, "at most this many sampled frames per source (0 = all)", 0,
+                   std::numeric_limits<std::int64_t>::max())
+          .metavar("M")
+          .real("folder_fps", &O::folderFps, "nominal frame rate of an image folder", 0, kMaxFps, true, false)
+          .cliFlag("")
+          .real("fps_override", &O::fpsOverride, "replaces the frame rate a video reports (0 = the file's)", 0, kMaxFps,
+                false, false)
+          .notStored()
+          .cliFlag("");
+  return t;
 }
+
+void FrameSourceOptions::check() const { table().check(*this); }
 
 bool isImageFileName(const std::string& name) {
   const std::string ext = lower(fs::path(name).extension().string());

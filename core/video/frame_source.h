@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "core/util/options.h"
+
 namespace reef {
 
 enum class SourceKind { Video, ImageFolder };
@@ -61,7 +63,9 @@ struct FrameSourceOptions {
   // When > 0, replaces the frame rate a video reports (for files with a broken header).
   double fpsOverride = 0.0;
 
-  // Throws reef::Error naming the bad field.
+  // Each field bound once (core/util/options.h): key, help, range, check.
+  static const OptionTable<FrameSourceOptions>& table();
+  // The first bad field, as an OptionError whose message starts with its key.
   void check() const;
 };
 

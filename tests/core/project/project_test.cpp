@@ -3,6 +3,9 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <functional>
+#include <utility>
+#include <vector>
 
 #include "core/project/curation.h"
 #include "core/project/demo.h"
@@ -255,4 +258,50 @@ TEST(Demo, BuildsOnceAndReuses) {
   DemoResult again = buildDemo(dir, o, ctx);
   EXPECT_TRUE(again.reused);
   EXPECT_FALSE(pathExists(dir + "/.demo-building.reef"));
+}
+
+// ImportOptions' table nests the frame source's and the tracker's (core/util/options.h): the record
+// stored with each source keeps its keys and order, reads back, and a bad field is an OptionError
+// naming its key (the CLI words it with its flag: cli_test).
+TEST(ImportOptionsTable, RecordKeysRoundTripAndFieldNamedErrors) {
+  const ImportOptions d;
+  std::string keys;
+  const Json record = d.toJson();
+  for (const auto& [k, v] : record.members()) keys += k + ",";
+  EXPECT_EQ(keys,
+            "target_fps,downscale,auto_max_side,max_frames,folder_fps,orb_features,orb_scale_factor,orb_levels,"
+            "orb_fast_threshold,max_matches,max_distance,ransac,ransac_threshold,prefer_continuation,patch_size,nms_iou,"
+            "min_length,max_length,random_per_frame,random_candidates,seed,encoding,");
+  ImportOptions o;
+  o.frames.targetFps = 2.5;
+  o.frames.maxFrames = 40;
+  o.track.orbScaleFactor = 1.5f;
+  o.track.ransac = false;
+  o.track.seed = 9;
+  o.encoding = "png";
+  const ImportOptions back = ImportOptions::table().fromJson(Json::parse(o.toJson().dump(), "record"));
+  EXPECT_EQ(back.toJson().dump(), o.toJson().dump());
+  EXPECT_EQ(back.frames.maxFrames, 40);
+  EXPECT_EQ(back.track.orbScaleFactor, 1.5f);
+  EXPECT_FALSE(back.track.ransac);
+  EXPECT_EQ(back.encoding, "png");
+  for (const auto& [field, edit] : std::vector<std::pair<std::string, std::function<void(ImportOptions&)>>>{
+           {"target_fps", [](ImportOptions& t) { t.frames.targetFps = -1; }},
+           {"max_length", [](ImportOptions& t) { t.track.maxLength = 1; }},
+           {"random_candidates", [](ImportOptions& t) { t.track.randomCandidates = 1; }},
+           {"encoding", [](ImportOptions& t) { t.encoding = "gif"; }}}) {
+    ImportOptions t;
+    edit(t);
+    try {
+      t.check();
+      ADD_FAILURE() << field << " passed";
+    } catch (const OptionError& e) {
+      EXPECT_EQ(e.field(), field) << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind(field + " ", 0), 0u) << e.what();
+    }
+  }
+  // The nested structs check on their own too, with the same keys.
+  FrameSourceOptions f;
+  f.folderFps = 0;
+  EXPECT_THROW(f.check(), OptionError);
 }

@@ -125,24 +125,25 @@ TEST(TrackOptionsTest, DefaultsAreValidAndBadFieldsAreNamed) {
     try {
       o.check();
       ADD_FAILURE() << field << ": no error";
-    } catch (const reef::Error& e) {
+    } catch (const reef::OptionError& e) {  // the table's key (core/util/options.h)
+      EXPECT_EQ(e.field(), field) << e.what();
       EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
     }
   };
-  expectBad([](TrackOptions& o) { o.orbFeatures = 0; }, "orbFeatures");
-  expectBad([](TrackOptions& o) { o.orbScaleFactor = 1.0f; }, "orbScaleFactor");
-  expectBad([](TrackOptions& o) { o.orbLevels = 0; }, "orbLevels");
-  expectBad([](TrackOptions& o) { o.orbFastThreshold = 0; }, "orbFastThreshold");
-  expectBad([](TrackOptions& o) { o.maxMatches = 0; }, "maxMatches");
-  expectBad([](TrackOptions& o) { o.maxDistance = 300; }, "maxDistance");
-  expectBad([](TrackOptions& o) { o.ransacThreshold = 0; }, "ransacThreshold");
-  expectBad([](TrackOptions& o) { o.patchSize = 4; }, "patchSize");
-  expectBad([](TrackOptions& o) { o.nmsIou = 1.5; }, "nmsIou");
-  expectBad([](TrackOptions& o) { o.minLength = 1; }, "minLength");
-  expectBad([](TrackOptions& o) { o.maxLength = 1; }, "maxLength");
-  expectBad([](TrackOptions& o) { o.randomPerFrame = -1; }, "randomPerFrame");
-  expectBad([](TrackOptions& o) { o.randomCandidates = 5; }, "randomCandidates");
-  expectBad([](TrackOptions& o) { o.randomMaxKeypoints = -2; }, "randomMaxKeypoints");
+  expectBad([](TrackOptions& o) { o.orbFeatures = 0; }, "orb_features");
+  expectBad([](TrackOptions& o) { o.orbScaleFactor = 1.0f; }, "orb_scale_factor");
+  expectBad([](TrackOptions& o) { o.orbLevels = 0; }, "orb_levels");
+  expectBad([](TrackOptions& o) { o.orbFastThreshold = 0; }, "orb_fast_threshold");
+  expectBad([](TrackOptions& o) { o.maxMatches = 0; }, "max_matches");
+  expectBad([](TrackOptions& o) { o.maxDistance = 300; }, "max_distance");
+  expectBad([](TrackOptions& o) { o.ransacThreshold = 0; }, "ransac_threshold");
+  expectBad([](TrackOptions& o) { o.patchSize = 4; }, "patch_size");
+  expectBad([](TrackOptions& o) { o.nmsIou = 1.5; }, "nms_iou");
+  expectBad([](TrackOptions& o) { o.minLength = 1; }, "min_length");
+  expectBad([](TrackOptions& o) { o.maxLength = 1; }, "max_length");
+  expectBad([](TrackOptions& o) { o.randomPerFrame = -1; }, "random_per_frame");
+  expectBad([](TrackOptions& o) { o.randomCandidates = 5; }, "random_candidates");
+  expectBad([](TrackOptions& o) { o.randomMaxKeypoints = -2; }, "random_max_keypoints");
 }
 
 TEST(BoxIou, Values) {

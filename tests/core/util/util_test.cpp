@@ -158,7 +158,7 @@ TEST(JsonStrict, NumbersAndTextThroughNlohmann) {
   const double third = 1.0 / 3.0;
   Json j = Json::object().set("third", third).set("tenth", 0.1).set("whole", 3.0).set("big", 1e300).set("nan", std::nan(""));
   const std::string text = j.dump();
-  EXPECT_NE(text.find("\"tenth\":0.1,"), std::string::npos) << text;   // shortest form
+  EXPECT_NE(text.find("\"tenth\":0.1,"), std::string::npos) << text;
   EXPECT_NE(text.find("\"whole\":3,"), std::string::npos) << text;     // an integral double as an integer
   EXPECT_NE(text.find("\"nan\":null"), std::string::npos) << text;
   Json back = Json::parse(text, "t");
@@ -167,10 +167,28 @@ TEST(JsonStrict, NumbersAndTextThroughNlohmann) {
   EXPECT_EQ(back["whole"].asInt(), 3);
   EXPECT_EQ(Json::parse("18446744073709551615", "t").asDouble(), 18446744073709551615.0);  // past int64: a double
   EXPECT_THROW(Json::parse("18446744073709551615", "t").asInt(), Error);
-  // Bytes that are not UTF-8: refused when read, replaced by U+FFFD when written.
-  EXPECT_THROW(Json::parse("\"\xff\"", "t"), Error);
-  EXPECT_EQ(Json(std::string("a\xff")).dump(), "\"a\xef\xbf\xbd\"");
-  for (const std::pair<const char*, const char*> c : {std::pair<const char*, const char*>{"{\"k\":1,\"k\":2}", "duplicate key 'k'"},
+  // Bytes that are not UTF-8 (a Latin-1 file name) are written and read back byte for byte, in
+  // strings and keys, next to real UTF-8 text; a document written before keeps its exact text.
+  const std::string latin1 = "caf\xe9 \xff/\xc3\xa9.png";
+  Json odd = Json::object().set("path", latin1).set(std::string("k\xe9y"), "v").set("u", "\xc3\xa9\xe2\x82\xac");
+  const std::string oddText = odd.dump();
+  EXPECT_NE(oddText.find("caf\xe9 \xff/"), std::string::npos);
+  Json oddBack = Json::parse(oddText, "t");
+  EXPECT_EQ(oddBack["path"].asString(), latin1);
+  EXPECT_EQ(oddBack[std::string("k\xe9y")].asString(), "v");
+  EXPECT_EQ(oddBack["u"].asString(), "\xc3\xa9\xe2\x82\xac");
+  EXPECT_EQ(oddBack.dump(), oddText);
+  // Still refused around such bytes: the grammar, and duplicate keys after the bytes are put back.
+  EXPECT_THROW(Json::parse("{\"a\xe9\":1,", "t"), Error);
+  // Doubles as earlier versions wrote them (%.9g, or %.17g when 9 digits do not read back): stored
+  // records and run keys keep their text.
+  EXPECT_EQ(Json(0.1).dump(), "0.1");
+  EXPECT_EQ(Json(6e-4).dump(), "0.0006");
+  EXPECT_EQ(Json(1e-5).dump(), "1e-05");
+  EXPECT_EQ(Json(2.5e-5).dump(), "2.5e-05");
+  EXPECT_EQ(Json(1.0 / 3.0).dump(), "0.33333333333333331");
+  EXPECT_EQ(Json(1e20).dump(), "1e+20");
+  for (const auto& c : {std::pair<const char*, const char*>{"{\"k\":1,\"k\":2}", "duplicate key 'k'"},
                                                       {"[1,", "invalid JSON at offset"}}) {
     try {
       Json::parse(c.first, "the record");

@@ -367,7 +367,7 @@ TEST_F(FrameSourceTest, AbsurdRates) {
   for (double fps : {-1.0, 2000.0}) {
     FrameSourceOptions o;
     o.fpsOverride = fps;
-    expectErrorNaming([&] { FrameSource s(path, o); }, "fpsOverride");
+    expectErrorNaming([&] { FrameSource s(path, o); }, "fps_override");
   }
   {
     FrameSourceOptions o;
