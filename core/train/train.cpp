@@ -530,6 +530,19 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
 
   if (o.restart) store.discardUnfinished(key);
   int epoch = 0, bestEpoch = 0;
+  // A typed progress event (TrainEvent) for a front end; sent before the matching text line.
+  auto sendEvent = [&](TrainEvent::Kind kind, int at, double loss = -1, double acc = -1, double fewShot = -1) {
+    TrainEvent ev;
+    ev.kind = kind;
+    ev.runId = r.runId;
+    ev.epoch = at;
+    ev.epochs = o.epochs;
+    ev.bestEpoch = bestEpoch;
+    ev.loss = loss;
+    ev.valTripletAccuracy = acc;
+    ev.valFewShot = fewShot;
+    ctx.event("train", ev.toJson());
+  };
   Json curve = Json::array();
   Json before = Json::object();
   StateDict best;
@@ -546,13 +559,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
     r.resumed = true;
     r.resumedFromEpoch = epoch;
     // The event first, then the text: a front end has drawn it by the time the line arrives.
-    TrainEvent ev;
-    ev.kind = TrainEvent::Kind::Resumed;
-    ev.runId = r.runId;
-    ev.epoch = epoch;
-    ev.epochs = o.epochs;
-    ev.bestEpoch = bestEpoch;
-    ctx.event("train", ev.toJson());
+    sendEvent(TrainEvent::Kind::Resumed, epoch);
     ctx.note("resuming training run " + std::to_string(r.runId) + " after epoch " + std::to_string(epoch));
   }
   if (!r.resumed) {
@@ -616,15 +623,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
       char text[160];
       std::snprintf(text, sizeof text, "epoch %d/%d: loss %.4f, val triplet accuracy %.3f", e, o.epochs,
                     lossSum / static_cast<double>(steps), lastAcc());
-      TrainEvent ev;
-      ev.kind = TrainEvent::Kind::Batch;
-      ev.runId = r.runId;
-      ev.epoch = e;
-      ev.epochs = o.epochs;
-      ev.bestEpoch = bestEpoch;
-      ev.loss = lossSum / static_cast<double>(steps);
-      ev.valTripletAccuracy = lastAcc();
-      ctx.event("train", ev.toJson());
+      sendEvent(TrainEvent::Kind::Batch, e, lossSum / static_cast<double>(steps), lastAcc());
       ctx.report(done, total, text);
     }
     const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - te).count();
@@ -673,18 +672,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
     else
       std::snprintf(text, sizeof text, "epoch %d: loss %.4f, val triplet accuracy %.3f (best %.3f at epoch %d); checkpoint stored",
                     e, steps ? lossSum / static_cast<double>(steps) : 0.0, acc, bestAcc(), bestEpoch);
-    {
-      TrainEvent ev;
-      ev.kind = TrainEvent::Kind::Checkpoint;
-      ev.runId = r.runId;
-      ev.epoch = e;
-      ev.epochs = o.epochs;
-      ev.bestEpoch = bestEpoch;
-      ev.loss = steps ? lossSum / static_cast<double>(steps) : 0.0;
-      ev.valTripletAccuracy = acc;
-      ev.valFewShot = score;
-      ctx.event("train", ev.toJson());
-    }
+    sendEvent(TrainEvent::Kind::Checkpoint, e, steps ? lossSum / static_cast<double>(steps) : 0.0, acc, score);
     ctx.note(text);
     epoch = e;
   }
