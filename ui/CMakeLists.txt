@@ -12,6 +12,7 @@ add_library(reef_ui STATIC
   preview_view.cpp preview_view.h
   search_panel.cpp search_panel.h
   eval_report.cpp eval_report.h
+  project_session.cpp project_session.h
   train_dialog.cpp train_dialog.h train_curve_view.cpp train_curve_view.h
   import_labels_dialog.cpp import_labels_dialog.h
   main_window.cpp main_window.h

@@ -1,5 +1,7 @@
 #include "ui/main_window.h"
 
+#include "ui/project_session.h"
+
 #include <QAction>
 #include <QApplication>
 #include <QCloseEvent>
@@ -67,8 +69,9 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setWindowTitle(tr("ReefSearch Studio"));
   m_runner = new JobRunner(this);
 
+  m_session = new ProjectSession(this);
   m_tabs = new QTabWidget(this);
-  m_workbench = new Workbench(this);
+  m_workbench = new Workbench(m_session, this);
   auto* central = new QWidget(this);
   auto* layout = new QVBoxLayout(central);
   m_header = new QLabel(central);
@@ -100,17 +103,15 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   layout->addLayout(columns, 1);
   m_tabs->addTab(central, tr("&Overview"));
   m_tabs->addTab(m_workbench, tr("&Merge workbench"));
-  m_searchTab = new SearchTab(this);
+  m_searchTab = new SearchTab(m_session, this);
   m_tabs->addTab(m_searchTab, tr("&Search preview"));
   connect(m_searchTab, &SearchTab::statusMessage, this, [this](const QString& m) { statusBar()->showMessage(m, 8000); });
   connect(m_workbench, &Workbench::exemplarsRequested, this, [this](const QVector<qint64>& seqs, bool negative, bool all) {
     m_searchTab->panel()->addSequences(seqs, negative, all);
   });
-  // The search tab shares the workbench's project connection (see Workbench::connectionOpened).
-  // No `this` here: the workbench also closes its connection while the window is being destroyed.
-  connect(m_workbench, &Workbench::connectionClosing, m_searchTab, [tab = m_searchTab] { tab->closeProject(); });
-  connect(m_workbench, &Workbench::connectionOpened, m_searchTab,
-          [this] { m_searchTab->setProject(m_projectPath, m_workbench->project()); });
+  // The workbench and the search tab follow m_session (the project's one connection and its
+  // undo stacks); the overview follows its external changes (the CLI, another window).
+  connect(m_session, &ProjectSession::changedExternally, this, [this] { refresh(); });
   connect(m_workbench, &Workbench::patchExemplarRequested, this,
           [this](qint64 patch, bool negative) { m_searchTab->panel()->addPatch(patch, negative); });
   setCentralWidget(m_tabs);
@@ -210,11 +211,11 @@ void MainWindow::buildActions() {
   m_clusterAction = new QAction(tr("&Cluster (Ward)..."), this);
   m_clusterAction->setShortcut(QKeySequence(tr("Ctrl+K")));
   connect(m_clusterAction, &QAction::triggered, this, [this] {
-    if (!m_project) return;
+    if (!m_session->isOpen()) return;
     // The sequences that `cluster` clusters: those embedded by the newest model.
     std::int64_t n = 0;
     try {
-      n = clusteringInput(*m_project).sequences;
+      n = clusteringInput(*m_session->project()).sequences;
     } catch (const std::exception&) {
     }
     bool ok = false;
@@ -225,7 +226,7 @@ void MainWindow::buildActions() {
   m_exportAction = new QAction(tr("&Export Labels..."), this);
   m_exportAction->setShortcut(QKeySequence(tr("Ctrl+E")));
   connect(m_exportAction, &QAction::triggered, this, [this] {
-    if (!m_project) return;
+    if (!m_session->isOpen()) return;
     bool ok = false;
     const QStringList formats = {tr("csv: one row per patch"), tr("coco: COCO detection JSON"),
                                  tr("imagefolder: <class>/<patch> images"), tr("coralnet: CoralNet annotations CSV"),
@@ -285,7 +286,7 @@ void MainWindow::buildMenus() {
   pipeline->addAction(m_clusterAction);
   QAction* train = pipeline->addAction(tr("&Train..."), this, [this] {
     // Triplet fine-tuning of a descriptor as a job on the shared runner (ui/train_dialog.h).
-    if (!m_project) return showError(tr("No project"), tr("Open or create a project first."));
+    if (!m_session->isOpen()) return showError(tr("No project"), tr("Open or create a project first."));
     auto* dialog = new TrainDialog(m_runner, m_projectPath, this);
     dialog->setAttribute(Qt::WA_DeleteOnClose);
     dialog->show();
@@ -385,18 +386,17 @@ void MainWindow::showError(const QString& title, const QString& message) {
 }
 
 bool MainWindow::openProject(const QString& path) {
-  try {
-    auto project = Project::open(path.toStdString(), OpenMode::ReadWrite);
-    m_project = std::move(project);
-    m_projectPath = QFileInfo(path).absoluteFilePath();
-  } catch (const std::exception& e) {
-    showError(tr("Cannot open project"), QString::fromUtf8(e.what()));
+  if (!m_session->open(path)) {  // the workbench and the search tab follow the session
+    showError(tr("Cannot open project"), m_session->lastError());
     return false;
   }
+  m_projectPath = m_session->path();
   addRecent(m_projectPath);
-  m_workbench->setProject(m_projectPath);  // the search tab follows through connectionOpened
-  if (!m_workbench->project()) m_searchTab->setProject(m_projectPath);
-  m_clusteringsSeen = m_project->info().clusterings;
+  try {
+    m_clusteringsSeen = m_session->project()->info().clusterings;
+  } catch (const std::exception&) {
+    m_clusteringsSeen = -1;
+  }
   if (m_workbench->hasClustering()) m_tabs->setCurrentWidget(m_workbench);
   setWindowTitle(tr("%1 — ReefSearch Studio").arg(QFileInfo(m_projectPath).fileName()));
   refresh();
@@ -438,7 +438,7 @@ void MainWindow::buildDemo(const QString& dir, bool rebuild) {
 }
 
 void MainWindow::importSources(const QStringList& paths) {
-  if (!m_project) {
+  if (!m_session->isOpen()) {
     showError(tr("No project"), tr("Open or create a project first."));
     return;
   }
@@ -473,7 +473,7 @@ void MainWindow::importSources(const QStringList& paths) {
 }
 
 void MainWindow::importShards(const QStringList& paths) {
-  if (!m_project) {
+  if (!m_session->isOpen()) {
     showError(tr("No project"), tr("Open or create a project first."));
     return;
   }
@@ -492,7 +492,7 @@ void MainWindow::importShards(const QStringList& paths) {
 }
 
 void MainWindow::importLabels(const LabelImportOptions& options) {
-  if (!m_project) {
+  if (!m_session->isOpen()) {
     showError(tr("No project"), tr("Open or create a project first."));
     return;
   }
@@ -513,7 +513,7 @@ void MainWindow::importLabels(const LabelImportOptions& options) {
 }
 
 void MainWindow::embedSequences(const QString& backend, const QString& weights) {
-  if (!m_project) {
+  if (!m_session->isOpen()) {
     showError(tr("No project"), tr("Open or create a project first."));
     return;
   }
@@ -536,7 +536,7 @@ void MainWindow::embedSequences(const QString& backend, const QString& weights) 
 }
 
 void MainWindow::exportLabels(const QString& format, const QString& out, const ExportOptions& options) {
-  if (!m_project) return;
+  if (!m_session->isOpen()) return;
   std::string project = m_projectPath.toStdString(), f = format.toStdString(), o = out.toStdString();
   bool started = m_runner->start(tr("Exporting labels (%1)").arg(format), [project, f, o, options](JobContext& ctx) {
     auto p = Project::open(project, OpenMode::ReadOnly);
@@ -553,7 +553,7 @@ void MainWindow::exportLabels(const QString& format, const QString& out, const E
 }
 
 void MainWindow::clusterSequences(int k) {
-  if (!m_project) {
+  if (!m_session->isOpen()) {
     showError(tr("No project"), tr("Open or create a project first."));
     return;
   }
@@ -575,16 +575,16 @@ void MainWindow::clusterSequences(int k) {
 void MainWindow::refresh() {
   m_summary->removeRows(0, m_summary->rowCount());
   m_sources->removeRows(0, m_sources->rowCount());
-  if (!m_project) {
+  if (!m_session->isOpen()) {
     m_header->setText(tr("<h2>No project open</h2><p>Create a project (Ctrl+N), open one (Ctrl+O), or build the "
                          "demo project from the File menu.</p>"));
     return;
   }
   try {
-    ProjectInfo i = m_project->info();
+    ProjectInfo i = m_session->project()->info();
     if (m_clusteringsSeen >= 0 && i.clusterings != m_clusteringsSeen) {
       m_clusteringsSeen = i.clusterings;  // a job made a new clustering: curate that one
-      m_workbench->setProject(m_projectPath);
+      m_workbench->loadClustering();
     }
     m_header->setText(tr("<h2>%1</h2><p>%2 — project version %3</p>")
                           .arg(QFileInfo(m_projectPath).fileName().toHtmlEscaped(), m_projectPath.toHtmlEscaped())
@@ -603,7 +603,7 @@ void MainWindow::refresh() {
       value->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
       m_summary->appendRow({new QStandardItem(name), value});
     }
-    for (const SourceRow& s : listSources(*m_project)) {
+    for (const SourceRow& s : listSources(*m_session->project())) {
       QList<QStandardItem*> row;
       row << new QStandardItem(QString::fromStdString(s.path));
       row << new QStandardItem(QString::fromStdString(s.kind));
@@ -625,21 +625,20 @@ void MainWindow::showSearch() { m_tabs->setCurrentWidget(m_searchTab); }
 
 void MainWindow::updateActions() {
   bool busy = m_runner->isRunning();
-  m_importVideoAction->setEnabled(m_project && !busy);
-  m_importFolderAction->setEnabled(m_project && !busy);
-  m_importLabelsAction->setEnabled(m_project && !busy);
+  m_importVideoAction->setEnabled(m_session->isOpen() && !busy);
+  m_importFolderAction->setEnabled(m_session->isOpen() && !busy);
+  m_importLabelsAction->setEnabled(m_session->isOpen() && !busy);
   m_demoAction->setEnabled(!busy);
-  m_embedAction->setEnabled(m_project && !busy);
-  m_embedResnetAction->setEnabled(m_project && !busy);
-  m_clusterAction->setEnabled(m_project && !busy);
-  m_exportAction->setEnabled(m_project && !busy);
+  m_embedAction->setEnabled(m_session->isOpen() && !busy);
+  m_embedResnetAction->setEnabled(m_session->isOpen() && !busy);
+  m_clusterAction->setEnabled(m_session->isOpen() && !busy);
+  m_exportAction->setEnabled(m_session->isOpen() && !busy);
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {
   m_searchTab->saveLayout();
-  m_searchTab->closeProject();
   m_workbench->saveLayout();
-  m_workbench->closeProject();
+  m_session->close();
   if (m_runner->isRunning()) {
     m_runner->cancel();
     m_runner->wait();

@@ -28,6 +28,7 @@ class JobRunner;
 class JobPanel;
 class Workbench;
 class SearchTab;
+class ProjectSession;
 
 class MainWindow : public QMainWindow {
   Q_OBJECT
@@ -55,6 +56,7 @@ class MainWindow : public QMainWindow {
   void exportLabels(const QString& format, const QString& out, const ExportOptions& options = {});
 
   QString projectPath() const { return m_projectPath; }
+  ProjectSession* session() const { return m_session; }
   // The last error shown to the user (for tests; empty when none).
   QString lastError() const { return m_lastError; }
   JobRunner* jobRunner() const { return m_runner; }
@@ -87,7 +89,7 @@ class MainWindow : public QMainWindow {
   void showError(const QString& title, const QString& message);
   void updateActions();
 
-  std::unique_ptr<Project> m_project;
+  ProjectSession* m_session;  // the open project: its connection, undo stacks, change detection
   QString m_projectPath;
   QString m_lastError;
   JobRunner* m_runner;

@@ -1,6 +1,8 @@
 #include "ui/widget_actions.h"
 #include "ui/search_panel.h"
 
+#include "ui/project_session.h"
+
 #include <QAction>
 #include <QComboBox>
 #include <QDataStream>
@@ -253,11 +255,10 @@ bool ExemplarModel::dropMimeData(const QMimeData* data, Qt::DropAction action, i
 
 // --- SearchPanel ------------------------------------------------------------------------------
 
-SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
+SearchPanel::SearchPanel(ProjectSession* session, QWidget* parent) : QWidget(parent) {
   setObjectName(QStringLiteral("searchPanel"));
   setMinimumWidth(440);
-  m_undo = new QUndoStack(this);
-  m_undo->setUndoLimit(200);  // each step holds two copies of the search (stored crops included)
+  m_undo = session->exemplarUndo();  // the document's; cleared when the project closes
   m_model = new ExemplarModel(this);
   m_model->onWeight = [this](qint64 id, double w) {
     return run(tr("Set the weight"), [&] { setExemplarWeight(*m_project, id, w); });
@@ -395,7 +396,6 @@ SearchPanel::SearchPanel(QWidget* parent) : QWidget(parent) {
 }
 
 void SearchPanel::setProject(Project* project) {
-  if (project != m_project) m_undo->clear();  // a history belongs to one project
   m_project = project;
   m_search = QStringLiteral("default");
   setEnabled(project != nullptr);
@@ -701,9 +701,9 @@ QVector<PreviewPanel::KnownBox> SearchPanel::knownBoxes() const {
 
 // --- SearchTab --------------------------------------------------------------------------------
 
-SearchTab::SearchTab(QWidget* parent) : QWidget(parent) {
+SearchTab::SearchTab(ProjectSession* session, QWidget* parent) : QWidget(parent), m_session(session) {
   setObjectName(QStringLiteral("searchTab"));
-  m_panel = new SearchPanel(this);
+  m_panel = new SearchPanel(session, this);
   m_preview = new PreviewPanel(this);
   auto* split = new QSplitter(Qt::Horizontal, this);
   split->addWidget(m_panel);
@@ -745,9 +745,14 @@ SearchTab::SearchTab(QWidget* parent) : QWidget(parent) {
           [this](const PreviewSource& s, qint64 frame, const QRect& box, bool negative) { m_panel->addBox(s, frame, box, negative); });
   connect(m_panel, &SearchPanel::statusMessage, this, &SearchTab::statusMessage);
   connect(m_preview, &PreviewPanel::statusMessage, this, &SearchTab::statusMessage);
+  connect(session, &ProjectSession::opened, this, &SearchTab::attach);
+  connect(session, &ProjectSession::aboutToClose, this, &SearchTab::detach);
+  // Exemplars added by the CLI or another window show up; a stale undo step is refused there.
+  connect(session, &ProjectSession::changedExternally, m_panel, &SearchPanel::reload);
+  if (session->isOpen()) attach();
 }
 
-SearchTab::~SearchTab() { closeProject(); }
+SearchTab::~SearchTab() { detach(); }
 
 void SearchTab::restoreLayout() {
   const QByteArray state = QSettings().value(QStringLiteral("search/splitter")).toByteArray();
@@ -756,29 +761,18 @@ void SearchTab::restoreLayout() {
 
 void SearchTab::saveLayout() { QSettings().setValue(QStringLiteral("search/splitter"), m_splitter->saveState()); }
 
-bool SearchTab::setProject(const QString& path, Project* shared) {
-  closeProject();
-  m_shared = shared;
-  if (!m_shared) {
-    try {
-      m_project = Project::open(path.toStdString(), OpenMode::ReadWrite);
-    } catch (const std::exception& e) {
-      Q_EMIT statusMessage(QString::fromUtf8(e.what()));
-      return false;
-    }
-  }
+void SearchTab::attach() {
   m_panel->setProject(project());
-  m_preview->setProject(project(), path);
+  m_preview->setProject(project(), m_session->path());
   m_preview->setKnownBoxes(m_panel->knownBoxes());
   m_preview->setSearch(m_panel->search(), m_panel->settings().holdSeconds);
-  return true;
 }
 
-void SearchTab::closeProject() {
+void SearchTab::detach() {
   m_preview->setProject(nullptr, QString());
   m_panel->setProject(nullptr);
-  m_project.reset();
-  m_shared = nullptr;
 }
+
+Project* SearchTab::project() const { return m_session->project(); }
 
 }  // namespace reef::ui

@@ -37,6 +37,7 @@ class Project;
 namespace reef::ui {
 
 class MessageBanner;
+class ProjectSession;
 
 class ExemplarModel : public QAbstractTableModel {
   Q_OBJECT
@@ -84,9 +85,10 @@ class ExemplarModel : public QAbstractTableModel {
 class SearchPanel : public QWidget {
   Q_OBJECT
  public:
-  explicit SearchPanel(QWidget* parent = nullptr);
+  // Its edits go on the session's exemplar undo stack (`session` must outlive the panel).
+  explicit SearchPanel(ProjectSession* session, QWidget* parent = nullptr);
 
-  // The project connection to use (owned by the caller, GUI thread); nullptr: none.
+  // The project connection to use (the session's, set by the search tab; GUI thread); nullptr: none.
   void setProject(Project* project);
   QString search() const { return m_search; }
   // Switches to (or creates, when new) a search.
@@ -160,18 +162,15 @@ class SearchPanel : public QWidget {
   QUndoStack* m_undo = nullptr;
 };
 
-// The "Search" tab: the search panel and the live preview side by side, on one project connection
-// of their own. Wires the preview's boxes into the panel and the panel's changes into the preview.
+// The "Search" tab: the search panel and the live preview side by side, on the window's project
+// session (so that its exemplar edits are not "changes by another program" to the workbench).
+// Wires the preview's boxes into the panel and the panel's changes into the preview.
 class SearchTab : public QWidget {
   Q_OBJECT
  public:
-  explicit SearchTab(QWidget* parent = nullptr);
+  // Follows `session` (which must outlive the tab): shows its project while one is open.
+  explicit SearchTab(ProjectSession* session, QWidget* parent = nullptr);
   ~SearchTab() override;
-  // Uses `shared` (the workbench's connection, so that exemplar edits are not "changes by another
-  // program" to the workbench; it must outlive closeProject()) or, when null, opens its own
-  // read-write connection. False (and says why) when it cannot.
-  bool setProject(const QString& path, Project* shared = nullptr);
-  void closeProject();
   SearchPanel* panel() const { return m_panel; }
   PreviewPanel* preview() const { return m_preview; }
   MessageBanner* messageBanner() const { return m_banner; }
@@ -179,14 +178,15 @@ class SearchTab : public QWidget {
   void restoreLayout();
   void saveLayout();
   QSplitter* splitter() const { return m_splitter; }
-  Project* project() const { return m_shared ? m_shared : m_project.get(); }
+  Project* project() const;
 
  Q_SIGNALS:
   void statusMessage(const QString& message);
 
  private:
-  std::unique_ptr<Project> m_project;
-  Project* m_shared = nullptr;
+  void attach();  // the session opened a project
+  void detach();  // it is about to close it
+  ProjectSession* m_session;
   SearchPanel* m_panel;
   PreviewPanel* m_preview;
   MessageBanner* m_banner = nullptr;  // the last status message, above the panels

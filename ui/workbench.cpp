@@ -47,6 +47,7 @@
 #include "ui/cluster_proxy_model.h"
 #include "ui/delegates.h"
 #include "ui/edit_command.h"
+#include "ui/project_session.h"
 #include "ui/thumbnail_loader.h"
 
 namespace reef::ui {
@@ -60,52 +61,44 @@ const char* const kPalette[] = {"#e6194b", "#3cb44b", "#4363d8", "#f58231", "#91
 
 }  // namespace
 
-Workbench::~Workbench() { closeProject(); }
+Workbench::~Workbench() { unload(); }
 
 QSortFilterProxyModel* Workbench::clusterProxy() const { return m_proxy; }
 
-bool Workbench::setProject(const QString& path) {
-  closeProject();
-  m_path = path;
+QUndoStack* Workbench::undoStack() const { return m_session->curationUndo(); }
+
+Project* Workbench::project() const { return m_session->project(); }
+
+bool Workbench::loadClustering() {
+  unload();
+  Project* p = project();
+  if (!p) return false;
   try {
-    m_project = Project::open(path.toStdString(), OpenMode::ReadWrite);
-    m_curation = std::make_unique<Curation>(*m_project);
+    m_curation = std::make_unique<Curation>(*p);
   } catch (const std::exception& e) {
     m_curation.reset();
     m_lastError = QString::fromUtf8(e.what());
     m_placeholder->setText(tr("<h3>No clustering to curate</h3><p>%1</p>").arg(m_lastError.toHtmlEscaped()));
     m_stack->setCurrentWidget(m_placeholder);
-    m_clusters->load(nullptr, nullptr);
-    m_sequences->setProject(nullptr);
-    if (m_project) Q_EMIT connectionOpened();
     return false;
   }
-  m_thumbs->setProject(path);
-  try {
-    holdWalCheckpoints(*m_project);
-  } catch (const std::exception&) {
-  }
-  m_checkpointTimer->start();
-  m_externalTimer->start();
-  m_secondsBefore = curationSeconds(*m_project);
-  m_session.start();
-  m_sequences->setProject(m_project.get());
+  m_thumbs->setProject(m_session->path());
+  m_sequences->setProject(p);
   m_sequences->setOrderer([this](const std::vector<std::int64_t>& ids) {
-    return m_curation ? orderByAtypicality(*m_project, *m_curation, ids) : ids;
+    return m_curation ? orderByAtypicality(*project(), *m_curation, ids) : ids;
   });
   resync();
   m_stack->setCurrentIndex(1);
   if (m_proxy->rowCount() > 0) m_clusterView->setCurrentIndex(m_proxy->index(0, 0));
-  Q_EMIT connectionOpened();
   return true;
 }
 
 Assistant* Workbench::assistant() {
-  if (!m_assistant && !m_assistantTried && m_project && m_curation) {
+  if (!m_assistant && !m_assistantTried && project() && m_curation) {
     m_assistantTried = true;
     try {
-      ReadTransaction snapshot(m_project->db());
-      m_assistant = std::make_unique<Assistant>(*m_project, *m_curation);
+      ReadTransaction snapshot(project()->db());
+      m_assistant = std::make_unique<Assistant>(*project(), *m_curation);
       m_assistantError.clear();
     } catch (const std::exception& e) {
       m_assistant.reset();
@@ -115,38 +108,14 @@ Assistant* Workbench::assistant() {
   return m_assistant.get();
 }
 
-void Workbench::saveTimeSpent() {
-  if (!m_project || !m_session.isValid()) return;
-  try {
-    storeCurationSeconds(*m_project, m_secondsBefore + m_session.elapsed() / 1000);
-  } catch (const std::exception&) {
-    // A read-only project simply does not record the time.
-  }
-}
-
-void Workbench::startCheckpoint() {
-  if (m_path.isEmpty() || !m_project) return;
-  if (m_checkpoint.valid() && m_checkpoint.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
-  std::string path = m_path.toStdString();
-  // Busy or read-only: the next timer tick (or closing the project) checkpoints.
-  m_checkpoint = std::async(std::launch::async, [path] { checkpointWal(path); });
-}
-
-void Workbench::closeProject() {
-  if (m_project) Q_EMIT connectionClosing();
-  if (m_checkpointTimer) m_checkpointTimer->stop();
-  if (m_externalTimer) m_externalTimer->stop();
-  m_seenVersion = -1;
-  if (m_checkpoint.valid()) m_checkpoint.wait();
-  saveTimeSpent();
-  m_undo->clear();
+void Workbench::unload() {
+  if (m_curation) m_session->curationUndo()->clear();
   m_clusters->load(nullptr, nullptr);
   m_sequences->setProject(nullptr);
   m_thumbs->setProject(QString());
   m_assistant.reset();
   m_assistantTried = false;
   m_curation.reset();
-  m_project.reset();
   m_candidate = {0, 0};
   if (m_stack) m_stack->setCurrentWidget(m_placeholder);
 }
@@ -156,23 +125,24 @@ void Workbench::resync() {
   m_resyncQueued = false;
   auto selected = selectedClusters();
   m_replaying = true;
-  m_undo->clear();
+  QUndoStack* undo = m_session->curationUndo();
+  undo->clear();
   int done = 0;
   try {
     for (const auto& e : m_curation->history()) {
       if (e.state == 2) continue;
-      m_undo->push(new EditCommand(this, QString::fromStdString(e.summary)));
+      undo->push(new EditCommand(this, QString::fromStdString(e.summary)));
       if (e.state == 0) ++done;
     }
-    m_undo->setIndex(done);
+    undo->setIndex(done);
   } catch (const std::exception& e) {
     m_lastError = QString::fromUtf8(e.what());
   }
-  m_undo->setClean();
+  undo->setClean();
   m_replaying = false;
-  m_seenVersion = dataVersion();
-  ReadTransaction snapshot(m_project->db());
-  m_clusters->load(m_project.get(), m_curation.get());
+  m_session->markSeen();
+  ReadTransaction snapshot(project()->db());
+  m_clusters->load(project(), m_curation.get());
   // The assistant (every member's embedding: seconds for a million sequences) is loaded when the
   // merge queue, a suggestion or the similarity sort first needs it (assistant()).
   m_assistant.reset();
@@ -256,7 +226,7 @@ void Workbench::selectClusters(const QVector<qint64>& ids) {
 
 void Workbench::onClusterSelectionChanged() {
   if (!m_curation) return;
-  ReadTransaction snapshot(m_project->db());
+  ReadTransaction snapshot(project()->db());
   m_sequences->showClusters(selectedClusters());
 }
 
@@ -266,7 +236,7 @@ void Workbench::setSortMode(int mode) {
   if (sort == ClusterProxyModel::LeastCohesive && m_curation) {
     QHash<qint64, double> scores;
     try {
-      for (auto& [id, c] : clusterCohesion(*m_project, *m_curation)) scores.insert(id, c);
+      for (auto& [id, c] : clusterCohesion(*project(), *m_curation)) scores.insert(id, c);
     } catch (const std::exception& e) {
       Q_EMIT statusMessage(QString::fromUtf8(e.what()));
     }
@@ -299,7 +269,7 @@ void Workbench::setSortMode(int mode) {
 }
 
 bool Workbench::showFrameOfSelection() {
-  if (!m_project) return false;
+  if (!project()) return false;
   qint64 patch = 0;
   QModelIndex cur = m_sequenceView->currentIndex();
   if (!cur.isValid() && m_sequences->rowCount() > 0) cur = m_sequences->index(0);
@@ -308,7 +278,7 @@ bool Workbench::showFrameOfSelection() {
   if (patches.isEmpty()) return false;
   patch = patches.first().toLongLong();
   try {
-    PatchLocation loc = locatePatch(*m_project, patch);
+    PatchLocation loc = locatePatch(*project(), patch);
     cv::Mat frame = readSourceFrame(loc.sourcePath, loc.sourceKind, loc.frameIndex);
     QImage img(frame.data, frame.cols, frame.rows, static_cast<int>(frame.step), QImage::Format_BGR888);
     QImage shown = img.copy();
@@ -336,7 +306,7 @@ bool Workbench::showFrameOfSelection() {
 }
 
 void Workbench::applyResult(const EditResult& result, Applied how, const QString& text) {
-  ReadTransaction snapshot(m_project->db());  // every re-read below under one shared lock
+  ReadTransaction snapshot(project()->db());  // every re-read below under one shared lock
   if (m_assistant && result.membersChanged) m_assistant->update(result);  // classes are read at query time
   m_clusters->apply(result);
   m_sequences->apply(result);
@@ -419,17 +389,8 @@ bool Workbench::push(const QString& text, std::function<EditResult(Curation&)> e
     if (m_anchorRow < 0 || i.row() < m_anchorRow) m_anchorRow = i.row();
   m_pendingText = text;
   auto* cmd = new EditCommand(this, text, std::move(edit));
-  m_undo->push(cmd);  // runs redo(); an obsolete (failed or empty) command is dropped by the stack
+  m_session->curationUndo()->push(cmd);  // runs redo(); an obsolete (failed or empty) command is dropped by the stack
   return m_lastError.isEmpty();
-}
-
-std::int64_t Workbench::dataVersion() {
-  if (!m_project) return -1;
-  try {
-    return reef::dataVersion(*m_project);
-  } catch (const std::exception&) {
-    return m_seenVersion;  // unreadable now (deleted, locked): edits will say why
-  }
 }
 
 bool Workbench::refuseIfChangedElsewhere(const QString& what) {
@@ -442,28 +403,35 @@ bool Workbench::refuseIfChangedElsewhere(const QString& what) {
   return true;
 }
 
-bool Workbench::changedElsewhere() { return m_curation && !m_replaying && dataVersion() != m_seenVersion; }
+bool Workbench::changedElsewhere() { return m_curation && !m_replaying && m_session->changedElsewhere(); }
 
 void Workbench::reloadFromProject() {
   if (!m_curation) return;
   std::int64_t current = 0;
   try {
-    current = currentClusteringId(*m_project);
+    current = currentClusteringId(*project());
   } catch (const std::exception&) {
     resync();
     return;
   }
   if (current != m_curation->clusteringId()) {
-    // Re-clustered elsewhere: reopen on the new current clustering (the old one keeps its edits).
-    setProject(m_path);
+    // Re-clustered elsewhere: show the new current clustering (the old one keeps its edits).
+    loadClustering();
     Q_EMIT statusMessage(tr("Another window or program made a new clustering current; it is shown now."));
     return;
   }
   resync();
 }
 
-void Workbench::checkExternalChanges() {
-  if (!changedElsewhere()) return;
+void Workbench::onChangedExternally() {
+  if (!m_curation) {
+    loadClustering();  // a job or the CLI may have made the first clustering
+    return;
+  }
+  if (m_replaying) {  // inside the undo stack's replay: reload once it is done
+    QTimer::singleShot(0, this, [this] { onChangedExternally(); });
+    return;
+  }
   reloadFromProject();
   Q_EMIT statusMessage(tr("The project was changed by another window or program; the view was reloaded."));
 }
@@ -480,7 +448,7 @@ SessionProgress Workbench::progress() const {
     if (c.classId) p.covered += c.size;
   }
   p.classes = static_cast<int>(m_classList->count());
-  p.secondsSpent = m_secondsBefore + (m_session.isValid() ? m_session.elapsed() / 1000 : 0);
+  p.secondsSpent = m_session->secondsSpent();
   return p;
 }
 
@@ -526,7 +494,7 @@ bool Workbench::splitSelected(int k, bool preview) {
   if (ids.size() != 1) return refuse(tr("Select exactly one cluster to split."));
   std::vector<std::vector<std::int64_t>> groups;
   try {
-    groups = proposeSplit(*m_project, *m_curation, ids[0], k);
+    groups = proposeSplit(*project(), *m_curation, ids[0], k);
   } catch (const std::exception& e) {
     return refuse(QString::fromUtf8(e.what()));
   }

@@ -4,7 +4,6 @@
 // (merge, split, move, discard, classes, reviewed, "not the same") as QUndoCommands over the
 // project's Curation service. Keyboard first: every action has a shortcut (see actionList()).
 
-#include <QElapsedTimer>
 #include <QHash>
 #include <QImage>
 #include <QString>
@@ -12,7 +11,6 @@
 #include <QVector>
 #include <QWidget>
 
-#include <future>
 #include <memory>
 
 class QAction;
@@ -39,6 +37,7 @@ class ClusterListModel;
 class SequenceListModel;
 class ThumbnailLoader;
 class MessageBanner;
+class ProjectSession;
 class SequenceDelegate;
 class ClusterProxyModel;
 class ClusterDelegate;
@@ -46,20 +45,20 @@ class ClusterDelegate;
 struct SessionProgress {
   int clusters = 0, reviewed = 0, classes = 0, junk = 0;
   qint64 sequences = 0, covered = 0;  // sequences in clusters that have a class
-  qint64 secondsSpent = 0;            // in this project's workbench, all sessions
+  qint64 secondsSpent = 0;            // with this project open in the studio, all sessions
 };
 
 class Workbench : public QWidget {
   Q_OBJECT
  public:
-  explicit Workbench(QWidget* parent = nullptr);
+  // Follows `session` (the window's open project, which must outlive the workbench): when it opens
+  // a project, the workbench shows its current clustering, or says in place of the views why there
+  // is none; its edits go on the session's curation undo stack.
+  explicit Workbench(ProjectSession* session, QWidget* parent = nullptr);
   ~Workbench() override;
 
-  // Opens the project's current clustering with a read-write connection of its own. Returns false
-  // (and shows why in place of the views) when the project has no clustering or cannot be opened.
-  bool setProject(const QString& path);
-  void closeProject();
   bool hasClustering() const { return m_curation != nullptr; }
+  ProjectSession* session() const { return m_session; }
 
   // The overview's tile size (the mosaic's side: 40, 64, 96, 128 or 160 px) and its zoom by steps
   // (Ctrl+wheel, Ctrl++, Ctrl+-); remembered with the splitter between sessions (QSettings).
@@ -98,7 +97,7 @@ class Workbench : public QWidget {
   QPair<qint64, qint64> currentCandidate() const { return m_candidate; }
 
   // --- state for the window and tests --------------------------------------------------------
-  QUndoStack* undoStack() const { return m_undo; }
+  QUndoStack* undoStack() const;
   ClusterListModel* clusterModel() const { return m_clusters; }
   SequenceListModel* sequenceModel() const { return m_sequences; }
   QSortFilterProxyModel* clusterProxy() const;
@@ -107,7 +106,7 @@ class Workbench : public QWidget {
   QListView* sequenceView() const { return m_sequenceView; }
   ThumbnailLoader* thumbnails() const { return m_thumbs; }
   Curation* curation() const { return m_curation.get(); }
-  Project* project() const { return m_project.get(); }
+  Project* project() const;
   QString lastError() const { return m_lastError; }
   SessionProgress progress() const;
   // Every action with its shortcut, for menus and the help overlay.
@@ -149,6 +148,9 @@ class Workbench : public QWidget {
   void reportError(const QString& what, const QString& message);
   // Rebuilds the undo stack and the models from the project's journal (after a failure, or at open).
   void resync();
+  // Shows the project's current clustering afresh (a new Curation on it), e.g. after a job made a
+  // new one; false (and says why in place of the views) when the project has none.
+  bool loadClustering();
   // Two windows (or a window and the CLI) on one project: true when another connection committed
   // since this window last loaded (PRAGMA data_version). Then the view is reloaded from the project
   // (or reopened on the new current clustering), `what` is refused with a message saying so, and
@@ -167,10 +169,6 @@ class Workbench : public QWidget {
   void exemplarsRequested(const QVector<qint64>& sequences, bool negative, bool allPatches);
   // One patch of a sequence as exemplar (the sequence view's context menu, "Use one patch").
   void patchExemplarRequested(qint64 patchId, bool negative);
-  // The workbench's project connection (project()) is about to close / was opened. The search tab
-  // shares it, so that its exemplar edits are not changes "by another program" to the workbench.
-  void connectionClosing();
-  void connectionOpened();
 
  protected:
   bool eventFilter(QObject* watched, QEvent* event) override;
@@ -188,19 +186,16 @@ class Workbench : public QWidget {
   bool push(const QString& text, std::function<EditResult(Curation&)> edit);
   int m_anchorRow = -1;  // the first selected proxy row when an edit started (-1: none)
   QString m_pendingText;  // that edit's name
-  // Polls for other connections' commits (one second) and reloads when there were some.
-  void checkExternalChanges();
-  std::int64_t dataVersion();
-  void saveTimeSpent();
+  // The session saw another connection's commit: reload (after the undo stack's replay, if in one).
+  void onChangedExternally();
+  void unload();  // the session closes: drop the clustering and its views
 
-  std::unique_ptr<Project> m_project;
+  ProjectSession* m_session;
   std::unique_ptr<Curation> m_curation;
   std::unique_ptr<Assistant> m_assistant;  // null until first needed, or when the clustering has no embeddings
   bool m_assistantTried = false;
   QString m_assistantError;
   Assistant* assistant();  // loads it on first use (workbench.cpp)
-  QString m_path;
-  QUndoStack* m_undo;
   ThumbnailLoader* m_thumbs;
   ClusterListModel* m_clusters;
   ClusterProxyModel* m_proxy;
@@ -225,16 +220,7 @@ class Workbench : public QWidget {
   bool m_replaying = false;
   bool m_resyncQueued = false;
   QPair<qint64, qint64> m_candidate{0, 0};
-  QElapsedTimer m_session;
-  // WAL checkpoints run on a worker with their own connection, never inside an edit's commit (a
-  // checkpoint of a large WAL with synchronous=FULL can take a second).
-  QTimer* m_checkpointTimer = nullptr;
-  QTimer* m_externalTimer = nullptr;
-  std::int64_t m_seenVersion = -1;  // PRAGMA data_version when the view was last loaded
-  std::future<void> m_checkpoint;
-  void startCheckpoint();
   QImage m_lastFrameShown;
-  qint64 m_secondsBefore = 0;
 };
 
 }  // namespace reef::ui

@@ -68,7 +68,7 @@ bool Workbench::confirmSplit(const std::vector<std::vector<std::int64_t>>& group
     auto* strip = new QLabel(&dlg);
     strip->setObjectName(QStringLiteral("splitGroup%1").arg(g + 1));
     for (size_t i = 0; i < std::min<size_t>(groups[g].size(), 12); ++i)
-      patches[g].push_back(firstPatchOfSequence(*m_project, groups[g][i]));
+      patches[g].push_back(firstPatchOfSequence(*project(), groups[g][i]));
     strips.push_back(strip);
     col->addWidget(strip);
     col->addStretch();

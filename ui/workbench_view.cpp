@@ -52,6 +52,7 @@
 #include "ui/cluster_proxy_model.h"
 #include "ui/delegates.h"
 #include "ui/edit_command.h"
+#include "ui/project_session.h"
 #include "ui/message_banner.h"
 #include "ui/thumbnail_loader.h"
 
@@ -75,8 +76,7 @@ QListView* makeIconView(QWidget* parent) {
 
 }  // namespace
 
-Workbench::Workbench(QWidget* parent) : QWidget(parent) {
-  m_undo = new QUndoStack(this);
+Workbench::Workbench(ProjectSession* session, QWidget* parent) : QWidget(parent), m_session(session) {
   m_thumbs = new ThumbnailLoader(this);
   m_clusters = new ClusterListModel(this);
   m_proxy = new ClusterProxyModel(this);
@@ -272,13 +272,10 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
     if (i.isValid()) m_sequenceView->update(i);
   });
   m_playTimer->start();
-  connect(m_undo, &QUndoStack::indexChanged, this, [this] { updateProgress(); });
-  m_checkpointTimer = new QTimer(this);
-  m_checkpointTimer->setInterval(15000);
-  connect(m_checkpointTimer, &QTimer::timeout, this, &Workbench::startCheckpoint);
-  m_externalTimer = new QTimer(this);
-  m_externalTimer->setInterval(1000);
-  connect(m_externalTimer, &QTimer::timeout, this, &Workbench::checkExternalChanges);
+  connect(m_session->curationUndo(), &QUndoStack::indexChanged, this, [this] { updateProgress(); });
+  connect(m_session, &ProjectSession::opened, this, [this] { loadClustering(); });
+  connect(m_session, &ProjectSession::aboutToClose, this, [this] { unload(); });
+  connect(m_session, &ProjectSession::changedExternally, this, [this] { onChangedExternally(); });
 
   buildActions();
   // The grid's single-key shortcuts (Return, Space, digits, letters) must not fire while a drop-down,
@@ -293,6 +290,7 @@ Workbench::Workbench(QWidget* parent) : QWidget(parent) {
   for (QWidget* w : findChildren<QAbstractSpinBox*>()) w->installEventFilter(this);
   for (QWidget* w : findChildren<QLineEdit*>()) w->installEventFilter(this);
   m_stack->setCurrentWidget(m_placeholder);
+  if (m_session->isOpen()) loadClustering();
 }
 
 bool Workbench::eventFilter(QObject* watched, QEvent* event) {
@@ -328,10 +326,10 @@ bool Workbench::eventFilter(QObject* watched, QEvent* event) {
 }
 
 void Workbench::buildActions() {
-  QAction* undo = m_undo->createUndoAction(this, tr("&Undo"));
+  QAction* undo = m_session->curationUndo()->createUndoAction(this, tr("&Undo"));
   undo->setShortcut(QKeySequence::Undo);
   undo->setObjectName(QStringLiteral("undo"));
-  QAction* redo = m_undo->createRedoAction(this, tr("&Redo"));
+  QAction* redo = m_session->curationUndo()->createRedoAction(this, tr("&Redo"));
   redo->setShortcuts({QKeySequence(tr("Ctrl+Shift+Z")), QKeySequence(tr("Ctrl+Y"))});
   redo->setObjectName(QStringLiteral("redo"));
   for (QAction* a : {undo, redo}) {

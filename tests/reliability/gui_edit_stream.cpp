@@ -26,6 +26,7 @@
 #include "core/project/curation.h"
 #include "tests/reliability/state_line.h"
 #include "ui/cluster_models.h"
+#include "ui/project_session.h"
 #include "ui/workbench.h"
 
 using namespace reef;
@@ -57,13 +58,15 @@ int main(int argc, char** argv) {
   const long steps = std::strtol(argv[4], nullptr, 10);
   try {
     int fd = reef::testing::openLog(logPath);
-    Workbench w;
+    ProjectSession session;
+    Workbench w(&session);
     w.resize(1200, 800);
     w.show();
     QApplication::setActiveWindow(&w);
     w.activateWindow();
     REEF_CHECK(QTest::qWaitForWindowActive(&w), "the workbench window did not become active (shortcuts need it)");
-    REEF_CHECK(w.setProject(QString::fromStdString(path)), "cannot open ", path, ": ", w.lastError().toStdString());
+    REEF_CHECK(session.open(QString::fromStdString(path)), "cannot open ", path, ": ", session.lastError().toStdString());
+    REEF_CHECK(w.hasClustering(), "no clustering in ", path, ": ", w.lastError().toStdString());
     // The harness reads the state through its own connection, as the edit stream does.
     auto reader = Project::open(path, OpenMode::ReadWrite);
     auto line = [&](long step) {

@@ -15,3 +15,4 @@ target_compile_definitions(eval_report_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE
 reef_add_qtest(train_dialog_test SOURCES train_dialog_test.cpp DEPS reef_ui TIMEOUT 300)
 target_compile_definitions(train_dialog_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/screenshots")
 reef_add_qtest(import_labels_dialog_test SOURCES import_labels_dialog_test.cpp DEPS reef_ui)
+reef_add_qtest(project_session_test SOURCES project_session_test.cpp DEPS reef_ui)

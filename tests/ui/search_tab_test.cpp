@@ -40,6 +40,7 @@
 #include "tests/common/ui_fixture.h"
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
+#include "ui/project_session.h"
 #include "ui/preview_view.h"
 #include "ui/message_banner.h"
 #include "ui/search_panel.h"
@@ -210,8 +211,9 @@ class SearchTabTest : public QObject {
       q.reset();
       for (auto s : seqs) addSequenceExemplars(*p, "default", s);
     }
-    SearchTab tab;
-    QVERIFY(tab.setProject(path));
+    ProjectSession session;
+    SearchTab tab(&session);
+    QVERIFY(session.open(path));
     SearchPanel* panel = tab.panel();
     ExemplarModel* m = panel->model();
     QCOMPARE(m->rowCount(), 4);
@@ -294,8 +296,9 @@ class SearchTabTest : public QObject {
       while (q.step()) seqs.push_back(q.int64(0));
       q.reset();
     }
-    SearchTab tab;
-    QVERIFY(tab.setProject(path));
+    ProjectSession session;
+    SearchTab tab(&session);
+    QVERIFY(session.open(path));
     SearchPanel* panel = tab.panel();
     QUndoStack* undo = panel->undoStack();
     auto state = [&] {
@@ -592,7 +595,8 @@ class SearchTabTest : public QObject {
 
   // E with no box drawn says so in the tab's banner, above the panels, where the person looks.
   void messagesShowInTheTabBanner() {
-    SearchTab tab;
+    ProjectSession session;
+    SearchTab tab(&session);
     tab.resize(1000, 700);
     tab.show();
     QVERIFY(!tab.messageBanner()->isFresh());
@@ -715,8 +719,9 @@ class SearchTabTest : public QObject {
       q.bind(1, folder.toStdString());
       q.run();
     }
-    SearchTab tab;
-    QVERIFY(tab.setProject(path));
+    ProjectSession session;
+    SearchTab tab(&session);
+    QVERIFY(session.open(path));
     PreviewPanel* preview = tab.preview();
     const qint64 id = [&] {
       Database db(path.toStdString(), OpenMode::ReadOnly);

@@ -49,6 +49,7 @@
 #include "tests/common/ui_fixture.h"
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
+#include "ui/project_session.h"
 #include "ui/delegates.h"
 #include "ui/thumbnail_loader.h"
 #include "ui/workbench.h"
@@ -66,6 +67,9 @@ class WorkbenchTest : public QObject {
 
   // A fresh copy of a project with tracked sequences clustered into 8 clusters.
   QString freshProject() { return test::copyProject(m_dir.path(), m_template, m_counter); }
+
+  // Opens `path` in the workbench's session: true when it opened and the workbench shows a clustering.
+  static bool openIn(Workbench& w, const QString& path) { return w.session()->open(path) && w.hasClustering(); }
 
   static qint64 count(const QString& path, const std::string& sql) {
     Database db(path.toStdString(), OpenMode::ReadOnly);
@@ -133,12 +137,13 @@ class WorkbenchTest : public QObject {
   }
 
   void modelsPassTheTesterAndLoad() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     QAbstractItemModelTester t1(w.clusterModel(), QAbstractItemModelTester::FailureReportingMode::QtTest);
     QAbstractItemModelTester t2(w.clusterProxy(), QAbstractItemModelTester::FailureReportingMode::QtTest);
     QAbstractItemModelTester t3(w.sequenceModel(), QAbstractItemModelTester::FailureReportingMode::QtTest);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     QCOMPARE(w.clusterModel()->rowCount(), 8);
     select(w, {0});
     QVERIFY(w.sequenceModel()->rowCount() > 0);
@@ -167,9 +172,10 @@ class WorkbenchTest : public QObject {
   // a clustering made current elsewhere is shown; every edit that was applied is in the project.
   void twoWindowsOnOneProject() {
     QString path = freshProject();
-    Workbench a, b;
-    QVERIFY(a.setProject(path));
-    QVERIFY(b.setProject(path));
+    ProjectSession aSession; ProjectSession bSession;
+    Workbench a(&aSession), b(&bSession);
+    QVERIFY(openIn(a, path));
+    QVERIFY(openIn(b, path));
     QCOMPARE(b.clusterModel()->rowCount(), 8);
     select(a, {0, 1});
     QVERIFY(a.mergeSelected());
@@ -218,10 +224,11 @@ class WorkbenchTest : public QObject {
   }
 
   void keyboardMergeUndoRedoMatchTheDatabase() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     select(w, {0, 1, 2});
     qint64 target = w.clusterProxy()->index(0, 0).data(IdRole).toLongLong();
     qint64 merged = 0;
@@ -241,10 +248,11 @@ class WorkbenchTest : public QObject {
   }
 
   void classesAssignReviewAndTheNextLoop() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     QVERIFY(w.createClass("branching coral"));
     QVERIFY(w.createClass("sand"));
     QCOMPARE(count(path, "SELECT count(*) FROM classes"), 2);
@@ -309,10 +317,11 @@ class WorkbenchTest : public QObject {
   // In a filtered view the next cluster is the next one still in the view: Return in "Not reviewed"
   // must not skip one, and a digit in "Without class" must leave the next cluster selected.
   void keyboardLoopInFilteredViews() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     QVERIFY(w.createClass("coral"));
     auto* filter = w.findChild<QComboBox*>(QStringLiteral("clusterFilter"));
     QVERIFY(filter);
@@ -380,10 +389,11 @@ class WorkbenchTest : public QObject {
   // "Class: X" (another class's digit) and "Discarded" (J restores). Each key acts on the selected
   // cluster and leaves the next one still in the view selected, none skipped.
   void keyboardLoopInEveryFilter() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     QVERIFY(w.createClass("coral"));
     QVERIFY(w.createClass("sand"));
     const int n = w.clusterModel()->rowCount();
@@ -429,10 +439,11 @@ class WorkbenchTest : public QObject {
   // The split preview draws every tile: a window that has painted nothing yet (so no thumbnail is
   // cached) opens the preview with placeholders, and each is replaced as its thumbnail arrives.
   void splitPreviewDrawsEveryTile() {
-    Workbench w;  // never shown: nothing painted, nothing cached
+    ProjectSession wSession;
+    Workbench w(&wSession);  // never shown: nothing painted, nothing cached
     QString path = freshProject();
     embedAndCluster(path, 4);
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     select(w, {0});
     bool sawPlaceholder = false, allDrawn = false;
     auto placeholders = [](const QLabel* strip, int tiles) {
@@ -460,11 +471,12 @@ class WorkbenchTest : public QObject {
   // After a split or N the sequence pane lists exactly the members of the selected clusters, the new
   // cluster is selected, and the status bar says which it is.
   void sequencePaneFollowsSplitAndMove() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
     embedAndCluster(path, 4);
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     QSignalSpy status(&w, &Workbench::statusMessage);
     auto paneMatchesSelection = [&] {
       std::set<qint64> pane, members;
@@ -509,10 +521,11 @@ class WorkbenchTest : public QObject {
   // T asks for the target among the clusters with no default (Enter by reflex moved sequences into
   // cluster #1 before); X says what it did.
   void moveToClusterHasNoDefaultAndNotSameSaysSo() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     select(w, {0});
     QItemSelection sel;
     sel.select(w.sequenceModel()->index(0), w.sequenceModel()->index(0));
@@ -552,12 +565,13 @@ class WorkbenchTest : public QObject {
   // Changing the filter or the search keeps the selected clusters that stay in the view selected
   // and on screen; one that leaves the view is simply no longer selected.
   void filterAndSearchKeepTheSelection() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     w.resize(420, 420);  // a small grid: not every tile fits
     show(w);
     QString path = freshProject();
     embedAndCluster(path, 24);
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     select(w, {w.clusterProxy()->rowCount() - 1});
     const qint64 picked = w.selectedClusters()[0];
     w.clusterView()->verticalScrollBar()->setValue(0);  // the person scrolled back up
@@ -581,10 +595,11 @@ class WorkbenchTest : public QObject {
   }
 
   void orderIsKeptUntilResort() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     auto idsShown = [&] {
       QVector<qint64> ids;
       for (int r = 0; r < w.clusterProxy()->rowCount(); ++r) ids << w.clusterProxy()->index(r, 0).data(IdRole).toLongLong();
@@ -620,10 +635,11 @@ class WorkbenchTest : public QObject {
 
   // With several tiles selected the merge target (the current one) carries a visible mark.
   void mergeTargetIsMarked() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     w.resize(900, 600);
     show(w);
-    QVERIFY(w.setProject(freshProject()));
+    QVERIFY(openIn(w, freshProject()));
     auto yellowIn = [&](int proxyRow) {
       const QRect r = w.clusterView()->visualRect(w.clusterProxy()->index(proxyRow, 0));
       const QImage img = w.clusterView()->viewport()->grab(r).toImage();
@@ -649,10 +665,11 @@ class WorkbenchTest : public QObject {
   void tilesZoomDenselyAndTheLayoutIsRemembered() {
     QByteArray splitterState;
     {
-      Workbench w;
+      ProjectSession wSession;
+      Workbench w(&wSession);
       w.resize(1600, 940);  // a maximised 1600 x 1000 window less its title and menu bars
       show(w);
-      QVERIFY(w.setProject(freshProject()));
+      QVERIFY(openIn(w, freshProject()));
       QCOMPARE(w.tileSide(), 128);
       auto visibleTiles = [&] {
         int n = 0;
@@ -696,10 +713,11 @@ class WorkbenchTest : public QObject {
     {
       // Nothing remembered (a first run): the overview, where the merging happens, is the widest pane.
       QSettings().remove(QStringLiteral("workbench/splitter"));
-      Workbench first;
+      ProjectSession firstSession;
+      Workbench first(&firstSession);
       first.resize(1440, 800);
       show(first);
-      QVERIFY(first.setProject(freshProject()));
+      QVERIFY(openIn(first, freshProject()));
       first.restoreLayout();
       QApplication::processEvents();
       const QList<int> sizes = first.findChild<QSplitter*>(QStringLiteral("workbenchSplitter"))->sizes();
@@ -707,7 +725,8 @@ class WorkbenchTest : public QObject {
                qPrintable(QStringLiteral("%1 %2 %3").arg(sizes.value(0)).arg(sizes.value(1)).arg(sizes.value(2))));
       QSettings().setValue(QStringLiteral("workbench/splitter"), splitterState);
     }
-    Workbench again;
+    ProjectSession againSession;
+    Workbench again(&againSession);
     again.restoreLayout();
     QCOMPARE(again.tileSide(), 40);
     QCOMPARE(again.findChild<QComboBox*>(QStringLiteral("clusterSort"))->currentIndex(), int(ClusterProxyModel::ById));
@@ -718,11 +737,12 @@ class WorkbenchTest : public QObject {
   // The merge queue's hint does not go stale: after an undo it says the clusters changed and offers
   // no pair until Q asks again.
   void mergeQueueHintFollowsUndo() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
     embedAndCluster(path, 8);
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     auto* hint = w.findChild<QLabel*>(QStringLiteral("mergeQueueHint"));
     QVERIFY(hint);
     QVERIFY2(w.nextCandidate(), qPrintable(w.lastError()));
@@ -741,11 +761,12 @@ class WorkbenchTest : public QObject {
 
   // Dragging sequences over a tile lights it as the drop target; leaving turns it off.
   void dragOverATileLightsIt() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     w.resize(900, 600);
     show(w);
     const QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     select(w, {0});
     std::unique_ptr<QMimeData> mime(w.sequenceModel()->mimeData({w.sequenceModel()->index(0)}));
     QVERIFY(mime);
@@ -787,10 +808,11 @@ class WorkbenchTest : public QObject {
   }
 
   void moveSequencesToANewClusterAndJunk() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     show(w);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     select(w, {0});
     QVERIFY(w.sequenceModel()->rowCount() >= 2);
     QItemSelection sel;
@@ -816,9 +838,10 @@ class WorkbenchTest : public QObject {
   }
 
   void classRenameRecolourDeleteAreUndoable() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     QString path = freshProject();
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     QVERIFY(w.createClass("coral"));
     qint64 id = count(path, "SELECT id FROM classes WHERE name = 'coral'");
     select(w, {0, 1});
@@ -842,15 +865,17 @@ class WorkbenchTest : public QObject {
   void historySurvivesReopening() {
     QString path = freshProject();
     {
-      Workbench w;
-      QVERIFY(w.setProject(path));
+      ProjectSession wSession;
+      Workbench w(&wSession);
+      QVERIFY(openIn(w, path));
       select(w, {0, 1});
       QVERIFY(w.mergeSelected());
       QVERIFY(w.createClass("rubble"));
       QCOMPARE(w.undoStack()->count(), 2);
     }
-    Workbench w;
-    QVERIFY(w.setProject(path));
+    ProjectSession wSession;
+    Workbench w(&wSession);
+    QVERIFY(openIn(w, path));
     QCOMPARE(w.undoStack()->count(), 2);
     QCOMPARE(w.undoStack()->index(), 2);
     QVERIFY(w.undoStack()->canUndo());
@@ -863,8 +888,9 @@ class WorkbenchTest : public QObject {
 
   void aFailingEditLeavesModelAndDatabaseConsistent() {
     QString path = freshProject();
-    Workbench w;
-    QVERIFY(w.setProject(path));
+    ProjectSession wSession;
+    Workbench w(&wSession);
+    QVERIFY(openIn(w, path));
     QSignalSpy errors(&w, &Workbench::errorOccurred);
     // Another process holds the write lock: the edit fails after the busy timeout.
     Database other(path.toStdString(), OpenMode::ReadWrite, 100);
@@ -885,12 +911,13 @@ class WorkbenchTest : public QObject {
   }
 
   void suggestionsDialogDrawsEveryTileBeforeItCanBeConfirmed() {
-    Workbench w;
+    ProjectSession wSession;
+    Workbench w(&wSession);
     w.resize(300, 300);  // a small grid: most suggested clusters were never scrolled past
     show(w);
     QString path = freshProject();
     embedAndCluster(path, 12);
-    QVERIFY(w.setProject(path));
+    QVERIFY(openIn(w, path));
     QVERIFY(w.createClass("branching coral"));
     QVERIFY(w.createClass("sand"));
     select(w, {0});

@@ -32,6 +32,7 @@
 #include "core/util/job.h"
 #include "ui/cluster_models.h"
 #include "ui/thumbnail_loader.h"
+#include "ui/project_session.h"
 #include "ui/workbench.h"
 
 using namespace reef;
@@ -139,13 +140,15 @@ int main(int argc, char** argv) {
   path = run;
   long rssBefore = rssKb("VmRSS:");
 
-  Workbench w;
+  ProjectSession session;
+  Workbench w(&session);
   w.resize(1400, 900);
   w.show();
   QElapsedTimer t;
   t.start();
-  if (!w.setProject(QString::fromStdString(path))) {
-    std::fprintf(stderr, "cannot open: %s\n", w.lastError().toStdString().c_str());
+  if (!session.open(QString::fromStdString(path)) || !w.hasClustering()) {
+    const QString why = session.isOpen() ? w.lastError() : session.lastError();
+    std::fprintf(stderr, "cannot open: %s\n", why.toStdString().c_str());
     return 1;
   }
   double openMs = t.nsecsElapsed() / 1e6;
