@@ -33,19 +33,17 @@ using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 // Random access to the frames of one source for scrubbing and playing. Videos keep one open
-// capture and read forward when the next frame is asked for (playback), grab forward over gaps of up
-// to 12 frames (a grab demuxes and decodes; beyond that a seek is cheaper), and seek otherwise
-// (readSourceFrame's rule: trust the seek only when the container reports
-// the position asked for, else read forward from the start). Image folders and stills go through
-// readSourceFrame / readImageFile. Errors are reef::Error naming the file.
+// core/video VideoFrameReader (reads on for playback, grabs over short gaps, seeks otherwise); it
+// corrects the frame count when a video ends before its header says. Image folders and stills go
+// through readSourceFrame / readImageFile. Errors are reef::Error naming the file.
 class FrameCursor {
  public:
   explicit FrameCursor(PreviewSource source) : m_source(std::move(source)) {
     const std::string path = m_source.path.toStdString();
     if (m_source.kind == QLatin1String("video")) {
-      REEF_CHECK(openVideoFile(m_capture, path), path, ": cannot open the video");
-      if (m_source.frameCount <= 0) m_source.frameCount = static_cast<qint64>(m_capture.get(cv::CAP_PROP_FRAME_COUNT));
-      if (m_source.fps <= 0) m_source.fps = m_capture.get(cv::CAP_PROP_FPS);
+      m_video = std::make_unique<VideoFrameReader>(path);
+      if (m_source.frameCount <= 0) m_source.frameCount = m_video->frameCountClaimed();
+      if (m_source.fps <= 0) m_source.fps = m_video->fps();
       if (m_source.frameCount <= 0) m_source.frameCount = 1;  // unknown: grows as frames decode
     } else if (m_source.kind == QLatin1String("image")) {
       m_source.frameCount = 1;
@@ -61,40 +59,23 @@ class FrameCursor {
       return readImageFile(path);
     }
     if (m_source.kind == QLatin1String("image_folder")) return readSourceFrame(path, "image_folder", index);
-    REEF_CHECK(index >= 0, path, ": bad frame index ", index);
-    if (index < m_next || index > m_next + 12) {
-      m_capture.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(index));
-      const auto at = static_cast<qint64>(m_capture.get(cv::CAP_PROP_POS_FRAMES));
-      if (at < 0 || at > index) {
-        m_capture.release();
-        REEF_CHECK(openVideoFile(m_capture, path), path, ": cannot reopen the video");  // as every open: core/video
-        m_next = 0;
-      } else {
-        m_next = at;
-      }
-    }
-    for (; m_next < index; ++m_next) {
-      if (!m_capture.grab()) endedAt(m_next, index);
-    }
+    REEF_CHECK(m_video, path, ": not a video");
     cv::Mat frame;
-    if (!m_capture.read(frame) || frame.empty()) endedAt(index, index);
-    m_next = index + 1;
+    std::int64_t present = 0;
+    if (!m_video->read(index, frame, &present)) {
+      const qint64 claimed = m_source.frameCount;
+      m_source.frameCount = std::max<qint64>(1, present);
+      REEF_FAIL(path, ": the video ends after ", present, " frames (its header says ", claimed, "); there is no frame ",
+                index);
+    }
     if (index + 1 > m_source.frameCount) m_source.frameCount = index + 1;
     return frame;
   }
 
  private:
-  [[noreturn]] void endedAt(qint64 at, qint64 wanted) {
-    const qint64 claimed = m_source.frameCount;
-    m_source.frameCount = std::max<qint64>(1, at);
-    m_next = 1 << 30;  // force a seek next time
-    REEF_FAIL(m_source.path.toStdString(), ": the video ends after ", at, " frames (its header says ", claimed,
-              "); there is no frame ", wanted);
-  }
 
   PreviewSource m_source;
-  cv::VideoCapture m_capture;
-  qint64 m_next = 0;
+  std::unique_ptr<VideoFrameReader> m_video;  // videos only
 };
 
 QImage toQImage(const cv::Mat& bgr) {

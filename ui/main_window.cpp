@@ -30,6 +30,7 @@
 #include "core/project/demo.h"
 #include "core/project/embed_service.h"
 #include "core/project/combine.h"
+#include "core/project/curation.h"
 #include "core/project/export.h"
 #include "core/project/import.h"
 #include "core/project/label_import.h"
@@ -584,7 +585,8 @@ void MainWindow::refresh() {
     ProjectInfo i = m_session->project()->info();
     if (m_clusteringsSeen >= 0 && i.clusterings != m_clusteringsSeen) {
       m_clusteringsSeen = i.clusterings;  // a job made a new clustering: curate that one
-      m_workbench->loadClustering();
+      const bool shown = m_workbench->curation() && m_workbench->curation()->clusteringId() == i.currentClustering;
+      if (!shown) m_workbench->loadClustering();  // (the workbench may have followed the session already)
     }
     m_header->setText(tr("<h2>%1</h2><p>%2 — project version %3</p>")
                           .arg(QFileInfo(m_projectPath).fileName().toHtmlEscaped(), m_projectPath.toHtmlEscaped())

@@ -747,8 +747,13 @@ SearchTab::SearchTab(ProjectSession* session, QWidget* parent) : QWidget(parent)
   connect(m_preview, &PreviewPanel::statusMessage, this, &SearchTab::statusMessage);
   connect(session, &ProjectSession::opened, this, &SearchTab::attach);
   connect(session, &ProjectSession::aboutToClose, this, &SearchTab::detach);
-  // Exemplars added by the CLI or another window show up; a stale undo step is refused there.
-  connect(session, &ProjectSession::changedExternally, m_panel, &SearchPanel::reload);
+  // Exemplars added by the CLI or another window show up, in the list and in the preview's heatmap
+  // (a stale undo step is refused there).
+  connect(session, &ProjectSession::changedExternally, this, [this] {
+    m_panel->reload();
+    m_preview->setKnownBoxes(m_panel->knownBoxes());
+    m_preview->exemplarsChanged();
+  });
   if (session->isOpen()) attach();
 }
 

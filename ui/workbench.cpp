@@ -432,8 +432,15 @@ void Workbench::onChangedExternally() {
     QTimer::singleShot(0, this, [this] { onChangedExternally(); });
     return;
   }
-  reloadFromProject();
-  Q_EMIT statusMessage(tr("The project was changed by another window or program; the view was reloaded."));
+  const std::int64_t before = m_curation->clusteringId();
+  reloadFromProject();  // says so itself when another clustering became current
+  if (!m_curation) return;
+  if (m_curation->clusteringId() != before) {
+    m_newClusteringSaid.start();
+  } else if (!m_newClusteringSaid.isValid() || m_newClusteringSaid.elapsed() > 5000) {
+    // (A write that follows a re-clustering, e.g. a checkpoint, must not hide that message.)
+    Q_EMIT statusMessage(tr("The project was changed by another window or program; the view was reloaded."));
+  }
 }
 
 SessionProgress Workbench::progress() const {

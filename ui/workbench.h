@@ -4,6 +4,7 @@
 // (merge, split, move, discard, classes, reviewed, "not the same") as QUndoCommands over the
 // project's Curation service. Keyboard first: every action has a shortcut (see actionList()).
 
+#include <QElapsedTimer>
 #include <QHash>
 #include <QImage>
 #include <QString>
@@ -221,6 +222,7 @@ class Workbench : public QWidget {
   bool m_resyncQueued = false;
   QPair<qint64, qint64> m_candidate{0, 0};
   QImage m_lastFrameShown;
+  QElapsedTimer m_newClusteringSaid;  // since "another program made a new clustering current" was said
 };
 
 }  // namespace reef::ui

@@ -245,6 +245,19 @@ long long Args::getInt(const std::string& name) const {
   return d;
 }
 
+std::pair<int, int> Args::getSize(const std::string& name, bool square) const {
+  const std::string v = get(name);
+  if (v.empty()) return {0, 0};
+  const std::string expected = square ? "N or WxH, e.g. 512 or 640x480" : "WxH, e.g. 640x480";
+  const auto x = v.find('x');
+  long long w = 0, h = 0;
+  const bool ok = x == std::string::npos ? square && decimal(v, &w) && (h = w, true)
+                                         : decimal(v.substr(0, x), &w) && decimal(v.substr(x + 1), &h);
+  if (!ok || w <= 0 || h <= 0 || w > 1000000 || h > 1000000)
+    throw UsageError("--" + name + " expects " + expected + ", got '" + v + "'");
+  return {static_cast<int>(w), static_cast<int>(h)};
+}
+
 const std::vector<std::string>& Args::positional() const { return m->positional; }
 
 std::string Args::help() const {

@@ -9,6 +9,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace reef::cli {
@@ -50,6 +51,9 @@ class Args {
   std::vector<int> getInts(const std::string& name) const;          // an intList's values (or its default)
   double getDouble(const std::string& name) const;
   long long getInt(const std::string& name) const;
+  // A size "WxH" (or "N" for N x N when `square` is allowed), base-10 positive integers; a
+  // UsageError naming the option otherwise. {0, 0} when the option was not given and has no default.
+  std::pair<int, int> getSize(const std::string& name, bool square = false) const;
   const std::vector<std::string>& positional() const;
   std::string help() const;
 
@@ -57,16 +61,5 @@ class Args {
   struct Impl;
   std::unique_ptr<Impl> m;
 };
-
-// Runs an options struct's check() and turns its reef::Error into a UsageError (exit code 2): a bad
-// option value is a usage error in every command.
-template <class Options>
-void checkOptions(const Options& o) {
-  try {
-    o.check();
-  } catch (const std::exception& e) {
-    throw UsageError(e.what());
-  }
-}
 
 }  // namespace reef::cli

@@ -174,26 +174,17 @@ int cmdSimulate(int argc, char** argv) {
 }
 
 int cmdSynthProject(int argc, char** argv) {
-  SynthProjectOptions d;
   Args args("synth-project", "PROJECT.reef --sequences N --clusters K [--seed S] [--json]",
             "Writes a synthetic project for benchmarks: one fake source, N tracked sequences of 2-4\n"
             "small JPEG patches, a model 'synthetic' with 64-d embeddings, and a current clustering of K\n"
             "clusters over 6 hidden classes. The true class of every sequence goes to\n"
             "PROJECT.reef.labels.csv (for reefsearch simulate).");
   args.positionals("PROJECT.reef", 1, 1, "the new project file");
-  args.option("sequences", "N", "number of sequences", std::to_string(d.sequences));
-  args.option("clusters", "K", "number of clusters", std::to_string(d.clusters));
-  args.option("seed", "S", "random seed (same seed, same project)", std::to_string(d.seed));
-  args.option("classes", "C", "hidden true classes", std::to_string(d.classes));
+  declareTable(args, SynthProjectOptions::table());
   args.option("json", "", "print the results as JSON");
   if (!args.parse(argc, argv)) return 0;
-  SynthProjectOptions o;
-  o.sequences = args.getInt("sequences");
-  o.clusters = static_cast<int>(args.getInt("clusters"));
-  if (args.getInt("seed") < 0) throw UsageError("--seed must be >= 0");
-  o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
-  o.classes = static_cast<int>(args.getInt("classes"));
-  checkOptions(o);
+  const SynthProjectOptions o = readTable(args, SynthProjectOptions::table());
+  checkTable(SynthProjectOptions::table(), o);
   const bool json = args.has("json");
   TerminalProgress progress(json);  // also routes Ctrl-C to cancel
   SynthProjectReport r = generateProject(args.positional()[0], o, progress);

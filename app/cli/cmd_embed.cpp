@@ -11,7 +11,9 @@
 #include <vector>
 
 #include "app/cli/args.h"
+#include "app/cli/options_cli.h"
 #include "app/cli/progress.h"
+#include "core/embed/image_input.h"
 #include "core/embed/descriptor.h"
 #include "core/embed/fetch.h"
 #include "core/embed/resnet18.h"
@@ -30,59 +32,33 @@ int cmdWeights(int argc, char** argv);
 
 namespace {
 
+// BackendOptions' table, plus --weights (its help says where the fetched file is) and --precision
+// (auto by default here, and the help says what auto is on this CPU).
 void declareBackendOptions(Args& args) {
-  BackendOptions d;
-  args.option("backend", "B", "descriptor backend: classic (no download) or resnet18 (ImageNet ResNet18 layer4)",
-              d.backend);
+  declareTable(args, BackendOptions::table());
   args.option("weights", "FILE",
               "resnet18 weights (.pth state dict or .safetensors); 'random' for random initialisation; default: the "
               "file 'reefsearch weights fetch' wrote (" + defaultWeightsPath() + ") when present, else random");
-  args.option("threads", "T", "compute threads (0 = all cores)", std::to_string(d.threads));
-  args.option("batch", "N", "images per forward pass", std::to_string(d.batchSize));
-  args.option("mode", "M", "resnet18 execution: script (fastest), channels_last or eager", d.mode);
   args.option("precision", "P",
               std::string("resnet18 arithmetic: auto (bf16 where the CPU has bf16 instructions; here ") +
                   (cpuHasBf16() ? "bf16" : "fp32") + "), fp32 or bf16",
               "auto");
-  args.option("seed", "S", "random-initialisation seed (resnet18 without weights)", "0");
+  args.choices("precision", {"auto", "fp32", "bf16"});
 }
 
 BackendOptions backendOptionsFrom(const Args& args) {
-  BackendOptions o;
-  o.backend = args.get("backend");
+  BackendOptions o = readTable(args, BackendOptions::table());
   o.weights = args.get("weights");
-  o.threads = static_cast<int>(args.getInt("threads"));
-  o.batchSize = static_cast<int>(args.getInt("batch"));
-  o.mode = args.get("mode");
   o.precision = args.get("precision");
-  o.randomSeed = static_cast<std::uint64_t>(args.getInt("seed"));
-  try {
-    o.check();
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
+  checkTable(BackendOptions::table(), o, {{"weights", "weights"}, {"precision", "precision"}});
   return o;
 }
 
 // "N" (square) or "WxH"; each a positive multiple of 32.
-cv::Size parseSize(const std::string& s) {
-  int w = 0, h = 0;
-  try {
-    size_t a = 0, b = 0;
-    auto x = s.find('x');
-    if (x == std::string::npos) {
-      w = h = std::stoi(s, &a);
-      if (a != s.size()) throw std::invalid_argument("");
-    } else {
-      w = std::stoi(s.substr(0, x), &a);
-      h = std::stoi(s.substr(x + 1), &b);
-      if (a != x || b != s.size() - x - 1) throw std::invalid_argument("");
-    }
-  } catch (const std::exception&) {
-    throw UsageError("--size expects N or WxH, e.g. 512 or 640x480, got '" + s + "'");
-  }
-  if (w <= 0 || h <= 0 || w % kCellSize || h % kCellSize || w > 8192 || h > 8192)
-    throw UsageError("--size " + s + ": sides must be positive multiples of 32 (one descriptor cell per 32x32 pixels)");
+cv::Size descriptorSize(const Args& args) {
+  const auto [w, h] = args.getSize("size", true);
+  if (w % kCellSize || h % kCellSize || w > 8192 || h > 8192)
+    throw UsageError("--size " + args.get("size") + ": sides must be positive multiples of 32 (one descriptor cell per 32x32 pixels)");
   return {w, h};
 }
 
@@ -105,22 +81,17 @@ int cmdDescribe(int argc, char** argv) {
   BackendOptions bo = backendOptionsFrom(args);
   cv::Size size;
   const bool resize = args.has("size");
-  if (resize) size = parseSize(args.get("size"));
+  if (resize) size = descriptorSize(args);
 
   std::vector<cv::Mat> images;
   for (const auto& path : args.positional()) {
     cv::Mat img;
     try {
-      img = cv::imread(path, cv::IMREAD_COLOR);
-    } catch (const cv::Exception&) {
-      img.release();
+      img = readImageFile(path);
+    } catch (const Error& e) {
+      REEF_FAIL(e.what(), "; nothing was written");
     }
-    REEF_CHECK(!img.empty(), path, ": cannot read or decode the image; nothing was written");
-    if (resize && img.size() != size) {
-      cv::Mat r;
-      cv::resize(img, r, size, 0, 0, (img.cols > size.width) ? cv::INTER_AREA : cv::INTER_LINEAR);
-      img = r;
-    }
+    if (resize) img = resizeForDescriptor(img, size);
     if (!images.empty() && img.size() != images[0].size())
       REEF_FAIL(path, ": ", img.cols, "x", img.rows, " differs from ", args.positional()[0], " (", images[0].cols, "x",
                 images[0].rows, "); pass --size to describe images of different sizes");
@@ -174,7 +145,6 @@ int cmdDescribe(int argc, char** argv) {
 }
 
 int cmdEmbed(int argc, char** argv) {
-  EmbedOptions d;
   Args args("embed", "PROJECT.reef [--backend B] [--weights FILE] [--rule R] [--json]",
             "Embeds every patch sequence of the project that has no embedding yet for the chosen model\n"
             "(backend + weights), for clustering. Each sequence becomes one L2-normalised vector made\n"
@@ -182,24 +152,13 @@ int cmdEmbed(int argc, char** argv) {
             "written (in chunks of 256 sequences); run it again to continue.");
   args.positionals("PROJECT.reef", 1, 1, "the project");
   declareBackendOptions(args);
-  args.option("rule", "R",
-              "sequence embedding: mean-K (mean of K patches spread over the sequence), mean-all, random (one random "
-              "patch, the paper's rule), first or middle",
-              d.rule);
-  args.option("size", "N", "patch input size in pixels (patches are resized when they differ)",
-              std::to_string(d.inputSize));
+  declareTable(args, EmbedOptions::table());  // --rule, --size
   args.option("json", "", "print the result as JSON");
   if (!args.parse(argc, argv)) return 0;
-  EmbedOptions o;
+  EmbedOptions o = readTable(args, EmbedOptions::table());
   o.backend = backendOptionsFrom(args);
-  o.rule = args.get("rule");
   o.ruleSeed = o.backend.randomSeed;
-  o.inputSize = static_cast<int>(args.getInt("size"));
-  try {
-    o.check();
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
+  checkTable(EmbedOptions::table(), o);
   auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
   EmbedReport r;
   {

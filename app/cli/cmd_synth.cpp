@@ -2,8 +2,10 @@
 
 #include <cstdio>
 #include <iostream>
+#include <tuple>
 
 #include "app/cli/args.h"
+#include "app/cli/options_cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
 #include "core/project/demo.h"
@@ -13,32 +15,17 @@
 namespace reef::cli {
 
 namespace {
-void parseSize(const std::string& s, int& w, int& h) {
-  auto x = s.find('x');
-  if (x == std::string::npos) throw UsageError("--size expects WxH, e.g. 640x480, got '" + s + "'");
-  try {
-    size_t a = 0, b = 0;
-    w = std::stoi(s.substr(0, x), &a);
-    h = std::stoi(s.substr(x + 1), &b);
-    if (a != x || b != s.size() - x - 1) throw std::invalid_argument("");
-  } catch (const std::exception&) {
-    throw UsageError("--size expects WxH, e.g. 640x480, got '" + s + "'");
-  }
+// SynthOptions' table plus --size WxH for its width and height.
+void declareSynthOptions(Args& args) {
+  SynthOptions d;
+  declareTable(args, SynthOptions::table());
+  args.option("size", "WxH", "frame size", std::to_string(d.width) + "x" + std::to_string(d.height));
 }
 
 void synthOptionsFrom(const Args& args, SynthOptions& o) {
-  o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
-  o.frames = static_cast<int>(args.getInt("frames"));
-  parseSize(args.get("size"), o.width, o.height);
-  o.fps = args.getDouble("fps");
-}
-
-void declareSynthOptions(Args& args) {
-  SynthOptions d;
-  args.option("seed", "S", "random seed; the same seed gives the same video", std::to_string(d.seed));
-  args.option("frames", "N", "number of frames", std::to_string(d.frames));
-  args.option("size", "WxH", "frame size", std::to_string(d.width) + "x" + std::to_string(d.height));
-  args.option("fps", "F", "frame rate of the video", "10");
+  o = readTable(args, SynthOptions::table(), o);
+  std::tie(o.width, o.height) = args.getSize("size");
+  checkTable(SynthOptions::table(), o, {{"width", "size"}, {"height", "size"}});
 }
 }  // namespace
 
@@ -53,7 +40,6 @@ int cmdSynth(int argc, char** argv) {
   if (!args.parse(argc, argv)) return 0;
   SynthOptions o;
   synthOptionsFrom(args, o);
-  checkOptions(o);
   {
     TerminalProgress progress;
     writeSynthDataset(o, args.positional()[0], progress);

@@ -15,26 +15,39 @@
 
 namespace reef {
 
-void BackendOptions::check() const {
-  REEF_CHECK(backend == "classic" || backend == "resnet18", "unknown backend '", backend,
-             "' (use classic or resnet18)");
-  REEF_CHECK(threads >= 0 && threads <= 256, "threads must be in [0, 256] (0 = all cores), got ", threads);
-  REEF_CHECK(batchSize >= 1 && batchSize <= 4096, "batch size must be in [1, 4096], got ", batchSize);
-  parseResNetMode(mode);
-  resolvePrecision(precision);
-  REEF_CHECK(backend == "resnet18" || weights.empty(), "--weights applies to the resnet18 backend only");
+const OptionTable<BackendOptions>& BackendOptions::table() {
+  using O = BackendOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .text("backend", &O::backend, "descriptor backend: classic (no download) or resnet18 (ImageNet ResNet18 layer4)",
+                {"classic", "resnet18"})
+          .metavar("B")
+          .text("weights", &O::weights,
+                "resnet18 weights (.pth state dict or .safetensors); 'random' for random initialisation; default: the "
+                "file 'reefsearch weights fetch' wrote when present, else random")
+          .metavar("FILE")
+          .cliFlag("")  // the CLI says where that file is
+          .also([](const O& o) -> std::string {
+            return o.backend == "resnet18" || o.weights.empty() ? "" : "applies to the resnet18 backend only";
+          })
+          .uint64("random_seed", &O::randomSeed, "random-initialisation seed (resnet18 without weights)")
+          .cliFlag("seed")
+          .metavar("S")
+          .integer("threads", &O::threads, "compute threads (0 = all cores)", 0, 256)
+          .metavar("T")
+          .integer("batch", &O::batchSize, "images per forward pass", 1, 4096)
+          .text("mode", &O::mode, "resnet18 execution: script (fastest), channels_last or eager",
+                {"script", "channels_last", "eager"})
+          .metavar("M")
+          .text("precision", &O::precision, "resnet18 arithmetic: auto (bf16 where the CPU has bf16 instructions), fp32 or bf16",
+                {"auto", "fp32", "bf16"})
+          .cliFlag("");  // the CLI's default is auto, and it says what auto is here
+  return t;
 }
 
-Json BackendOptions::toJson() const {
-  return Json::object()
-      .set("backend", backend)
-      .set("weights", weights)
-      .set("random_seed", static_cast<std::int64_t>(randomSeed))
-      .set("threads", threads)
-      .set("batch", batchSize)
-      .set("mode", mode)
-      .set("precision", precision);
-}
+void BackendOptions::check() const { table().check(*this); }
+
+Json BackendOptions::toJson() const { return table().toJson(*this); }
 
 const char* precisionName(Precision p) { return p == Precision::BF16 ? "bf16" : "fp32"; }
 

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -89,8 +90,9 @@ struct BackendOptions {
   // the CLI's and the GUI's is auto.
   std::string precision = "fp32";
 
-  // Throws reef::Error naming the bad field.
-  void check() const;
+  // Each field bound once (core/util/options.h): the CLI's options, the stored record, the checks.
+  static const OptionTable<BackendOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
   Json toJson() const;
 };
 

@@ -119,7 +119,7 @@ PatchDescriptors describePatches(const PatchSet& set, DescriptorBackend& backend
     images.reserve(static_cast<std::size_t>(e - b));
     for (int i = b; i < e; ++i) {
       const std::string path = (fs::path(set.root) / set.paths[static_cast<std::size_t>(i)]).string();
-      images.push_back(resizeTo(readImageFile(path), kEvalPatchSize, kEvalPatchSize));
+      images.push_back(resizeForDescriptor(readImageFile(path), cv::Size(kEvalPatchSize, kEvalPatchSize)));
     }
     DescriptorBatch batch = backend.describe(images);
     const int dim = static_cast<int>(batch.imageSize());

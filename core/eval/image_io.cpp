@@ -24,14 +24,6 @@ cv::Mat imreadSafe(const std::string& path, int flags) {
 }
 }  // namespace
 
-cv::Mat resizeTo(const cv::Mat& image, int width, int height) {
-  if (image.cols == width && image.rows == height) return image;
-  cv::Mat out;
-  const bool shrink = image.cols > width || image.rows > height;
-  cv::resize(image, out, cv::Size(width, height), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
-  return out;
-}
-
 Palette Palette::index() {
   Palette p;
   p.kind = Kind::Index;

@@ -7,16 +7,12 @@
 #include <string>
 #include <vector>
 
-#include "core/search/engine.h"       // readImageFile: the one image-file reader
+#include "core/embed/image_input.h"  // readImageFile, resizeForDescriptor: the one input path
 #include "core/video/frame_source.h"  // isImageFileName: .jpg .jpeg .png .bmp .tif .tiff, any case
 
 namespace reef {
 
 constexpr int kIgnoreLabel = 255;  // mask value (or palette entry "ignore") excluded from all metrics
-
-// Resized to width x height (INTER_AREA when shrinking, INTER_LINEAR when enlarging); as is when it
-// already has that size.
-cv::Mat resizeTo(const cv::Mat& image, int width, int height);
 
 // How the pixels of a mask file become class labels.
 //  - Index: a one-channel (8- or 16-bit) PNG whose values are the labels; 255 = ignore. Class names

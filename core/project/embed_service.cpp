@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/project/embed_service.h"
 
 #include <opencv2/imgcodecs.hpp>
@@ -15,22 +16,42 @@
 
 namespace reef {
 
-void EmbedOptions::check() const {
-  backend.check();
-  SequenceEmbeddingOptions::parse(rule, ruleSeed);
-  REEF_CHECK(inputSize >= kCellSize && inputSize <= 1024 && inputSize % kCellSize == 0,
-             "input size must be a multiple of ", kCellSize, " in [32, 1024], got ", inputSize);
-  REEF_CHECK(commitEvery >= 1, "commitEvery must be >= 1");
+const OptionTable<EmbedOptions>& EmbedOptions::table() {
+  using O = EmbedOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .custom(
+              "backend", "the descriptor backend's options (BackendOptions' table)",
+              [](const O& o) { return o.backend.toJson(); },
+              [](O& o, const Json& j) { o.backend = BackendOptions::table().fromJson(j, o.backend); }, nullptr)
+          .text("rule", &O::rule,
+                "sequence embedding: mean-K (mean of K patches spread over the sequence), mean-all, random (one random "
+                "patch, the paper's rule), first or middle")
+          .metavar("R")
+          .also([](const O& o) -> std::string {
+            try {
+              SequenceEmbeddingOptions::parse(o.rule, o.ruleSeed);
+              return "";
+            } catch (const std::exception& e) {
+              return std::string("must be a known rule: ") + e.what();
+            }
+          })
+          .uint64("rule_seed", &O::ruleSeed, "seed of the random rule")
+          .cliFlag("")  // the CLI uses --seed for both
+          .integer("input_size", &O::inputSize, "patch input size in pixels (patches are resized when they differ)",
+                   kCellSize, 1024, kCellSize)
+          .cliFlag("size")
+          .integer("commit_every", &O::commitEvery, "sequences per transaction", 1, kOptionUnbounded)
+          .cliFlag("");
+  return t;
 }
 
-Json EmbedOptions::toJson() const {
-  return Json::object()
-      .set("backend", backend.toJson())
-      .set("rule", rule)
-      .set("rule_seed", static_cast<std::int64_t>(ruleSeed))
-      .set("input_size", inputSize)
-      .set("commit_every", commitEvery);
+void EmbedOptions::check() const {
+  backend.check();
+  table().check(*this);
 }
+
+Json EmbedOptions::toJson() const { return table().toJson(*this); }
 
 Json EmbedReport::toJson() const {
   Json j = Json::object()
@@ -73,23 +94,10 @@ cv::Mat decodePatch(Database& db, std::int64_t patchId, std::int64_t sequenceId,
   const std::string encoding = s.text(0);
   std::vector<unsigned char> blob = s.blob(1);
   s.reset();
-  cv::Mat img;
-  if (!blob.empty()) {
-    try {
-      img = cv::imdecode(blob, cv::IMREAD_COLOR);
-    } catch (const cv::Exception&) {
-      img.release();
-    }
-  }
+  const cv::Mat img = decodeImage(blob.data(), blob.size());
   REEF_CHECK(!img.empty(), "sequence ", sequenceId, ", patch ", ord, " (patch id ", patchId, "): the stored ", encoding,
              " image does not decode (", blob.size(), " bytes); nothing of the batch in progress was stored");
-  if (img.rows != inputSize || img.cols != inputSize) {
-    cv::Mat r;
-    cv::resize(img, r, cv::Size(inputSize, inputSize), 0, 0,
-               img.rows > inputSize ? cv::INTER_AREA : cv::INTER_LINEAR);
-    img = r;
-  }
-  return img;
+  return resizeForDescriptor(img, cv::Size(inputSize, inputSize));
 }
 
 }  // namespace

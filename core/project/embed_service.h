@@ -37,7 +37,9 @@ struct EmbedOptions {
   int inputSize = 128;                      // patches are resized to this (multiple of 32) when they differ
   int commitEvery = 256;                    // sequences per transaction, >= 1
 
-  void check() const;  // reef::Error naming the bad field
+  // Each field bound once (core/util/options.h); `backend` is stored as BackendOptions' record.
+  static const OptionTable<EmbedOptions>& table();
+  void check() const;  // backend's fields, then these: an OptionError whose message starts with the key
   Json toJson() const;
 };
 

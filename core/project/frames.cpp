@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/project/frames.h"
 
 
@@ -67,24 +68,13 @@ cv::Mat readSourceFrame(const std::string& sourcePath, const std::string& kind, 
     REEF_CHECK(frameIndex < static_cast<std::int64_t>(names.size()), path, ": has only ", names.size(),
                " images, no frame ", frameIndex);
     std::string file = path + "/" + names[static_cast<size_t>(frameIndex)];
-    cv::Mat img = cv::imread(file, cv::IMREAD_COLOR);
-    REEF_CHECK(!img.empty(), file, ": cannot decode the image");
-    return img;
+    return readImageFile(file);
   }
-  cv::VideoCapture cap;
-  REEF_CHECK(openVideoFile(cap, path), path, ": cannot open the video");
-  // Seeking is exact for intra-only codecs (MJPG) and usually for others; read forward from the
-  // seek point when the container reports another position.
-  cap.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(frameIndex));
-  std::int64_t at = static_cast<std::int64_t>(cap.get(cv::CAP_PROP_POS_FRAMES));
-  if (at < 0 || at > frameIndex) {
-    cap.release();
-    REEF_CHECK(openVideoFile(cap, path), path, ": cannot open the video");  // as every open: see core/video
-    at = 0;
-  }
+  VideoFrameReader video(path);
   cv::Mat frame;
-  for (; at < frameIndex; ++at) REEF_CHECK(cap.grab(), path, ": the video ends before frame ", frameIndex);
-  REEF_CHECK(cap.read(frame) && !frame.empty(), path, ": cannot decode frame ", frameIndex);
+  std::int64_t present = 0;
+  REEF_CHECK(video.read(frameIndex, frame, &present), path, ": the video ends after ", present,
+             " frames; there is no frame ", frameIndex);
   return frame;
 }
 

@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/project/label_import.h"
 
 #include <sys/stat.h>
@@ -62,14 +63,11 @@ std::vector<unsigned char> encodePatch(const cv::Mat& bgr, const std::string& en
 }
 
 cv::Mat readImage(const std::string& path, const std::string& what) {
-  cv::Mat img;
   try {
-    img = cv::imread(path, cv::IMREAD_COLOR);
-  } catch (const cv::Exception&) {
-    img.release();
+    return readImageFile(path);
+  } catch (const Error& e) {
+    REEF_FAIL(what, ": ", e.what());
   }
-  REEF_CHECK(!img.empty(), what, ": cannot read or decode the image ", path);
-  return img;
 }
 
 std::vector<Item> readImageFolderItems(const LabelImportOptions& o, JobContext& ctx, std::int64_t* groups) {

@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/project/search_service.h"
 
 #include <opencv2/imgcodecs.hpp>
@@ -127,12 +128,7 @@ std::vector<std::int64_t> insertRows(Project& project, const std::string& search
 }
 
 cv::Mat decodeImageBlob(const std::vector<unsigned char>& blob, const std::string& what) {
-  cv::Mat img;
-  try {
-    if (!blob.empty()) img = cv::imdecode(blob, cv::IMREAD_COLOR);
-  } catch (const cv::Exception&) {
-    img.release();
-  }
+  cv::Mat img = decodeImage(blob.data(), blob.size());
   REEF_CHECK(!img.empty(), what, ": the stored image cannot be decoded");
   return img;
 }

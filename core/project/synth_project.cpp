@@ -130,28 +130,36 @@ std::vector<std::string> synthClassNames(int classes) {
   return names;
 }
 
-void SynthProjectOptions::check() const {
-  REEF_CHECK(sequences >= 1, "synthetic project: --sequences must be at least 1 (got ", sequences, ")");
-  REEF_CHECK(clusters >= 1, "synthetic project: --clusters must be at least 1 (got ", clusters, ")");
-  REEF_CHECK(clusters <= sequences, "synthetic project: ", clusters, " clusters need at least as many sequences (got ",
-             sequences, ")");
-  REEF_CHECK(classes >= 1 && classes <= 100, "synthetic project: classes must be 1..100 (got ", classes, ")");
-  REEF_CHECK(dims >= 2 && dims <= 4096, "synthetic project: dims must be 2..4096 (got ", dims, ")");
-  REEF_CHECK(impurity >= 0 && impurity < 0.5, "synthetic project: impurity must be in [0, 0.5)");
-  REEF_CHECK(ambiguous >= 0 && ambiguous <= 1, "synthetic project: ambiguous must be in [0, 1]");
-  REEF_CHECK(batch >= 1, "synthetic project: batch must be at least 1");
+const OptionTable<SynthProjectOptions>& SynthProjectOptions::table() {
+  using O = SynthProjectOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .integer("sequences", &O::sequences, "number of sequences", 1, kOptionUnbounded)
+          .integer("clusters", &O::clusters, "number of clusters", 1, kOptionUnbounded)
+          .metavar("K")
+          .also([](const O& o) -> std::string {
+            return o.clusters > o.sequences ? "must be at most the number of sequences (" +
+                                                  std::to_string(o.sequences) + "), got " + std::to_string(o.clusters)
+                                            : "";
+          })
+          .uint64("seed", &O::seed, "random seed (same seed, same project)")
+          .metavar("S")
+          .integer("classes", &O::classes, "hidden true classes", 1, 100)
+          .metavar("C")
+          .integer("dims", &O::dims, "embedding length", 2, 4096)
+          .real("impurity", &O::impurity, "fraction of sequences whose true class differs from their cluster's", 0,
+                0.5, false, true)
+          .real("ambiguous", &O::ambiguous, "fraction of clusters whose centre leans toward another class", 0, 1,
+                false, false)
+          .integer("batch", &O::batch, "sequences per transaction", 1, kOptionUnbounded)
+          .notStored()
+          .cliFlag("");
+  return t;
 }
 
-Json SynthProjectOptions::toJson() const {
-  return Json::object()
-      .set("sequences", sequences)
-      .set("clusters", clusters)
-      .set("seed", static_cast<std::int64_t>(seed))
-      .set("classes", classes)
-      .set("dims", dims)
-      .set("impurity", impurity)
-      .set("ambiguous", ambiguous);
-}
+void SynthProjectOptions::check() const { table().check(*this); }
+
+Json SynthProjectOptions::toJson() const { return table().toJson(*this); }
 
 Json SynthProjectReport::toJson() const {
   return Json::object()

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -40,7 +41,9 @@ struct SynthProjectOptions {
   double impurity = 0.015;     // fraction of sequences whose true class differs from their cluster's
   double ambiguous = 0.3;      // fraction of clusters whose centre leans toward another class
   int batch = 5000;            // sequences per transaction
-  void check() const;          // throws reef::Error naming the bad field
+  // Each field bound once (core/util/options.h): the CLI's options, the record, the checks.
+  static const OptionTable<SynthProjectOptions>& table();
+  void check() const;          // the first bad field, as an OptionError whose message starts with its key
   Json toJson() const;
 };
 

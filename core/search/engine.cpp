@@ -220,16 +220,4 @@ HeatmapResult SearchEngine::heatmapFile(const std::string& path) {
   return heatmap(img, msSince(t0));
 }
 
-cv::Mat readImageFile(const std::string& path) {
-  REEF_CHECK(pathExists(path), path, ": no such file");
-  cv::Mat img;
-  try {
-    img = cv::imread(path, cv::IMREAD_COLOR);
-  } catch (const cv::Exception&) {
-    img.release();
-  }
-  REEF_CHECK(!img.empty(), path, ": cannot read or decode the image");
-  return img;
-}
-
 }  // namespace reef

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "core/embed/descriptor.h"
+#include "core/embed/image_input.h"  // readImageFile
 #include "core/search/heatmap.h"
 #include "core/util/json.h"
 
@@ -138,9 +139,5 @@ class SearchEngine {
   EngineSettings m_settings;
   bool m_uniformGrid = true;  // all exemplars have one grid size
 };
-
-// Decodes an image file as BGR CV_8UC3; reef::Error "<path>: no such file" or "<path>: cannot read
-// or decode the image". The one image-file reader of search, eval, the CLI and the GUI preview.
-cv::Mat readImageFile(const std::string& path);
 
 }  // namespace reef

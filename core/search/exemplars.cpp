@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/search/exemplars.h"
 
 #include <opencv2/imgproc.hpp>
@@ -115,10 +116,7 @@ cv::Mat exemplarImage(const cv::Mat& crop, int exemplarSize) {
   REEF_CHECK(!crop.empty() && crop.type() == CV_8UC3, "exemplar: the image must be a non-empty BGR image");
   const cv::Size target = exemplarImageSize(crop.size(), exemplarSize);
   if (crop.size() == target) return crop.clone();
-  cv::Mat out;
-  const bool shrink = crop.cols > target.width || crop.rows > target.height;
-  cv::resize(crop, out, target, 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
-  return out;
+  return resizeForDescriptor(crop, target);
 }
 
 cv::Mat exemplarImage(const cv::Mat& frame, const cv::Rect& box, int exemplarSize) {

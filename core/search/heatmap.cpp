@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/search/heatmap.h"
 
 #include <opencv2/imgproc.hpp>
@@ -138,13 +139,7 @@ cv::Mat FrameFit::apply(const cv::Mat& frame) const {
   REEF_CHECK(frame.cols == width && frame.rows == height, "heatmap: frame is ", frame.cols, "x", frame.rows,
              ", the fit was made for ", width, "x", height);
   const int rw = static_cast<int>(std::lround(width * sx)), rh = static_cast<int>(std::lround(height * sy));
-  cv::Mat scaled;
-  const bool shrink = rw < width || rh < height;
-  if (rw == width && rh == height) {
-    scaled = frame;
-  } else {
-    cv::resize(frame, scaled, cv::Size(rw, rh), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
-  }
+  const cv::Mat scaled = resizeForDescriptor(frame, cv::Size(rw, rh));
   if (mode == FitMode::Squash) return scaled.clone();
   cv::Mat out(size, size, CV_8UC3, cv::Scalar::all(0));
   // Intersection of the scaled frame placed at (ox, oy) with the square.

@@ -90,22 +90,32 @@ cv::Scalar synthClassColor(int id) {
   return kColors[id];
 }
 
-void SynthOptions::check() const {
-  REEF_CHECK(frames >= 2 && frames <= 100000, "synth options: frames must be in [2, 100000], got ",
-             frames);
-  REEF_CHECK(width >= 128 && width <= 4096, "synth options: width must be in [128, 4096], got ",
-             width);
-  REEF_CHECK(height >= 128 && height <= 4096, "synth options: height must be in [128, 4096], got ",
-             height);
-  REEF_CHECK(std::isfinite(fps) && fps > 0.0 && fps <= 240.0,
-             "synth options: fps must be in (0, 240], got ", fps);
-  REEF_CHECK(std::isfinite(speed) && speed >= 0.0 && speed <= 100.0,
-             "synth options: speed must be in [0, 100] world px per frame, got ", speed);
-  REEF_CHECK(std::isfinite(turbidity) && turbidity >= 0.0 && turbidity <= 1.0,
-             "synth options: turbidity must be in [0, 1], got ", turbidity);
-  REEF_CHECK(std::isfinite(blur) && blur >= 0.0 && blur <= 20.0,
-             "synth options: blur must be in [0, 20] px, got ", blur);
+const OptionTable<SynthOptions>& SynthOptions::table() {
+  using O = SynthOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .uint64("seed", &O::seed, "random seed; the same seed gives the same video")
+          .metavar("S")
+          .integer("frames", &O::frames, "number of frames", 2, 100000)
+          .integer("width", &O::width, "frame width in pixels", 128, 4096)
+          .cliFlag("")  // the CLI's --size WxH
+          .integer("height", &O::height, "frame height in pixels", 128, 4096)
+          .cliFlag("")
+          .real("fps", &O::fps, "frame rate of the video", 0, 240, true, false)
+          .metavar("F")
+          .real("speed", &O::speed, "mean camera translation in world px per frame", 0, 100, false, false)
+          .flag("particles", &O::particles, "suspended particles (not part of the masks)")
+          .cliFlag("")
+          .flag("flicker", &O::flicker, "caustic / exposure flicker")
+          .cliFlag("")
+          .real("turbidity", &O::turbidity, "haze: 0 = clear water, 1 = opaque", 0, 1, false, false)
+          .real("blur", &O::blur, "Gaussian blur sigma in px (0 = none)", 0, 20, false, false);
+  return t;
 }
+
+void SynthOptions::check() const { table().check(*this); }
+
+Json SynthOptions::toJson() const { return table().toJson(*this); }
 
 SynthReef::SynthReef(const SynthOptions& options) : m_options(options) {
   m_options.check();

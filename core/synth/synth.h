@@ -26,6 +26,8 @@
 
 #include "core/util/job.h"
 
+#include "core/util/options.h"
+
 namespace reef {
 
 // Ground-truth classes. The ids are the pixel values of the masks.
@@ -54,8 +56,11 @@ struct SynthOptions {
   double turbidity = 0.25;     // 0 = clear water, 1 = opaque haze
   double blur = 0.6;           // Gaussian blur sigma in px (0 = none), in [0, 20]
 
-  // Throws reef::Error naming the bad field.
+  // Each field bound once (core/util/options.h): the CLI's options, options.json, the checks.
+  static const OptionTable<SynthOptions>& table();
+  // The first bad field, as an OptionError whose message starts with its key.
   void check() const;
+  Json toJson() const;
 };
 
 struct SynthFrame {

@@ -30,23 +30,9 @@ std::string formatDouble(double v) {
 }
 
 std::string optionsJson(const SynthOptions& o) {
-  std::ostringstream s;
-  s << "{\n"
-    << "  \"seed\": " << o.seed << ",\n"
-    << "  \"frames\": " << o.frames << ",\n"
-    << "  \"width\": " << o.width << ",\n"
-    << "  \"height\": " << o.height << ",\n"
-    << "  \"fps\": " << formatDouble(o.fps) << ",\n"
-    << "  \"speed\": " << formatDouble(o.speed) << ",\n"
-    << "  \"particles\": " << (o.particles ? "true" : "false") << ",\n"
-    << "  \"flicker\": " << (o.flicker ? "true" : "false") << ",\n"
-    << "  \"turbidity\": " << formatDouble(o.turbidity) << ",\n"
-    << "  \"blur\": " << formatDouble(o.blur) << ",\n"
-    << "  \"classes\": [";
-  for (int id = 0; id < kSynthClassCount; ++id)
-    s << (id ? ", " : "") << '"' << synthClassName(id) << '"';
-  s << "]\n}\n";
-  return s.str();
+  Json classes = Json::array();
+  for (int id = 0; id < kSynthClassCount; ++id) classes.push(synthClassName(id));
+  return o.toJson().set("classes", classes).dump(2) + "\n";
 }
 
 std::string classesCsv() {

@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/train/train.h"
 
 #include <opencv2/imgcodecs.hpp>
@@ -247,20 +248,7 @@ struct Evaluator {
         folderSet.groupNames.push_back(folder.paths[i]);
       }
       for (const auto& path : folder.paths) {
-        cv::Mat img;
-        try {
-          img = cv::imread(path, cv::IMREAD_COLOR);
-        } catch (const cv::Exception&) {
-          img.release();
-        }
-        REEF_CHECK(!img.empty(), path, ": cannot read or decode the evaluation image");
-        if (img.rows != o.inputSize || img.cols != o.inputSize) {
-          cv::Mat r;
-          cv::resize(img, r, cv::Size(o.inputSize, o.inputSize), 0, 0,
-                     img.rows > o.inputSize ? cv::INTER_AREA : cv::INTER_LINEAR);
-          img = r;
-        }
-        folderImages.push_back(img);
+        folderImages.push_back(resizeForDescriptor(readImageFile(path), cv::Size(o.inputSize, o.inputSize)));
       }
     }
   }

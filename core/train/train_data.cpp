@@ -1,3 +1,4 @@
+#include "core/embed/image_input.h"
 #include "core/train/train_data.h"
 
 #include <opencv2/imgcodecs.hpp>
@@ -305,22 +306,9 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
 cv::Mat decodeTrainPatch(const TrainData& data, std::int64_t patchId, int size) {
   auto it = data.patchBytes.find(patchId);
   REEF_CHECK(it != data.patchBytes.end(), "internal: patch ", patchId, " not loaded");
-  cv::Mat img;
-  if (!it->second.empty()) {
-    try {
-      std::vector<unsigned char> buf(it->second.begin(), it->second.end());
-      img = cv::imdecode(buf, cv::IMREAD_COLOR);
-    } catch (const cv::Exception&) {
-      img.release();
-    }
-  }
+  const cv::Mat img = decodeImage(it->second.data(), it->second.size());
   REEF_CHECK(!img.empty(), "patch ", patchId, ": the stored image does not decode (", it->second.size(), " bytes)");
-  if (img.rows != size || img.cols != size) {
-    cv::Mat r;
-    cv::resize(img, r, cv::Size(size, size), 0, 0, img.rows > size ? cv::INTER_AREA : cv::INTER_LINEAR);
-    img = r;
-  }
-  return img;
+  return resizeForDescriptor(img, cv::Size(size, size));
 }
 
 cv::Mat augmentPatch(const cv::Mat& bgr, std::mt19937_64& rng, bool colourJitter) {

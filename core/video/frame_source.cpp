@@ -316,4 +316,47 @@ bool openVideoFile(cv::VideoCapture& capture, const std::string& path) {
   return capture.open(path, api) && capture.isOpened();
 }
 
+VideoFrameReader::VideoFrameReader(std::string path) : m_path(std::move(path)) {
+  REEF_CHECK(openVideoFile(m_capture, m_path), m_path, ": cannot open the video");
+}
+
+void VideoFrameReader::reopen() {
+  m_capture.release();
+  REEF_CHECK(openVideoFile(m_capture, m_path), m_path, ": cannot reopen the video");
+  m_next = 0;
+}
+
+bool VideoFrameReader::read(std::int64_t index, cv::Mat& out, std::int64_t* framesPresent) {
+  REEF_CHECK(index >= 0, m_path, ": bad frame index ", index);
+  if (index < m_next || index > m_next + 12) {
+    m_capture.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(index));
+    const auto at = static_cast<std::int64_t>(m_capture.get(cv::CAP_PROP_POS_FRAMES));
+    if (at < 0 || at > index) {
+      reopen();
+    } else {
+      m_next = at;
+    }
+  }
+  auto ended = [&](std::int64_t at) {
+    if (framesPresent) *framesPresent = at;
+    m_next = std::numeric_limits<std::int64_t>::max() / 2;  // seek next time
+    return false;
+  };
+  for (; m_next < index; ++m_next)
+    if (!m_capture.grab()) return ended(m_next);
+  if (!m_capture.read(out) || out.empty()) return ended(index);
+  m_next = index + 1;
+  return true;
+}
+
+double VideoFrameReader::fps() const {
+  const double f = m_capture.get(cv::CAP_PROP_FPS);
+  return std::isfinite(f) && f > 0 ? f : 0.0;
+}
+
+std::int64_t VideoFrameReader::frameCountClaimed() const {
+  const double n = m_capture.get(cv::CAP_PROP_FRAME_COUNT);
+  return std::isfinite(n) && n > 0 ? static_cast<std::int64_t>(n) : 0;
+}
+
 }  // namespace reef

@@ -159,4 +159,25 @@ std::vector<std::string> listImageNames(const std::string& dir);
 // leaks inside those libraries. False when the file cannot be opened.
 bool openVideoFile(cv::VideoCapture& capture, const std::string& path);
 
+// Random access to one video's frames (the source frame of a patch, the preview's scrubbing and
+// playback): one open capture; the next frame is read on, a gap of up to 12 frames is grabbed over
+// (a grab demuxes and decodes; beyond that a seek is cheaper), and otherwise it seeks, trusting the
+// seek only when the container reports the position asked for (exact for intra-only codecs such as
+// MJPG, usually for others), else it reopens the video and reads forward from the start.
+class VideoFrameReader {
+ public:
+  explicit VideoFrameReader(std::string path);  // reef::Error "<path>: cannot open the video"
+  // Frame `index` as BGR into `out`. False when the video ends first; then *framesPresent (when
+  // given) is the number of frames it was seen to hold. reef::Error for a negative index.
+  bool read(std::int64_t index, cv::Mat& out, std::int64_t* framesPresent = nullptr);
+  double fps() const;                 // what the container says (0: unknown)
+  std::int64_t frameCountClaimed() const;  // what its header says (0: unknown)
+
+ private:
+  void reopen();
+  std::string m_path;
+  cv::VideoCapture m_capture;
+  std::int64_t m_next = 0;  // the frame the capture reads next
+};
+
 }  // namespace reef

@@ -122,6 +122,27 @@ TEST(Cli, TheParserChecksChoicesGroupsListsAndRequiredOptions) {
       {"eval segment --images a --masks b --train-images c", "--train-images requires --train-masks"},
       {"eval segment --images a --masks b --centre middle", "--centre expects one of frame, none"},
       {"exemplar add " + p + " --file " + dir + "/f.png --box 1,2,3", "--box expects X,Y,W,H"},
+      // SynthOptions' and SynthProjectOptions' tables; one size parser (Args::getSize).
+      {"synth " + dir + "/s1 --size 64x64", "--size must be in [128, 4096], got 64"},
+      {"synth " + dir + "/s1 --size 320x", "--size expects WxH, e.g. 640x480, got '320x'"},
+      {"synth " + dir + "/s1 --size 320", "--size expects WxH"},
+      {"synth " + dir + "/s1 --seed -1", "--seed must be >= 0, got -1"},
+      {"synth " + dir + "/s1 --turbidity 2", "--turbidity must be in [0, 1], got 2"},
+      {"demo " + dir + "/d1 --fps 0", "--fps must be in (0, 240], got 0"},
+      {"synth-project " + dir + "/sp2.reef --sequences 5 --clusters 10",
+       "--clusters must be at most the number of sequences (5), got 10"},
+      {"synth-project " + dir + "/sp2.reef --impurity 0.5", "--impurity must be in [0, 0.5), got 0.5"},
+      {"describe " + dir + "/f.png --out " + dir + "/f.npy --size 33", "--size 33: sides must be positive multiples of 32"},
+      {"describe " + dir + "/f.png --out " + dir + "/f.npy --size 3x3x3", "--size expects N or WxH"},
+      // BackendOptions' and EmbedOptions' tables.
+      {"embed " + p + " --batch 0", "--batch must be in [1, 4096], got 0"},
+      {"embed " + p + " --size 100", "--size must be a multiple of 32 in [32, 1024], got 100"},
+      {"embed " + p + " --rule mean-x", "--rule must be a known rule"},
+      {"embed " + p + " --mode fast", "--mode expects one of script, channels_last, eager"},
+      {"embed " + p + " --backend vgg", "--backend expects one of classic, resnet18"},
+      {"embed " + p + " --precision fp16", "--precision expects one of auto, fp32, bf16"},
+      {"embed " + p + " --seed -2", "--seed must be >= 0, got -2"},
+      {"describe " + dir + "/f.png --out " + dir + "/f.npy --weights w.pth", "--weights applies to the resnet18 backend only"},
       {"info " + p + " --bogus", "unknown option --bogus"},
       {"info " + p + " --json=yes", "--json takes no value"},
   };
@@ -130,6 +151,10 @@ TEST(Cli, TheParserChecksChoicesGroupsListsAndRequiredOptions) {
     EXPECT_EQ(r.code, 2) << command << "\n" << r.err;
     EXPECT_NE(r.err.find(message), std::string::npos) << command << "\n" << r.err;
   }
+  // Refused before any work: nothing written.
+  EXPECT_FALSE(std::ifstream(dir + "/sp2.reef").good());
+  EXPECT_FALSE(std::ifstream(dir + "/s1/reef.avi").good());
+  EXPECT_FALSE(std::ifstream(dir + "/d1/demo.reef").good());
   // The help names each option's choices or range with its default.
   CliRun help = run("train --help");
   EXPECT_NE(help.out.find("--mode M\n      weak, clusters or sequences; one of weak, clusters, sequences (default: weak)"),

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <QAbstractItemModel>
+#include <QElapsedTimer>
 #include <QAbstractItemView>
 #include <QApplication>
 #include <QFile>
@@ -26,6 +27,7 @@
 #include "core/synth/synth.h"
 #include "core/util/job.h"
 #include "core/util/json.h"
+#include "ui/preview_view.h"
 
 namespace reef::test {
 
@@ -87,6 +89,18 @@ inline void selectRows(QAbstractItemView* view, const QAbstractItemModel* model,
   }
   view->selectionModel()->setCurrentIndex(model->index(rows[0], 0), QItemSelectionModel::NoUpdate);
   view->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
+}
+
+// Waits until the preview has shown a result for `frame` (-1: any) computed after `since` results.
+inline bool waitPreviewResult(ui::PreviewPanel* p, quint64 since, qint64 frame = -1, int timeoutMs = 30000) {
+  QElapsedTimer t;
+  t.start();
+  while (t.elapsed() < timeoutMs) {
+    QCoreApplication::processEvents(QEventLoop::AllEvents, 20);
+    if (p->resultsReceived() > since && p->idle() && (frame < 0 || p->lastResult().frameIndex == frame)) return true;
+    QTest::qWait(10);
+  }
+  return false;
 }
 
 }  // namespace reef::test

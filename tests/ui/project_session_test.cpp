@@ -10,6 +10,9 @@
 #include <QUndoStack>
 #include <QtTest>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/project/project.h"
 #include "core/project/queries.h"
 #include "core/project/search_service.h"
@@ -17,6 +20,7 @@
 #include "tests/common/ui_fixture.h"
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
+#include "ui/preview_view.h"
 #include "ui/project_session.h"
 #include "ui/search_panel.h"
 #include "ui/workbench.h"
@@ -161,8 +165,23 @@ class ProjectSessionTest : public QObject {
     SearchTab tab(&s);
     QVERIFY(s.open(path));
     QSignalSpy changed(&s, &ProjectSession::changedExternally);
+    // The preview shows a still; its heatmap follows the exemplars wherever they were added.
+    const QString still = m_dir.path() + "/still.png";
+    {
+      cv::Mat img(256, 256, CV_8UC3);
+      cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(255));
+      QVERIFY(cv::imwrite(still.toStdString(), img));
+    }
+    PreviewPanel* preview = tab.preview();
+    quint64 n = preview->resultsReceived();
+    preview->openFile(still);
+    QVERIFY(test::waitPreviewResult(preview, n, 0));
+    QVERIFY(preview->lastResult().map.empty());
     const auto seqs = sequences(path, 2);
+    n = preview->resultsReceived();
     QVERIFY(tab.panel()->addSequences({seqs[0]}, false));
+    QVERIFY(test::waitPreviewResult(preview, n, 0));
+    QCOMPARE(preview->lastResult().exemplars, 1);
     selectClusters(bench, 0, 1);
     QVERIFY(bench.mergeSelected());
     QTest::qWait(300);
@@ -173,6 +192,7 @@ class ProjectSessionTest : public QObject {
     }
     QTRY_COMPARE(changed.count(), 1);
     QTRY_COMPARE(tab.panel()->model()->rowCount(), 2);
+    QTRY_COMPARE_WITH_TIMEOUT(preview->lastResult().exemplars, 2, 30000);  // the heatmap fuses both
     QVERIFY(!s.changedElsewhere());
     {
       auto other = Project::open(path.toStdString(), OpenMode::ReadWrite);

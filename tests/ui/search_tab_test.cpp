@@ -118,14 +118,7 @@ class SearchTabTest : public QObject {
 
   // Waits until the preview has shown a result for `frame` computed after `since` results.
   static bool waitResult(PreviewPanel* p, quint64 since, qint64 frame = -1, int timeoutMs = 30000) {
-    QElapsedTimer t;
-    t.start();
-    while (t.elapsed() < timeoutMs) {
-      QCoreApplication::processEvents(QEventLoop::AllEvents, 20);
-      if (p->resultsReceived() > since && p->idle() && (frame < 0 || p->lastResult().frameIndex == frame)) return true;
-      QTest::qWait(10);
-    }
-    return false;
+    return test::waitPreviewResult(p, since, frame, timeoutMs);
   }
 
  private Q_SLOTS:

@@ -203,7 +203,8 @@ class WorkbenchTest : public QObject {
     select(a, {0, 1});
     QVERIFY(a.mergeSelected());
     QTRY_COMPARE_WITH_TIMEOUT(b.clusterModel()->rowCount(), 5, 5000);
-    // A clustering made current by another program (the CLI re-clustering) is shown.
+    // A clustering made current by another program (the CLI re-clustering) is shown, and said so.
+    QSignalSpy said(&a, &Workbench::statusMessage);
     {
       auto p = Project::open(path.toStdString());
       std::vector<std::int64_t> seqs;
@@ -218,6 +219,9 @@ class WorkbenchTest : public QObject {
     }
     QTRY_COMPARE_WITH_TIMEOUT(a.clusterModel()->rowCount(), 3, 5000);
     QTRY_COMPARE_WITH_TIMEOUT(b.clusterModel()->rowCount(), 3, 5000);
+    QTest::qWait(1500);  // a later poll (a checkpoint moves data_version too) must not replace the message
+    QVERIFY(!said.isEmpty());
+    QVERIFY2(said.last().at(0).toString().contains("made a new clustering current"), qPrintable(said.last().at(0).toString()));
     // The old clustering keeps all three merges.
     QCOMPARE(count(path, "SELECT count(*) FROM journal j JOIN clusterings c ON c.id = j.clustering_id "
                          "WHERE c.is_current = 0 AND j.undone = 0 AND j.kind = 'merge'"), 3);
@@ -1005,6 +1009,7 @@ class WorkbenchTest : public QObject {
     QVERIFY(second.looked);
     QVERIFY(clicked);
     // The status bar says what the page did.
+    for (const auto& m : said) qInfo("status: %s", qPrintable(m.at(0).toString()));
     QVERIFY(!said.isEmpty());
     QVERIFY2(said.last().at(0).toString().contains(QStringLiteral("%1 tile(s) left without a class").arg(first.marked - 1)),
              qPrintable(said.last().at(0).toString()));

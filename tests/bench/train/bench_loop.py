@@ -72,9 +72,39 @@ def descriptor_bound(proj, truth_csv):
     nn1 = float(np.mean(y[S.argmax(1)] == y))
     lda = make_pipeline(StandardScaler(), LinearDiscriminantAnalysis(solver="eigen", shrinkage="auto"))
     logreg = make_pipeline(StandardScaler(), LogisticRegression(C=0.1, max_iter=3000))
-    return {"sequences": len(y), "nn1": nn1, "lda_cv": float(cross_val_score(lda, X, y, cv=5).mean()),
-            "logreg_cv": float(cross_val_score(logreg, X, y, cv=5).mean()),
-            "majority": collections.Counter(y).most_common(1)[0][1] / len(y)}
+    out = {"sequences": len(y), "nn1": nn1, "lda_cv": float(cross_val_score(lda, X, y, cv=5).mean()),
+           "logreg_cv": float(cross_val_score(logreg, X, y, cv=5).mean()),
+           "majority": collections.Counter(y).most_common(1)[0][1] / len(y)}
+    out["proposals"] = move_proposals(proj, model, rows, y)
+    return out
+
+
+def move_proposals(proj, model, rows, y):
+    """What a review of single sequences could save after pass 1: every cluster labelled with its
+    members' majority class (pass 1's end state, as coverage 0.849 shows), a classifier fitted on those
+    labels (out of fold, 5-fold), and the sequences where it disagrees with their cluster's class
+    proposed as moves. Counts the labels that are wrong, the proposals, and the proposals that are right
+    (the person would accept them; every other one costs a click to reject)."""
+    import numpy as np
+    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+    from sklearn.model_selection import StratifiedKFold, cross_val_predict
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+    db = sqlite3.connect(proj)
+    cid = db.execute("SELECT id FROM clusterings WHERE is_current = 1").fetchone()[0]
+    member = dict(db.execute("SELECT sequence_id, cluster_id FROM cluster_members WHERE clustering_id = ?", (cid,)))
+    db.close()
+    X = np.stack([v for _, v in rows]).astype(np.float64)
+    X /= np.linalg.norm(X, axis=1, keepdims=True) + 1e-12
+    cl = np.array([member[sid] for sid, _ in rows])
+    label = {c: collections.Counter(y[cl == c]).most_common(1)[0][0] for c in set(cl)}
+    yn = np.array([label[c] for c in cl])
+    lda = make_pipeline(StandardScaler(), LinearDiscriminantAnalysis(solver="eigen", shrinkage="auto"))
+    pred = cross_val_predict(lda, X, yn, cv=StratifiedKFold(5, shuffle=True, random_state=0))
+    proposed = pred != yn
+    right = proposed & (pred == y)
+    return {"labels_wrong": int((yn != y).sum()), "proposed": int(proposed.sum()), "proposals_right": int(right.sum()),
+            "precision": float(right.sum() / max(1, proposed.sum()))}
 
 
 def main():
@@ -135,13 +165,28 @@ def main():
           f"leave-one-out 1-NN {b['nn1']:.3f}; a classifier fitted on the true labels themselves, 5-fold CV: "
           f"shrinkage LDA {b['lda_cv']:.3f}, logistic regression {b['logreg_cv']:.3f} (majority class {b['majority']:.3f}). "
           f"0.95 coverage needs the person to place the rest one by one.")
+    pr = b["proposals"]
+    print(f"Moves proposed by a classifier fitted on pass 1's labels (every cluster by its majority: {pr['labels_wrong']} "
+          f"labels wrong): {pr['proposed']} proposals, {pr['proposals_right']} right (precision {pr['precision']:.2f}).")
     o, t = run([R, "simulate", proj, "--labels", truth, "--json"])
     results["runs"]["one pass"] = json.loads(o)
     results["runs"]["one pass"]["wall_seconds"] = t
     for c in a.loop.split(","):
-        o, t = run([R, "simulate", proj, "--labels", truth, "--loop", c, "--loop-epochs", a.epochs, "--json"])
-        results["runs"][f"loop {c}"] = json.loads(o)
-        results["runs"][f"loop {c}"]["wall_seconds"] = t
+        work = os.path.join(out, f"loop_{c}")
+        os.makedirs(work, exist_ok=True)
+        o, t = run([R, "simulate", proj, "--labels", truth, "--loop", c, "--loop-epochs", a.epochs, "--keep",
+                    "--work-dir", work, "--json"])
+        r = json.loads(o)
+        r["wall_seconds"] = t
+        results["runs"][f"loop {c}"] = r
+        # The same bound on the operator the loop trained (its copy's current clustering is on it).
+        copy = r["workbench"].get("copy")
+        if copy and os.path.isfile(copy):
+            tb = descriptor_bound(copy, truth)
+            r["bound_trained"] = tb
+            print(f"loop {c}: the trained operator's sequence embeddings: 1-NN {tb['nn1']:.3f}, LDA {tb['lda_cv']:.3f}, "
+                  f"logistic regression {tb['logreg_cv']:.3f}; moves proposed after pass 1 {tb['proposals']['proposed']}, "
+                  f"right {tb['proposals']['proposals_right']} (precision {tb['proposals']['precision']:.2f})")
 
     print("\n| run | paper actions (coverage) | workbench actions (coverage) | pass 1 | pass 2 | ratio | clusters after re-clustering, coverage inherited |")
     print("|---|---|---|---|---|---|---|")

@@ -68,6 +68,52 @@ EmbedOptions classicOptions() {
 
 }  // namespace
 
+// The embed record (run keys, the jobs table) keeps its text through the option tables: the
+// backend's record nested under "backend", the same keys in the same order; read back equal; a bad
+// field is named by its key.
+TEST(EmbedOptionsTable, StoredRecordRoundTripAndFieldNamedErrors) {
+  const EmbedOptions d;
+  EXPECT_EQ(d.toJson().dump(),
+            "{\"backend\":{\"backend\":\"classic\",\"weights\":\"\",\"random_seed\":0,\"threads\":0,\"batch\":16,"
+            "\"mode\":\"script\",\"precision\":\"fp32\"},\"rule\":\"mean-2\",\"rule_seed\":0,\"input_size\":128,"
+            "\"commit_every\":256}");
+  EmbedOptions o;
+  o.backend.backend = "resnet18";
+  o.backend.weights = "random";
+  o.backend.randomSeed = 7;
+  o.backend.batchSize = 4;
+  o.rule = "random";
+  o.ruleSeed = 7;
+  o.inputSize = 224;
+  const EmbedOptions back = EmbedOptions::table().fromJson(Json::parse(o.toJson().dump(), "record"));
+  EXPECT_EQ(back.toJson().dump(), o.toJson().dump());
+  EXPECT_EQ(back.backend.backend, "resnet18");
+  EXPECT_EQ(back.backend.batchSize, 4);
+  EXPECT_EQ(back.inputSize, 224);
+  auto field = [](const EmbedOptions& e) {
+    try {
+      e.check();
+    } catch (const OptionError& err) {
+      return err.field() + " | " + err.what();
+    }
+    return std::string("ok");
+  };
+  EXPECT_EQ(field(d), "ok");
+  EmbedOptions bad;
+  bad.inputSize = 100;
+  EXPECT_EQ(field(bad), "input_size | input_size must be a multiple of 32 in [32, 1024], got 100");
+  bad = EmbedOptions();
+  bad.backend.batchSize = 0;
+  EXPECT_EQ(field(bad), "batch | batch must be in [1, 4096], got 0");
+  bad = EmbedOptions();
+  bad.backend.weights = "x.pth";
+  EXPECT_EQ(field(bad), "weights | weights applies to the resnet18 backend only");
+  bad = EmbedOptions();
+  bad.rule = "mean-x";
+  EXPECT_NE(field(bad).find("rule | rule must be a known rule: unknown sequence-embedding rule 'mean-x'"), std::string::npos)
+      << field(bad);
+}
+
 TEST(EmbedService, EmbedsEverySequenceOnceWithItsModel) {
   auto p = freshCopy("a.reef");
   const std::int64_t sequences = p->db().queryInt("SELECT count(*) FROM sequences");

@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/embed/classic.h"
 #include "core/embed/descriptor.h"
 #include "core/embed/fetch.h"
+#include "core/embed/image_input.h"
 #include "core/embed/resnet18.h"
 #include "core/embed/sequence_embedding.h"
 #include "core/embed/sha256.h"
@@ -20,6 +22,7 @@
 #include "core/util/fileio.h"
 #include "core/util/job.h"
 #include "reference.h"
+#include "tests/common/temp_dir.h"
 
 using namespace reef;
 using reef::test::referenceDir;
@@ -234,7 +237,7 @@ TEST(Classic, SeparatesColourAndTexture) {
 TEST(Backends, FactoryChecksOptions) {
   BackendOptions o;
   o.backend = "vgg";
-  EXPECT_NE(errorOf([&] { createBackend(o); }).find("unknown backend"), std::string::npos);
+  EXPECT_NE(errorOf([&] { createBackend(o); }).find("backend must be one of classic, resnet18, got 'vgg'"), std::string::npos);
   o.backend = "classic";
   o.weights = "x.pth";
   EXPECT_THROW(createBackend(o), Error);
@@ -253,6 +256,57 @@ TEST(Backends, FactoryChecksOptions) {
     ASSERT_FALSE(notes.empty());
     EXPECT_NE(notes.back().find("RANDOMLY"), std::string::npos);
   }
+}
+
+// The one input path (image_input.h): the area filter whenever a side shrinks (a non-square patch
+// too: round 1 looked at the rows only), linear when growing, the image itself at its size; stored
+// bytes that do not decode and missing or foreign files are said, not crashed on.
+TEST(ImageInput, ResizeDecodeAndRead) {
+  cv::Mat stripes(64, 256, CV_8UC3);
+  for (int x = 0; x < stripes.cols; ++x) stripes.col(x).setTo(cv::Scalar::all(x % 2 ? 255 : 0));
+  const cv::Mat down = resizeForDescriptor(stripes, cv::Size(128, 128));  // wider shrinks, height grows
+  ASSERT_EQ(down.size(), cv::Size(128, 128));
+  cv::Mat area;
+  cv::resize(stripes, area, cv::Size(128, 128), 0, 0, cv::INTER_AREA);
+  EXPECT_EQ(cv::norm(down, area, cv::NORM_INF), 0.0);
+  // Averaged stripes are grey; nearest-like linear sampling of them would keep 0/255 columns.
+  EXPECT_NEAR(cv::mean(down)[0], 127.5, 2.0);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(down.reshape(1), &lo, &hi);
+  EXPECT_GT(lo, 100.0);
+  const cv::Mat small(32, 32, CV_8UC3, cv::Scalar(10, 20, 30));
+  cv::Mat up = resizeForDescriptor(small, cv::Size(64, 64)), linear;
+  cv::resize(small, linear, cv::Size(64, 64), 0, 0, cv::INTER_LINEAR);
+  EXPECT_EQ(cv::norm(up, linear, cv::NORM_INF), 0.0);
+  EXPECT_EQ(resizeForDescriptor(small, cv::Size(32, 32)).data, small.data);  // no copy at its size
+
+  std::vector<unsigned char> png;
+  ASSERT_TRUE(cv::imencode(".png", small, png));
+  const cv::Mat back = decodeImage(png.data(), png.size());
+  ASSERT_EQ(back.size(), small.size());
+  EXPECT_EQ(cv::norm(back, small, cv::NORM_INF), 0.0);
+  EXPECT_TRUE(decodeImage(png.data(), png.size() / 3).empty());
+  const std::string junk = "not an image at all";
+  EXPECT_TRUE(decodeImage(junk.data(), junk.size()).empty());
+  EXPECT_TRUE(decodeImage(nullptr, 0).empty());
+
+  TempDir tmp("reef_image_input");
+  const std::string dir = tmp.path;
+  try {
+    readImageFile(dir + "/none.png");
+    ADD_FAILURE() << "a missing file was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no such file"), std::string::npos) << e.what();
+  }
+  writeFileAtomic(dir + "/bad.png", junk);
+  try {
+    readImageFile(dir + "/bad.png");
+    ADD_FAILURE() << "a foreign file was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot read or decode the image"), std::string::npos) << e.what();
+  }
+  ASSERT_TRUE(cv::imwrite(dir + "/ok.png", small));
+  EXPECT_EQ(cv::norm(readImageFile(dir + "/ok.png"), small, cv::NORM_INF), 0.0);
 }
 
 TEST(SequenceEmbedding, Rules) {

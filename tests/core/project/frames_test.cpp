@@ -72,9 +72,37 @@ TEST(Frames, ReadsAnImageFolderFrameAndNamesEveryFailure) {
   EXPECT_NE(e.find("bad frame index -1"), std::string::npos) << e;
   writeFileAtomic(tmp.path + "/img4.png", "not a png");
   e = errorOf([&] { readSourceFrame(tmp.path, "image_folder", 3); });
-  EXPECT_NE(e.find("img4.png: cannot decode the image"), std::string::npos) << e;
+  EXPECT_NE(e.find("img4.png: cannot read or decode the image"), std::string::npos) << e;
   e = errorOf([&] { readSourceFrame(tmp.path + "/gone", "image_folder", 0); });
   EXPECT_NE(e.find("the source is no longer there"), std::string::npos) << e;
+}
+
+// core/video's VideoFrameReader, which the preview and readSourceFrame share: reading on, grabbing
+// over a short gap, seeking back and far ahead all give the frame asked for; past the end it says
+// how many frames there are and keeps working.
+TEST(Frames, TheVideoFrameReaderReadsInAnyOrder) {
+  TempDir tmp;
+  const std::string video = tmp.path + "/clip.avi";
+  {
+    cv::VideoWriter w(video, cv::CAP_OPENCV_MJPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10, cv::Size(96, 64), true);
+    ASSERT_TRUE(w.isOpened());
+    for (int k = 0; k < 30; ++k) w.write(frameOf(k % 5));
+  }
+  VideoFrameReader r(video);
+  EXPECT_EQ(r.frameCountClaimed(), 30);
+  EXPECT_NEAR(r.fps(), 10.0, 1e-6);
+  cv::Mat f;
+  for (int k : {0, 1, 2, 10, 5, 29, 23, 24}) {
+    ASSERT_TRUE(r.read(k, f)) << "frame " << k;
+    EXPECT_TRUE(near(f, k % 5)) << "frame " << k;
+  }
+  std::int64_t present = -1;
+  EXPECT_FALSE(r.read(30, f, &present));
+  EXPECT_EQ(present, 30);
+  ASSERT_TRUE(r.read(3, f));
+  EXPECT_TRUE(near(f, 3));
+  EXPECT_NE(errorOf([&] { r.read(-1, f); }).find("bad frame index -1"), std::string::npos);
+  EXPECT_NE(errorOf([&] { VideoFrameReader missing(tmp.path + "/none.avi"); }).find("cannot open the video"), std::string::npos);
 }
 
 TEST(Frames, ReadsAVideoFrameBySeekingAndRefusesPastTheEnd) {
@@ -88,7 +116,7 @@ TEST(Frames, ReadsAVideoFrameBySeekingAndRefusesPastTheEnd) {
   for (int k : {3, 0, 4}) EXPECT_TRUE(near(readSourceFrame(video, "video", k), k)) << "frame " << k;
   const std::string e = errorOf([&] { readSourceFrame(video, "video", 5); });
   EXPECT_NE(e.find(video), std::string::npos) << e;
-  EXPECT_TRUE(e.find("ends before frame 5") != std::string::npos || e.find("cannot decode frame 5") != std::string::npos) << e;
+  EXPECT_NE(e.find("the video ends after 5 frames; there is no frame 5"), std::string::npos) << e;
   writeFileAtomic(tmp.path + "/broken.avi", "RIFF but not a video");
   EXPECT_NE(errorOf([&] { readSourceFrame(tmp.path + "/broken.avi", "video", 0); }).find("cannot open the video"),
             std::string::npos);
