@@ -6,11 +6,13 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "app/cli/args.h"
+#include "app/cli/options_cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
 #include "core/eval/classify.h"
@@ -38,6 +40,8 @@ std::vector<std::string> splitList(const std::string& s) {
   return out;
 }
 
+const std::set<std::string> kOwnBackendFields = {"backend", "weights", "random_seed", "precision"};
+
 void declareDescriptorOptions(Args& args) {
   BackendOptions d;
   args.option("backend", "B[,B...]",
@@ -50,20 +54,16 @@ void declareDescriptorOptions(Args& args) {
   args.option("model", "PROJECT.reef[:NAME]",
               "a model of a project instead of --backend (NAME: a model's name; default: the model of the "
               "current clustering)");
-  args.option("threads", "T", "compute threads (0 = all cores)", std::to_string(d.threads));
-  args.option("batch", "N", "images per forward pass", std::to_string(d.batchSize));
-  args.option("mode", "M", "resnet18 execution: script, channels_last or eager", d.mode);
+  // --threads, --batch, --mode from BackendOptions' table (--backend takes a list here, and the
+  // initialisation seed is --init-seed: --seed is the exemplar draws').
+  declareTable(args, BackendOptions::table(), kOwnBackendFields);
   args.option("precision", "P", "resnet18 arithmetic: auto (bf16 where the CPU has it), fp32 or bf16", "auto");
-  args.intList("shots", "N[,N...]", "exemplars per class", "1,5,10", 1, 10000);
-  args.option("seed", "S", "seed of the exemplar draws", "0");
+  args.choices("precision", {"auto", "fp32", "bf16"});
   args.option("json", "", "print the results as JSON");
 }
 
 std::vector<EvalModelSpec> descriptorSpecs(const Args& args) {
-  BackendOptions runtime;
-  runtime.threads = static_cast<int>(args.getInt("threads"));
-  runtime.batchSize = static_cast<int>(args.getInt("batch"));
-  runtime.mode = args.get("mode");
+  BackendOptions runtime = readTable(args, BackendOptions::table(), BackendOptions(), kOwnBackendFields);
   runtime.precision = args.get("precision");
   runtime.weights = args.get("weights");
   runtime.randomSeed = static_cast<std::uint64_t>(args.getInt("init-seed"));
@@ -86,11 +86,8 @@ std::vector<EvalModelSpec> descriptorSpecs(const Args& args) {
     s.backend = runtime;
     s.backend.backend = b;
     if (b != "resnet18") s.backend.weights.clear();  // --weights belongs to the resnet18 rows
-    try {
-      s.backend.check();
-    } catch (const Error& e) {
-      throw UsageError(e.what());
-    }
+    checkTable(BackendOptions::table(), s.backend,
+               {{"weights", "weights"}, {"precision", "precision"}, {"random_seed", "init-seed"}});
     specs.push_back(s);
   }
   if (specs.empty()) throw UsageError("--backend names no backend");
@@ -138,7 +135,6 @@ void printConfusion(const std::vector<std::string>& classes, const std::vector<s
 }
 
 int runClassify(int argc, char** argv) {
-  ClassifyOptions d;
   Args args("eval classify", "--patches DIR [--shots 1,5,10] [--backend B] [--weights FILE] [--model PROJECT.reef[:NAME]] "
                              "[--repeats R] [--seed S] [--group-by REGEX] [--json]",
             "Few-shot classification, the paper's Table 'Classification evaluation'. DIR is an ImageFolder\n"
@@ -151,7 +147,7 @@ int runClassify(int argc, char** argv) {
             "confusion matrix is summed over the repeats. Classes with fewer than N + 1 patches are skipped\n"
             "at that shot count.");
   args.option("patches", "DIR", "the ImageFolder of labelled patches");
-  args.option("repeats", "R", "random draws of the exemplars per shot count", std::to_string(d.repeats));
+  declareTable(args, ClassifyOptions::table());  // --shots, --repeats, --seed
   args.option("group-by", "REGEX",
               "group id from each patch's path relative to DIR (capture group 1, else the whole match), e.g. "
               "'^[^/]+/([^_]+)_' for <class>/<source>_<n>.jpg: queries never share a group with an exemplar");
@@ -159,15 +155,8 @@ int runClassify(int argc, char** argv) {
   args.required("patches");
   if (!args.parse(argc, argv)) return 0;
   if (args.get("patches").empty()) throw UsageError("--patches DIR is empty");
-  ClassifyOptions o;
-  o.shots = args.getInts("shots");
-  o.repeats = static_cast<int>(args.getInt("repeats"));
-  o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
-  try {
-    o.check();
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
+  const ClassifyOptions o = readTable(args, ClassifyOptions::table());
+  checkTable(ClassifyOptions::table(), o);
   const auto specs = descriptorSpecs(args);
   const bool json = args.has("json");
   const auto results = evaluateEach<ClassifyResult>(specs, json, [&](DescriptorBackend& backend, TerminalProgress& progress) {
@@ -211,7 +200,6 @@ int runClassify(int argc, char** argv) {
 }
 
 int runSegment(int argc, char** argv) {
-  SegmentOptions d;
   Args args("eval segment", "--images DIR --masks DIR [--palette suim|index|FILE] [--train-images DIR --train-masks DIR] "
                             "[--shots 1,5,10] [--backend B] [--weights FILE] [--model PROJECT.reef[:NAME]] [--json]",
             "Segmentation by heatmaps, the paper's Table 'Segmentation evaluation'. Images and masks pair by\n"
@@ -228,29 +216,14 @@ int runSegment(int argc, char** argv) {
   args.option("palette", "suim|index|FILE", "how mask pixels map to classes", "index");
   args.option("train-images", "DIR", "images to draw exemplar windows from (default: leave-one-image-out)");
   args.option("train-masks", "DIR", "their masks");
-  args.option("repeats", "R", "random draws of the exemplars per shot count", std::to_string(d.repeats));
-  args.option("purity", "P", "share of one class in an exemplar window", "0.9");
-  args.option("centre", "C", "heatmap centring: frame (against the image's mean descriptor, as searches) or none", "frame");
-  args.option("size", "N", "square the images are letterboxed to (multiple of 32)", std::to_string(d.frameSize));
+  declareTable(args, SegmentOptions::table());  // --shots, --repeats, --seed, --size, --purity
+  args.option("centre", "C", SegmentOptions::table().at("centre").help, "frame");
   declareDescriptorOptions(args);
   args.required("images").required("masks").together("train-images", "train-masks").choices("centre", {"frame", "none"});
   if (!args.parse(argc, argv)) return 0;
-  SegmentOptions o;
-  o.shots = args.getInts("shots");
-  o.repeats = static_cast<int>(args.getInt("repeats"));
-  o.seed = static_cast<std::uint64_t>(args.getInt("seed"));
-  o.purity = args.getDouble("purity");
-  try {
-    o.centre = parseCentre(args.get("centre"));
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
-  o.frameSize = static_cast<int>(args.getInt("size"));
-  try {
-    o.check();
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
+  SegmentOptions o = readTable(args, SegmentOptions::table());
+  o.centre = parseCentre(args.get("centre"));  // one of the choices
+  checkTable(SegmentOptions::table(), o);
   const auto specs = descriptorSpecs(args);
   const Palette palette = Palette::load(args.get("palette"));
   const SegmentationImages eval = pairImagesAndMasks(args.get("images"), args.get("masks"));

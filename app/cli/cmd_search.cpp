@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "app/cli/args.h"
+#include "app/cli/options_cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
 #include "core/embed/descriptor.h"
@@ -216,41 +217,27 @@ int exemplarEdit(const std::string& verb, int argc, char** argv) {
 }
 
 int exemplarSettings(int argc, char** argv) {
-  SearchSettings d;
   Args args("exemplar settings",
             "PROJECT.reef [--search NAME] [--rank-rule R] [--negative-gain G] [--fit F] [--size N] [--exemplar-size N] "
             "[--model NAME] [--hold S] [--centre frame|none] [--json]",
             "Shows or sets a search's settings (stored in the project).");
   args.positionals("PROJECT.reef", 1, 1, "the project");
-  args.option("search", "NAME", "the search", "default");
-  args.option("rank-rule", "R", "rank weights: inverse (1/r), linear ((n-r+1)/n) or equal");
-  args.option("negative-gain", "G", "how strongly negatives are subtracted (>= 0)");
-  args.option("fit", "F", "frame to square: letterbox (default), crop or squash (the authors')");
-  args.option("size", "N", "square side in pixels, multiple of 32 (512: 16x16 cells)");
-  args.option("exemplar-size", "N", "long side of box exemplars, multiple of 32");
-  args.option("model", "NAME", "model name ('' = the current clustering's)");
-  args.option("hold", "S", "steering hold time in seconds");
-  args.option("centre", "C", "heatmap centring: frame (subtract the frame's mean descriptor; new searches) or none (raw cosine)");
+  // SearchSettings' table; only what is given changes (so no defaults), --search names the row.
+  const auto& table = SearchSettings::table();
+  args.option("search", "NAME", table.at("name").help, "default");
+  declareTable(args, table, {"name"}, /*withDefaults=*/false);
+  args.option("fit", "F", table.at("fit").help).choices("fit", {"letterbox", "crop", "squash"});
+  args.option("centre", "C", table.at("centre").help).choices("centre", {"frame", "none"});
   args.option("json", "", "print as JSON");
   if (!args.parse(argc, argv)) return 0;
-  const bool set = args.has("rank-rule") || args.has("negative-gain") || args.has("fit") || args.has("size") ||
-                   args.has("exemplar-size") || args.has("model") || args.has("hold") || args.has("centre");
+  const bool set = anyGiven(args, table, {"name"}) || args.has("fit") || args.has("centre");
   auto project = Project::open(args.positional()[0], set ? OpenMode::ReadWrite : OpenMode::ReadOnly);
   SearchSettings s = searchSettings(*project, args.get("search"));
   if (set) {
-    try {
-      if (args.has("rank-rule")) s.rankRule = args.get("rank-rule");
-      if (args.has("negative-gain")) s.negativeGain = args.getDouble("negative-gain");
-      if (args.has("fit")) s.fit = parseFitMode(args.get("fit"));
-      if (args.has("size")) s.size = static_cast<int>(args.getInt("size"));
-      if (args.has("exemplar-size")) s.exemplarSize = static_cast<int>(args.getInt("exemplar-size"));
-      if (args.has("model")) s.model = args.get("model");
-      if (args.has("hold")) s.holdSeconds = args.getDouble("hold");
-      if (args.has("centre")) s.centre = parseCentre(args.get("centre"));
-      s.check();
-    } catch (const Error& e) {
-      throw UsageError(e.what());
-    }
+    s = readTable(args, table, s, {"name"});
+    if (args.has("fit")) s.fit = parseFitMode(args.get("fit"));  // one of the choices
+    if (args.has("centre")) s.centre = parseCentre(args.get("centre"));
+    checkTable(table, s);
     setSearchSettings(*project, s);
   }
   if (args.has("json")) {

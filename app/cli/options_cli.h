@@ -5,6 +5,7 @@
 // "batch must be in [2, 1024], got 1" is "--batch must be in [2, 1024], got 1" here.
 
 #include <map>
+#include <set>
 #include <string>
 
 #include "app/cli/args.h"
@@ -12,35 +13,45 @@
 
 namespace reef::cli {
 
+// `skip`: keys of fields this command declares in its own way (or not at all). `withDefaults` false:
+// the options have no default (a command that changes only what is given, e.g. a stored setting).
 template <class T>
-void declareTable(Args& args, const OptionTable<T>& table) {
+void declareTable(Args& args, const OptionTable<T>& table, const std::set<std::string>& skip = {},
+                  bool withDefaults = true) {
   const T d{};
   for (const auto& f : table.fields()) {
-    if (f.flag.empty()) continue;
+    if (f.flag.empty() || skip.count(f.key)) continue;
     const Json def = f.get(d);
     switch (f.kind) {
       case OptionKind::Bool: args.option(f.flag, "", f.help); break;
       case OptionKind::IntList: {
         std::string s;
         for (const auto& v : def.items()) s += (s.empty() ? "" : ",") + std::to_string(v.asInt());
-        args.intList(f.flag, f.metavar, f.help, s, static_cast<int>(f.lo), static_cast<int>(f.hi));
+        args.intList(f.flag, f.metavar, f.help, withDefaults ? s : "", static_cast<int>(f.lo), static_cast<int>(f.hi));
         break;
       }
       case OptionKind::Text:
-        args.option(f.flag, f.metavar, f.help, def.asString());
+        args.option(f.flag, f.metavar, f.help, withDefaults ? def.asString() : "");
         if (!f.choices.empty()) args.choices(f.flag, f.choices);
         break;
-      case OptionKind::Double: args.option(f.flag, f.metavar, f.help, def.dump()); break;
-      default: args.option(f.flag, f.metavar, f.help, def.dump()); break;
+      default: args.option(f.flag, f.metavar, f.help, withDefaults ? def.dump() : ""); break;
     }
   }
 }
 
+// Whether any of the table's options (not in `skip`) was given.
+template <class T>
+bool anyGiven(const Args& args, const OptionTable<T>& table, const std::set<std::string>& skip = {}) {
+  for (const auto& f : table.fields())
+    if (!f.flag.empty() && !skip.count(f.key) && args.has(f.flag)) return true;
+  return false;
+}
+
 // `o` with every field given on the command line set (the others keep o's values).
 template <class T>
-T readTable(const Args& args, const OptionTable<T>& table, T o = T{}) {
+T readTable(const Args& args, const OptionTable<T>& table, T o = T{}, const std::set<std::string>& skip = {}) {
   for (const auto& f : table.fields()) {
-    if (f.flag.empty() || !args.has(f.flag)) continue;
+    if (f.flag.empty() || skip.count(f.key) || !args.has(f.flag)) continue;
     Json v;
     switch (f.kind) {
       case OptionKind::Bool: v = Json(true); break;

@@ -180,11 +180,19 @@ Split drawSplit(const PatchSet& set, int shots, std::uint64_t seed, int repeat, 
   return s;
 }
 
-void ClassifyOptions::check() const {
-  REEF_CHECK(!shots.empty(), "classify: no shot counts");
-  for (int n : shots) REEF_CHECK(n >= 1 && n <= 100000, "classify: shots must be in [1, 100000] (got ", n, ")");
-  REEF_CHECK(repeats >= 1 && repeats <= 100000, "classify: repeats must be in [1, 100000] (got ", repeats, ")");
+const OptionTable<ClassifyOptions>& ClassifyOptions::table() {
+  using O = ClassifyOptions;
+  static const OptionTable<O> t = OptionTable<O>()
+                                      .intList("shots", &O::shots, "exemplars per class", 1, 100000, 1, 64)
+                                      .integer("repeats", &O::repeats, "random draws of the exemplars per shot count", 1,
+                                               100000)
+                                      .metavar("R")
+                                      .uint64("seed", &O::seed, "seed of the exemplar draws")
+                                      .metavar("S");
+  return t;
 }
+
+void ClassifyOptions::check() const { table().check(*this); }
 
 std::vector<ShotResult> classifyPatches(const PatchSet& set, const PatchDescriptors& desc, const ClassifyOptions& options,
                                         JobContext& ctx, std::vector<std::vector<Split>>* splitsOut) {

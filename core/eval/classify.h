@@ -26,6 +26,7 @@
 
 #include "core/eval/metrics.h"
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -76,7 +77,9 @@ struct ClassifyOptions {
   std::vector<int> shots = {1, 5, 10};
   int repeats = 10;
   std::uint64_t seed = 0;
-  void check() const;  // reef::Error naming the bad field
+  // Each field bound once (core/util/options.h): the CLI's options and the checks.
+  static const OptionTable<ClassifyOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct ShotResult {

@@ -98,14 +98,27 @@ void addToConfusion(const cv::Mat& truth, const cv::Mat& prediction, std::vector
   }
 }
 
-void SegmentOptions::check() const {
-  REEF_CHECK(!shots.empty(), "segment: no shot counts");
-  for (int n : shots) REEF_CHECK(n >= 1 && n <= 10000, "segment: shots must be in [1, 10000] (got ", n, ")");
-  REEF_CHECK(repeats >= 1 && repeats <= 10000, "segment: repeats must be in [1, 10000] (got ", repeats, ")");
-  REEF_CHECK(frameSize >= kWindow && frameSize % kCellSize == 0 && frameSize <= 4096,
-             "segment: the frame size must be a multiple of 32 in [128, 4096] (got ", frameSize, ")");
-  REEF_CHECK(purity > 0.5 && purity <= 1.0, "segment: the window purity must be in (0.5, 1] (got ", purity, ")");
+const OptionTable<SegmentOptions>& SegmentOptions::table() {
+  using O = SegmentOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .intList("shots", &O::shots, "exemplars per class", 1, 10000, 1, 64)
+          .integer("repeats", &O::repeats, "random draws of the exemplars per shot count", 1, 10000)
+          .metavar("R")
+          .uint64("seed", &O::seed, "seed of the exemplar draws")
+          .metavar("S")
+          .integer("frame_size", &O::frameSize, "square the images are letterboxed to", kWindow, 4096, kCellSize)
+          .cliFlag("size")
+          .real("purity", &O::purity, "share of one class in an exemplar window", 0.5, 1.0, true, false)
+          .metavar("P")
+          .custom(
+              "centre", "heatmap centring: frame (against the image's mean descriptor, as searches) or none",
+              [](const O& o) { return Json(centreName(o.centre)); },
+              [](O& o, const Json& j) { o.centre = parseCentre(j.asString("centre")); }, nullptr);
+  return t;
 }
+
+void SegmentOptions::check() const { table().check(*this); }
 
 namespace {
 

@@ -29,6 +29,7 @@
 
 #include "core/eval/image_io.h"
 #include "core/eval/metrics.h"
+#include "core/util/options.h"
 #include "core/search/heatmap.h"
 #include "core/util/json.h"
 
@@ -52,7 +53,9 @@ struct SegmentOptions {
   int frameSize = 512;    // the square (multiple of 32, >= 128)
   double purity = 0.9;    // share of one class in an exemplar window, in (0.5, 1]
   Centre centre = Centre::Frame;  // heatmap centring, as the search engine's (core/search/heatmap.h)
-  void check() const;     // reef::Error naming the bad field
+  // Each field bound once (core/util/options.h): the CLI's options and the checks.
+  static const OptionTable<SegmentOptions>& table();
+  void check() const;     // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct SegmentShotResult {

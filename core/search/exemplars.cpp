@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/util/error.h"
 
@@ -45,45 +46,50 @@ Json Exemplar::toJson() const {
   return j;
 }
 
-void SearchSettings::check() const {
-  REEF_CHECK(!name.empty(), "search: the name must not be empty");
-  rankWeight(rankRule, 1, 1);  // throws for an unknown rule
-  REEF_CHECK(std::isfinite(negativeGain) && negativeGain >= 0, "search ", name, ": negative gain must be >= 0 (got ",
-             negativeGain, ")");
-  REEF_CHECK(size >= 4 * kCell && size <= 4096 && size % kCell == 0, "search ", name,
-             ": the square size must be a multiple of 32 in [128, 4096] (got ", size, ")");
-  REEF_CHECK(exemplarSize >= kCell && exemplarSize <= size && exemplarSize % kCell == 0, "search ", name,
-             ": the exemplar size must be a multiple of 32 in [32, ", size, "] (got ", exemplarSize, ")");
-  REEF_CHECK(std::isfinite(holdSeconds) && holdSeconds > 0, "search ", name, ": hold time must be > 0 s (got ",
-             holdSeconds, ")");
+const OptionTable<SearchSettings>& SearchSettings::table() {
+  using O = SearchSettings;
+  const double inf = std::numeric_limits<double>::infinity();
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .text("name", &O::name, "the search")
+          .cliFlag("search")
+          .metavar("NAME")
+          .also([](const O& o) -> std::string { return o.name.empty() ? "must not be empty" : ""; })
+          .text("rank_rule", &O::rankRule, "rank weights: inverse (1/r), linear ((n-r+1)/n) or equal",
+                {"inverse", "linear", "equal"})
+          .metavar("R")
+          .real("negative_gain", &O::negativeGain, "how strongly negatives are subtracted", 0, inf, false, false)
+          .metavar("G")
+          .custom(
+              "fit", "frame to square: letterbox (default), crop or squash (the authors')",
+              [](const O& o) { return Json(fitModeName(o.fit)); },
+              [](O& o, const Json& j) { o.fit = parseFitMode(j.asString("fit")); }, nullptr)
+          .integer("size", &O::size, "square side in pixels (512: 16x16 cells)", 4 * kCell, 4096, kCell)
+          .integer("exemplar_size", &O::exemplarSize, "long side of box exemplars", kCell, 4096, kCell)
+          .also([](const O& o) -> std::string {
+            return o.exemplarSize > o.size ? "must be at most the square size (" + std::to_string(o.size) + "), got " +
+                                                 std::to_string(o.exemplarSize)
+                                           : "";
+          })
+          .text("model", &O::model, "model name ('' = the current clustering's)")
+          .metavar("NAME")
+          .real("hold_seconds", &O::holdSeconds, "steering hold time in seconds", 0, inf, true, false)
+          .cliFlag("hold")
+          .metavar("S")
+          .custom(
+              "centre", "heatmap centring: frame (subtract the frame's mean descriptor; new searches) or none (raw cosine)",
+              [](const O& o) { return Json(centreName(o.centre)); },
+              [](O& o, const Json& j) { o.centre = parseCentre(j.asString("centre")); }, nullptr);
+  return t;
 }
 
-Json SearchSettings::toJson() const {
-  Json j = Json::object();
-  j.set("name", name)
-      .set("rank_rule", rankRule)
-      .set("negative_gain", negativeGain)
-      .set("fit", fitModeName(fit))
-      .set("size", size)
-      .set("exemplar_size", exemplarSize)
-      .set("model", model)
-      .set("hold_seconds", holdSeconds)
-      .set("centre", centreName(centre));
-  return j;
-}
+void SearchSettings::check() const { table().check(*this); }
+
+Json SearchSettings::toJson() const { return table().toJson(*this); }
 
 SearchSettings SearchSettings::fromJson(const Json& j) {
-  SearchSettings s;
   REEF_CHECK(j.isObject(), "search settings: expected a JSON object");
-  if (auto* v = j.find("name")) s.name = v->asString("search settings name");
-  if (auto* v = j.find("rank_rule")) s.rankRule = v->asString("search settings rank_rule");
-  if (auto* v = j.find("negative_gain")) s.negativeGain = v->asDouble("search settings negative_gain");
-  if (auto* v = j.find("fit")) s.fit = parseFitMode(v->asString("search settings fit"));
-  if (auto* v = j.find("size")) s.size = static_cast<int>(v->asInt("search settings size"));
-  if (auto* v = j.find("exemplar_size")) s.exemplarSize = static_cast<int>(v->asInt("search settings exemplar_size"));
-  if (auto* v = j.find("model")) s.model = v->asString("search settings model");
-  if (auto* v = j.find("hold_seconds")) s.holdSeconds = v->asDouble("search settings hold_seconds");
-  if (auto* v = j.find("centre")) s.centre = parseCentre(v->asString("search settings centre"));
+  SearchSettings s = table().fromJson(j);
   s.check();
   return s;
 }

@@ -33,6 +33,7 @@
 
 #include "core/search/heatmap.h"
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -77,7 +78,9 @@ struct SearchSettings {
   double holdSeconds = 10.0;         // steering hold time (the paper's 10 s), > 0
   Centre centre = Centre::Frame;     // heatmap centring (heatmap.h); searches stored before it: none
 
-  void check() const;  // reef::Error naming the bad field
+  // Each field bound once (core/util/options.h): the stored row, the CLI's options, the checks.
+  static const OptionTable<SearchSettings>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
   Json toJson() const;
   // Reads what toJson() wrote; missing keys keep their defaults; reef::Error for bad values.
   static SearchSettings fromJson(const Json& j);

@@ -47,7 +47,7 @@ def natural_key(s):
     return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", s)]
 
 
-def descriptor_bound(proj, truth_csv):
+def descriptor_bound(proj, truth_csv, clusters_from=None):
     """How well the current model's sequence embeddings can tell the true classes apart at all: the
     leave-one-out 1-NN accuracy (cosine) and 5-fold cross-validated accuracy of classifiers fitted on
     the true labels themselves (scikit-learn). No labelling flow that moves whole clusters, nor any
@@ -75,16 +75,17 @@ def descriptor_bound(proj, truth_csv):
     out = {"sequences": len(y), "nn1": nn1, "lda_cv": float(cross_val_score(lda, X, y, cv=5).mean()),
            "logreg_cv": float(cross_val_score(logreg, X, y, cv=5).mean()),
            "majority": collections.Counter(y).most_common(1)[0][1] / len(y)}
-    out["proposals"] = move_proposals(proj, model, rows, y)
+    out["proposals"] = move_proposals(clusters_from or proj, rows, y)
     return out
 
 
-def move_proposals(proj, model, rows, y):
+def move_proposals(proj, rows, y):
     """What a review of single sequences could save after pass 1: every cluster labelled with its
     members' majority class (pass 1's end state, as coverage 0.849 shows), a classifier fitted on those
     labels (out of fold, 5-fold), and the sequences where it disagrees with their cluster's class
     proposed as moves. Counts the labels that are wrong, the proposals, and the proposals that are right
-    (the person would accept them; every other one costs a click to reject)."""
+    (the person would accept them; every other one costs a click to reject). The clusters are `proj`'s
+    current clustering (for the trained operator: the first pass's, from the untouched project)."""
     import numpy as np
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
     from sklearn.model_selection import StratifiedKFold, cross_val_predict
@@ -182,7 +183,7 @@ def main():
         # The same bound on the operator the loop trained (its copy's current clustering is on it).
         copy = r["workbench"].get("copy")
         if copy and os.path.isfile(copy):
-            tb = descriptor_bound(copy, truth)
+            tb = descriptor_bound(copy, truth, clusters_from=proj)
             r["bound_trained"] = tb
             print(f"loop {c}: the trained operator's sequence embeddings: 1-NN {tb['nn1']:.3f}, LDA {tb['lda_cv']:.3f}, "
                   f"logistic regression {tb['logreg_cv']:.3f}; moves proposed after pass 1 {tb['proposals']['proposed']}, "

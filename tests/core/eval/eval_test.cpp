@@ -227,6 +227,38 @@ TEST(Metrics, MeanStdIsPopulation) {
 // ---------------------------------------------------------------------------------------------
 // The protocol.
 
+// The evaluation options' tables name the bad field (each front end words it: the CLI's flags).
+TEST(Protocol, OptionTablesNameTheBadField) {
+  auto field = [](auto check) {
+    try {
+      check();
+    } catch (const OptionError& e) {
+      return e.field() + " | " + e.what();
+    }
+    return std::string("ok");
+  };
+  ClassifyOptions c;
+  EXPECT_EQ(field([&] { c.check(); }), "ok");
+  c.shots.clear();
+  EXPECT_EQ(field([&] { c.check(); }), "shots | shots takes 1 to 64 values, got 0");
+  c = ClassifyOptions();
+  c.repeats = 0;
+  EXPECT_EQ(field([&] { c.check(); }), "repeats | repeats must be in [1, 100000], got 0");
+  SegmentOptions s;
+  EXPECT_EQ(field([&] { s.check(); }), "ok");
+  s.frameSize = 500;
+  EXPECT_EQ(field([&] { s.check(); }), "frame_size | frame_size must be a multiple of 32 in [128, 4096], got 500");
+  s = SegmentOptions();
+  s.purity = 0.5;
+  EXPECT_EQ(field([&] { s.check(); }), "purity | purity must be in (0.5, 1], got 0.5");
+  s = SegmentOptions();
+  s.centre = Centre::None;
+  const SegmentOptions back = SegmentOptions::table().fromJson(SegmentOptions::table().toJson(s));
+  EXPECT_EQ(back.centre, Centre::None);
+  EXPECT_EQ(SegmentOptions::table().toJson(s).dump(),
+            "{\"shots\":[1,5,10],\"repeats\":3,\"seed\":0,\"frame_size\":512,\"purity\":0.9,\"centre\":\"none\"}");
+}
+
 TEST(Protocol, QueriesNeverAreOrShareAGroupWithAnExemplar) {
   TempDir tmp;
   // 4 classes, 3 source groups per class, one class (grey) too small for 5 shots.

@@ -224,6 +224,23 @@ TEST_F(SearchServiceTest, SettingsAndAnEngineFromTheProject) {
   EXPECT_THROW(setSearchSettings(*project, bad), Error);
   EXPECT_EQ(searchSettings(*project, "odd").size, 512);
   EXPECT_EQ(SearchSettings::fromJson(t.toJson()).toJson().dump(), t.toJson().dump());
+  // The stored row keeps its text through the option table; a bad field is named by its key.
+  EXPECT_EQ(SearchSettings().toJson().dump(),
+            "{\"name\":\"default\",\"rank_rule\":\"inverse\",\"negative_gain\":1,\"fit\":\"letterbox\",\"size\":512,"
+            "\"exemplar_size\":128,\"model\":\"\",\"hold_seconds\":10,\"centre\":\"frame\"}");
+  try {
+    bad.check();
+    ADD_FAILURE() << "size 500 passed";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.field(), "size");
+    EXPECT_STREQ(e.what(), "size must be a multiple of 32 in [128, 4096], got 500");
+  }
+  bad = t;
+  bad.exemplarSize = 1024;
+  EXPECT_THROW(bad.check(), OptionError);
+  bad = t;
+  bad.rankRule = "log";
+  EXPECT_THROW(SearchSettings::fromJson(bad.toJson()), OptionError);
 
   EXPECT_THROW(openSearchEngine(*project, "odd"), Error);  // no exemplars yet
   const auto a = addPatchExemplar(*project, "odd", 11);
