@@ -130,7 +130,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   buildMenus();
   connect(m_runner, &JobRunner::finished, this, [this](bool ok, bool, const QString& message) {
     updateActions();
-    refresh();
+    if (!m_session->checkNow()) refresh();  // what the job wrote reaches every view (refresh included)
     m_searchTab->preview()->refreshSources();
     if (!ok && !message.isEmpty()) showError(tr("Job failed"), message);
   });
@@ -160,6 +160,12 @@ MainWindow::~MainWindow() {
   // closes its project) must not reach this window any more.
   if (m_workbench) m_workbench->disconnect(this);
   if (m_searchTab) m_searchTab->disconnect(this);
+  // The session must outlive the widgets that follow it, and it is an older child than they are.
+  m_session->close();
+  delete m_tabs;
+  m_tabs = nullptr;
+  m_workbench = nullptr;
+  m_searchTab = nullptr;
 }
 
 void MainWindow::buildActions() {

@@ -86,11 +86,14 @@ void ProjectSession::markSeen() { m_seenVersion = dataVersion(); }
 
 void ProjectSession::setPollInterval(int milliseconds) { m_pollTimer->setInterval(milliseconds); }
 
-void ProjectSession::poll() {
-  if (!changedElsewhere()) return;
+bool ProjectSession::checkNow() {
+  if (!changedElsewhere()) return false;
   markSeen();
   Q_EMIT changedExternally();
+  return true;
 }
+
+void ProjectSession::poll() { checkNow(); }
 
 void ProjectSession::startCheckpoint() {
   if (!m_project) return;

@@ -46,12 +46,15 @@ class ProjectSession : public QObject {
   QUndoStack* exemplarUndo() const { return m_exemplarUndo; }
 
   // Change detection through PRAGMA data_version, which moves only when another connection commits.
-  // markSeen(): the caller has just loaded what the project holds. changedElsewhere(): a commit
-  // by someone else since then. The session polls every `pollMilliseconds` and emits
-  // changedExternally() once per change seen (then marks it seen).
+  // changedElsewhere(): a commit by someone else since the session last looked. The session polls
+  // every `pollMilliseconds` and emits changedExternally() once per change seen (then marks it
+  // seen); it is the only one that marks changes seen, so every view hears of each change.
   bool changedElsewhere();
   void markSeen();
   void setPollInterval(int milliseconds);
+  // Looks now rather than at the next poll: when another connection committed, marks it seen and
+  // emits changedExternally() (every view reloads); false when nothing changed.
+  bool checkNow();
 
   // Time spent with this project open in the studio, over every session (stored in the project).
   qint64 secondsSpent() const;

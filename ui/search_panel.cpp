@@ -507,6 +507,12 @@ void SearchPanel::fillSearches() {
   m_searches->setCurrentIndex(m_searches->findText(m_search));
 }
 
+QString SearchPanel::stateSignature() const {
+  std::string s = m_settings.toJson().dump();
+  for (const auto& e : m_model->exemplars()) s += "\n" + e.toJson().dump();
+  return QString::fromStdString(s);
+}
+
 void SearchPanel::reload() {
   const int row = currentRow();
   m_filling = true;
@@ -750,14 +756,27 @@ SearchTab::SearchTab(ProjectSession* session, QWidget* parent) : QWidget(parent)
   // Exemplars added by the CLI or another window show up, in the list and in the preview's heatmap
   // (a stale undo step is refused there).
   connect(session, &ProjectSession::changedExternally, this, [this] {
+    const QString before = m_panel->stateSignature();
     m_panel->reload();
+    if (m_panel->stateSignature() == before) return;  // nothing of this search changed: no rebuild
+    // The history was made on the search as it was; an undo would drop the other program's change.
+    if (m_session->exemplarUndo()->count() > 0) {
+      m_session->exemplarUndo()->clear();
+      Q_EMIT statusMessage(tr("Another window or program changed search '%1'; it is shown now, and its exemplar "
+                              "undo history was cleared.")
+                               .arg(m_panel->search()));
+    }
     m_preview->setKnownBoxes(m_panel->knownBoxes());
+    m_preview->setSearch(m_panel->search(), m_panel->settings().holdSeconds);
     m_preview->exemplarsChanged();
   });
   if (session->isOpen()) attach();
 }
 
-SearchTab::~SearchTab() { detach(); }
+SearchTab::~SearchTab() {
+  m_session->exemplarUndo()->clear();  // its commands point at this tab's panel
+  detach();
+}
 
 void SearchTab::restoreLayout() {
   const QByteArray state = QSettings().value(QStringLiteral("search/splitter")).toByteArray();

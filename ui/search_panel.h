@@ -124,6 +124,8 @@ class SearchPanel : public QWidget {
   QVector<PreviewPanel::KnownBox> knownBoxes() const;
   // Re-reads the searches, settings and exemplars.
   void reload();
+  // The shown search's exemplars (every stored field) and settings as text: equal texts, same search.
+  QString stateSignature() const;
 
  Q_SIGNALS:
   void exemplarsChanged();

@@ -140,7 +140,6 @@ void Workbench::resync() {
   }
   undo->setClean();
   m_replaying = false;
-  m_session->markSeen();
   ReadTransaction snapshot(project()->db());
   m_clusters->load(project(), m_curation.get());
   // The assistant (every member's embedding: seconds for a million sequences) is loaded when the
@@ -377,7 +376,10 @@ void Workbench::reportError(const QString& what, const QString& message) {
   // The stack may have moved without the project: rebuild both from the journal.
   if (!m_resyncQueued) {
     m_resyncQueued = true;
-    QTimer::singleShot(0, this, &Workbench::reloadFromProject);
+    // Another program's commit reloads every view (the session's signal); else this one alone.
+    QTimer::singleShot(0, this, [this] {
+      if (!m_session->checkNow()) reloadFromProject();
+    });
   }
 }
 
@@ -395,7 +397,7 @@ bool Workbench::push(const QString& text, std::function<EditResult(Curation&)> e
 
 bool Workbench::refuseIfChangedElsewhere(const QString& what) {
   if (!changedElsewhere()) return false;
-  reloadFromProject();
+  m_session->checkNow();  // every view reloads, this one through onChangedExternally
   m_lastError = tr("%1 was not applied: the project was changed by another window or program, and this view "
                    "was reloaded to show it. Check the clusters and repeat the edit if it still applies.")
                     .arg(what);

@@ -27,12 +27,15 @@ int cmdLinkage(int argc, char** argv) {
   args.positionals("INPUT.npy", 1, 1, "the observations, one per row");
   args.option("out", "Z.npy", "output linkage file");
   args.option("method", "M", "auto, exact or micro", "auto");
-  args.option("micro", "M", "micro: the number of micro-clusters (default: N/10, 1,000 to 40,000)", "0");
-  args.option("cell-size", "C", "micro: points per coarse cell, each clustered by exact Ward", "16000");
-  args.option("threads", "T", "threads (0 = all cores)", "0");
+  declareTable(args, MicroWardOptions::table());  // --micro, --cell-size, --threads (exact Ward's too)
   args.option("json", "", "print timing and sizes as JSON");
   args.required("out");
   if (!args.parse(argc, argv)) return 0;
+  const MicroWardOptions microOptions = readTable(args, MicroWardOptions::table());
+  checkTable(MicroWardOptions::table(), microOptions);
+  WardOptions wardOptions;
+  wardOptions.numThreads = microOptions.numThreads;
+  checkTable(WardOptions::table(), wardOptions);
   NpyFloats x = readNpyF32(args.positional()[0]);
   REEF_CHECK(x.shape.size() == 2, args.positional()[0], ": expected an N x D matrix, got ", x.shape.size(), " dimensions");
   REEF_CHECK(x.dtype == "<f4" || x.dtype == "<f8", args.positional()[0], ": expected float32 or float64, got ", x.dtype);
@@ -52,15 +55,9 @@ int cmdLinkage(int argc, char** argv) {
   {
     TerminalProgress progress(args.has("json"));
     if (micro) {
-      MicroWardOptions o;
-      o.numThreads = static_cast<int>(args.getInt("threads"));
-      o.microClusters = args.getInt("micro");
-      o.cellSize = args.getInt("cell-size");
-      z = microWardLinkage(rows.data(), n, d, o, progress, &microStats);
+      z = microWardLinkage(rows.data(), n, d, microOptions, progress, &microStats);
     } else {
-      WardOptions o;
-      o.numThreads = static_cast<int>(args.getInt("threads"));
-      z = wardLinkage(rows.data(), n, d, o, progress, &stats);
+      z = wardLinkage(rows.data(), n, d, wardOptions, progress, &stats);
     }
   }
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

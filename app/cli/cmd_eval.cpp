@@ -216,13 +216,11 @@ int runSegment(int argc, char** argv) {
   args.option("palette", "suim|index|FILE", "how mask pixels map to classes", "index");
   args.option("train-images", "DIR", "images to draw exemplar windows from (default: leave-one-image-out)");
   args.option("train-masks", "DIR", "their masks");
-  declareTable(args, SegmentOptions::table());  // --shots, --repeats, --seed, --size, --purity
-  args.option("centre", "C", SegmentOptions::table().at("centre").help, "frame");
+  declareTable(args, SegmentOptions::table());  // --shots, --repeats, --seed, --size, --purity, --centre
   declareDescriptorOptions(args);
-  args.required("images").required("masks").together("train-images", "train-masks").choices("centre", {"frame", "none"});
+  args.required("images").required("masks").together("train-images", "train-masks");
   if (!args.parse(argc, argv)) return 0;
   SegmentOptions o = readTable(args, SegmentOptions::table());
-  o.centre = parseCentre(args.get("centre"));  // one of the choices
   checkTable(SegmentOptions::table(), o);
   const auto specs = descriptorSpecs(args);
   const Palette palette = Palette::load(args.get("palette"));

@@ -226,17 +226,13 @@ int exemplarSettings(int argc, char** argv) {
   const auto& table = SearchSettings::table();
   args.option("search", "NAME", table.at("name").help, "default");
   declareTable(args, table, {"name"}, /*withDefaults=*/false);
-  args.option("fit", "F", table.at("fit").help).choices("fit", {"letterbox", "crop", "squash"});
-  args.option("centre", "C", table.at("centre").help).choices("centre", {"frame", "none"});
   args.option("json", "", "print as JSON");
   if (!args.parse(argc, argv)) return 0;
-  const bool set = anyGiven(args, table, {"name"}) || args.has("fit") || args.has("centre");
+  const bool set = anyGiven(args, table, {"name"});
   auto project = Project::open(args.positional()[0], set ? OpenMode::ReadWrite : OpenMode::ReadOnly);
   SearchSettings s = searchSettings(*project, args.get("search"));
   if (set) {
     s = readTable(args, table, s, {"name"});
-    if (args.has("fit")) s.fit = parseFitMode(args.get("fit"));  // one of the choices
-    if (args.has("centre")) s.centre = parseCentre(args.get("centre"));
     checkTable(table, s);
     setSearchSettings(*project, s);
   }

@@ -19,12 +19,26 @@ namespace reef {
 
 using cluster_internal::ThreadPool;
 
-void MicroWardOptions::check() const {
-  REEF_CHECK(microClusters >= 0, "micro-cluster Ward: microClusters must be >= 0 (0 = automatic), got ", microClusters);
-  REEF_CHECK(cellSize >= 2 && cellSize <= 1000000, "micro-cluster Ward: cellSize must be in [2, 10^6], got ", cellSize);
-  REEF_CHECK(iterations >= 1 && iterations <= 100, "micro-cluster Ward: iterations must be in [1, 100], got ", iterations);
-  REEF_CHECK(numThreads >= 0 && numThreads <= 1024, "micro-cluster Ward: numThreads must be in [0, 1024], got ", numThreads);
+const OptionTable<MicroWardOptions>& MicroWardOptions::table() {
+  using O = MicroWardOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .integer("micro_clusters", &O::microClusters,
+                   "micro: the number of micro-clusters (0: N/10, 1,000 to 40,000)", 0, kOptionUnbounded)
+          .cliFlag("micro")
+          .metavar("M")
+          .integer("cell_size", &O::cellSize, "micro: points per coarse cell, each clustered by exact Ward", 2, 1000000)
+          .metavar("C")
+          .integer("iterations", &O::iterations, "Lloyd iterations of the coarse k-means", 1, 100)
+          .cliFlag("")
+          .uint64("seed", &O::seed, "the k-means initial centres")
+          .cliFlag("")
+          .integer("threads", &O::numThreads, "threads (0 = all cores)", 0, 1024)
+          .metavar("T");
+  return t;
 }
+
+void MicroWardOptions::check() const { table().check(*this); }
 
 std::int64_t defaultMicroClusters(std::int64_t n) {
   return std::min(n, std::clamp<std::int64_t>(n / 10, 1000, 40000));

@@ -30,7 +30,9 @@ struct MicroWardOptions {
   int iterations = 8;              // Lloyd iterations of the coarse k-means, 1..100
   std::uint64_t seed = 1;          // the k-means initial centres
   int numThreads = 0;              // 0 = all cores
-  void check() const;              // reef::Error naming the bad field
+  // Each field bound once (core/util/options.h): its key, range and check.
+  static const OptionTable<MicroWardOptions>& table();
+  void check() const;              // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct MicroWardStats {

@@ -11,15 +11,20 @@
 
 namespace reef {
 
-void PcaOptions::check() const {
-  REEF_CHECK(dims >= 1, "pca options: dims must be >= 1, got ", dims);
-  REEF_CHECK(exactMaxDim >= 0, "pca options: exactMaxDim must be >= 0, got ", exactMaxDim);
-  REEF_CHECK(powerIterations >= 0 && powerIterations <= 100, "pca options: powerIterations must be 0..100, got ",
-             powerIterations);
-  REEF_CHECK(oversampling >= 0 && oversampling <= 1000, "pca options: oversampling must be 0..1000, got ",
-             oversampling);
-  REEF_CHECK(numThreads >= 0 && numThreads <= 1024, "pca options: numThreads must be 0..1024, got ", numThreads);
+const OptionTable<PcaOptions>& PcaOptions::table() {
+  using O = PcaOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .integer("dims", &O::dims, "principal components kept", 1, kOptionUnbounded)
+          .integer("exact_max_dim", &O::exactMaxDim, "largest input dimension decomposed exactly", 0, kOptionUnbounded)
+          .integer("power_iterations", &O::powerIterations, "randomized PCA: subspace iterations", 0, 100)
+          .integer("oversampling", &O::oversampling, "randomized PCA: extra vectors", 0, 1000)
+          .uint64("seed", &O::seed, "of the random start")
+          .integer("threads", &O::numThreads, "threads (0 = all cores)", 0, 1024);
+  return t;
 }
+
+void PcaOptions::check() const { table().check(*this); }
 
 namespace {
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/util/job.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -20,7 +21,9 @@ struct PcaOptions {
   int oversampling = 16;
   std::uint64_t seed = 1;  // of the random start (results are deterministic for a given seed)
   int numThreads = 0;      // 0 = all cores
-  void check() const;      // throws reef::Error naming the bad field
+  // Each field bound once (core/util/options.h): its key, range and check.
+  static const OptionTable<PcaOptions>& table();
+  void check() const;      // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct PcaModel {

@@ -37,12 +37,17 @@
 
 namespace reef {
 
-void WardOptions::check() const {
-  REEF_CHECK(numThreads >= 0 && numThreads <= 1024, "ward options: numThreads must be 0..1024, got ",
-             numThreads);
-  REEF_CHECK(neighbours >= 1 && neighbours <= 1024, "ward options: neighbours must be 1..1024, got ",
-             neighbours);
+const OptionTable<WardOptions>& WardOptions::table() {
+  using O = WardOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .integer("threads", &O::numThreads, "threads (0 = all cores)", 0, 1024)
+          .metavar("T")
+          .integer("neighbours", &O::neighbours, "neighbours remembered per cluster between merges", 1, 1024);
+  return t;
 }
+
+void WardOptions::check() const { table().check(*this); }
 
 namespace {
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "core/util/job.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -30,7 +31,9 @@ struct WardOptions {
   // all clusters but more exact distance evaluations per merge; the result does not depend on it.
   int neighbours = 24;
 
-  void check() const;
+  // Each field bound once (core/util/options.h): its key, range and check.
+  static const OptionTable<WardOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 // What a run cost (for benchmarks and tuning).

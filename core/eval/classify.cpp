@@ -183,7 +183,7 @@ Split drawSplit(const PatchSet& set, int shots, std::uint64_t seed, int repeat, 
 const OptionTable<ClassifyOptions>& ClassifyOptions::table() {
   using O = ClassifyOptions;
   static const OptionTable<O> t = OptionTable<O>()
-                                      .intList("shots", &O::shots, "exemplars per class", 1, 100000, 1, 64)
+                                      .intList("shots", &O::shots, "exemplars per class", 1, 100000, 1, 1000)
                                       .integer("repeats", &O::repeats, "random draws of the exemplars per shot count", 1,
                                                100000)
                                       .metavar("R")

@@ -102,7 +102,7 @@ const OptionTable<SegmentOptions>& SegmentOptions::table() {
   using O = SegmentOptions;
   static const OptionTable<O> t =
       OptionTable<O>()
-          .intList("shots", &O::shots, "exemplars per class", 1, 10000, 1, 64)
+          .intList("shots", &O::shots, "exemplars per class", 1, 10000, 1, 1000)
           .integer("repeats", &O::repeats, "random draws of the exemplars per shot count", 1, 10000)
           .metavar("R")
           .uint64("seed", &O::seed, "seed of the exemplar draws")
@@ -111,10 +111,9 @@ const OptionTable<SegmentOptions>& SegmentOptions::table() {
           .cliFlag("size")
           .real("purity", &O::purity, "share of one class in an exemplar window", 0.5, 1.0, true, false)
           .metavar("P")
-          .custom(
-              "centre", "heatmap centring: frame (against the image's mean descriptor, as searches) or none",
-              [](const O& o) { return Json(centreName(o.centre)); },
-              [](O& o, const Json& j) { o.centre = parseCentre(j.asString("centre")); }, nullptr);
+          .named("centre", &O::centre, "heatmap centring: frame (against the image's mean descriptor, as searches) or none",
+                 centreName, parseCentre, {"frame", "none"})
+          .metavar("C");
   return t;
 }
 

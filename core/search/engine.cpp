@@ -1,5 +1,7 @@
 #include "core/search/engine.h"
 
+#include <limits>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
@@ -54,18 +56,22 @@ std::vector<ExemplarGrid> describeExemplars(DescriptorBackend& backend, const st
   return out;
 }
 
-void EngineSettings::check() const {
-  REEF_CHECK(size >= kCellSize && size % kCellSize == 0 && size <= 4096,
-             "search engine: the square size must be a multiple of 32 in [32, 4096] (got ", size, ")");
-  REEF_CHECK(std::isfinite(negativeGain) && negativeGain >= 0, "search engine: the negative gain must be >= 0 (got ",
-             negativeGain, ")");
+const OptionTable<EngineSettings>& EngineSettings::table() {
+  using O = EngineSettings;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .named("fit", &O::fit, "frame to square: letterbox, crop or squash", fitModeName, parseFitMode,
+                 {"letterbox", "crop", "squash"})
+          .integer("size", &O::size, "the square's side", kCellSize, 4096, kCellSize)
+          .real("negative_gain", &O::negativeGain, "how strongly negatives are subtracted", 0,
+                std::numeric_limits<double>::infinity(), false, false)
+          .named("centre", &O::centre, "heatmap centring: frame or none", centreName, parseCentre, {"frame", "none"});
+  return t;
 }
 
-Json EngineSettings::toJson() const {
-  Json j = Json::object();
-  j.set("fit", fitModeName(fit)).set("size", size).set("negative_gain", negativeGain).set("centre", centreName(centre));
-  return j;
-}
+void EngineSettings::check() const { table().check(*this); }
+
+Json EngineSettings::toJson() const { return table().toJson(*this); }
 
 StageTimings& StageTimings::operator+=(const StageTimings& o) {
   decodeMs += o.decodeMs;

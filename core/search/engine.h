@@ -64,7 +64,9 @@ struct EngineSettings {
   double negativeGain = 1.0;  // >= 0
   Centre centre = Centre::Frame;  // see core/search/heatmap.h
 
-  void check() const;  // reef::Error naming the bad field
+  // Each field bound once (core/util/options.h): its key, range and check.
+  static const OptionTable<EngineSettings>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
   Json toJson() const;
 };
 

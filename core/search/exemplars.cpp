@@ -60,10 +60,9 @@ const OptionTable<SearchSettings>& SearchSettings::table() {
           .metavar("R")
           .real("negative_gain", &O::negativeGain, "how strongly negatives are subtracted", 0, inf, false, false)
           .metavar("G")
-          .custom(
-              "fit", "frame to square: letterbox (default), crop or squash (the authors')",
-              [](const O& o) { return Json(fitModeName(o.fit)); },
-              [](O& o, const Json& j) { o.fit = parseFitMode(j.asString("fit")); }, nullptr)
+          .named("fit", &O::fit, "frame to square: letterbox (default), crop or squash (the authors')", fitModeName,
+                 parseFitMode, {"letterbox", "crop", "squash"})
+          .metavar("F")
           .integer("size", &O::size, "square side in pixels (512: 16x16 cells)", 4 * kCell, 4096, kCell)
           .integer("exemplar_size", &O::exemplarSize, "long side of box exemplars", kCell, 4096, kCell)
           .also([](const O& o) -> std::string {
@@ -76,10 +75,10 @@ const OptionTable<SearchSettings>& SearchSettings::table() {
           .real("hold_seconds", &O::holdSeconds, "steering hold time in seconds", 0, inf, true, false)
           .cliFlag("hold")
           .metavar("S")
-          .custom(
-              "centre", "heatmap centring: frame (subtract the frame's mean descriptor; new searches) or none (raw cosine)",
-              [](const O& o) { return Json(centreName(o.centre)); },
-              [](O& o, const Json& j) { o.centre = parseCentre(j.asString("centre")); }, nullptr);
+          .named("centre", &O::centre,
+                 "heatmap centring: frame (subtract the frame's mean descriptor; new searches) or none (raw cosine)",
+                 centreName, parseCentre, {"frame", "none"})
+          .metavar("C");
   return t;
 }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 
 #include "core/util/error.h"
@@ -48,10 +49,14 @@ RegionSums regionSums(const cv::Mat& map) {
   return {s[0], s[1], s[2]};
 }
 
-void SteerOptions::check() const {
-  REEF_CHECK(std::isfinite(holdSeconds) && holdSeconds > 0, "steering: the hold time must be > 0 s (got ", holdSeconds,
-             ")");
+const OptionTable<SteerOptions>& SteerOptions::table() {
+  using O = SteerOptions;
+  static const OptionTable<O> t = OptionTable<O>().real("hold_seconds", &O::holdSeconds, "steering hold time in seconds", 0,
+                                                        std::numeric_limits<double>::infinity(), true, false);
+  return t;
 }
+
+void SteerOptions::check() const { table().check(*this); }
 
 Steering::Steering(const SteerOptions& options) : m_options(options) { m_options.check(); }
 

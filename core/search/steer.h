@@ -16,6 +16,7 @@
 #include <string>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -32,7 +33,9 @@ RegionSums regionSums(const cv::Mat& map);
 
 struct SteerOptions {
   double holdSeconds = 10.0;  // > 0
-  void check() const;
+  // Each field bound once (core/util/options.h): its key, range and check.
+  static const OptionTable<SteerOptions>& table();
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct SteerDecision {

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -83,10 +84,16 @@ class OptionTable {
     f.hi = static_cast<double>(hi);
     f.multipleOf = multipleOf;
     f.get = [m](const T& o) { return Json(static_cast<std::int64_t>(o.*m)); };
-    f.set = [m, key](T& o, const Json& j) { o.*m = static_cast<I>(j.asInt(key)); };
+    f.set = [m, key](T& o, const Json& j) {
+      const std::int64_t v = j.asInt(key);
+      if (v < static_cast<std::int64_t>(std::numeric_limits<I>::min()) ||
+          v > static_cast<std::int64_t>(std::numeric_limits<I>::max()))
+        throw OptionError(key, key + " is out of range, got " + std::to_string(v));
+      o.*m = static_cast<I>(v);
+    };
     f.check = [m, lo, hi, multipleOf](const T& o) {
       const long long v = o.*m;
-      if (v < lo || v > hi || (multipleOf && v % multipleOf)) {
+      if (v < lo || (hi < kOptionUnbounded && v > hi) || (multipleOf && v % multipleOf)) {
         const std::string range = hi >= kOptionUnbounded ? ">= " + std::to_string(lo)
                                                          : "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
         return "must be " + std::string(multipleOf ? "a multiple of " + std::to_string(multipleOf) + " " : "") + range +
@@ -175,6 +182,16 @@ class OptionTable {
           return "values must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(x);
       return std::string();
     };
+    return push(std::move(f));
+  }
+  // An enum member stored (and given on the CLI) by its name: one of `choices`, read with `parse`.
+  template <class E>
+  OptionTable& named(const std::string& key, E T::*m, const std::string& help, const char* (*nameOf)(E),
+                     E (*parse)(const std::string&), std::vector<std::string> choices) {
+    Field f = base(key, help, OptionKind::Text, "S");
+    f.choices = std::move(choices);
+    f.get = [m, nameOf](const T& o) { return Json(nameOf(o.*m)); };
+    f.set = [m, key, parse](T& o, const Json& j) { o.*m = parse(j.asString(key)); };
     return push(std::move(f));
   }
   // A field stored in its own way (e.g. a tri-state written as a boolean once resolved).

@@ -344,8 +344,9 @@ bool VideoFrameReader::read(std::int64_t index, cv::Mat& out, std::int64_t* fram
   };
   for (; m_next < index; ++m_next)
     if (!m_capture.grab()) return ended(m_next);
-  if (!m_capture.read(out) || out.empty()) return ended(index);
+  if (!m_capture.grab()) return ended(index);
   m_next = index + 1;
+  REEF_CHECK(m_capture.retrieve(out) && !out.empty(), m_path, ": cannot decode frame ", index);
   return true;
 }
 

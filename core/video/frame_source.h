@@ -168,7 +168,8 @@ class VideoFrameReader {
  public:
   explicit VideoFrameReader(std::string path);  // reef::Error "<path>: cannot open the video"
   // Frame `index` as BGR into `out`. False when the video ends first; then *framesPresent (when
-  // given) is the number of frames it was seen to hold. reef::Error for a negative index.
+  // given) is the number of frames it was seen to hold. reef::Error for a negative index, or a
+  // frame that is there but does not decode.
   bool read(std::int64_t index, cv::Mat& out, std::int64_t* framesPresent = nullptr);
   double fps() const;                 // what the container says (0: unknown)
   std::int64_t frameCountClaimed() const;  // what its header says (0: unknown)

@@ -155,6 +155,11 @@ TEST(Cli, TheParserChecksChoicesGroupsListsAndRequiredOptions) {
       {"exemplar settings " + p + " --rank-rule log", "--rank-rule expects one of inverse, linear, equal"},
       {"exemplar settings " + p + " --hold 0", "--hold must be > 0, got 0"},
       {"exemplar settings " + p + " --fit stretch", "--fit expects one of letterbox, crop, squash"},
+      // Ward's and micro-cluster Ward's tables (linkage checks before reading the input).
+      {"linkage " + dir + "/x.npy --out " + dir + "/z.npy --threads -1", "--threads must be in [0, 1024], got -1"},
+      {"linkage " + dir + "/x.npy --out " + dir + "/z.npy --micro -5", "--micro must be >= 0, got -5"},
+      {"linkage " + dir + "/x.npy --out " + dir + "/z.npy --cell-size 1", "--cell-size must be in [2, 1000000], got 1"},
+      {"cluster " + p + " --clusters 3000000000", "--clusters is out of range, got 3000000000"},
       {"info " + p + " --bogus", "unknown option --bogus"},
       {"info " + p + " --json=yes", "--json takes no value"},
   };

@@ -28,11 +28,12 @@ ALLOWED = {
     "track": {"util", "video"},
     "cluster": {"util"},
     "embed": {"util"},
-    # steer_sim.cpp steers a simulated robot through the synthetic world (core/synth).
-    "search": {"embed", "synth", "util", "video"},
+    "search": {"embed", "util", "video"},
     "eval": {"embed", "search", "util", "video"},
     "train": {"embed", "eval", "store", "util"},
     "project": {"cluster", "embed", "eval", "search", "store", "synth", "track", "train", "util", "video"},
+    # The test bed (the steering simulation through the synthetic world): no robot links it.
+    "testbed": {"embed", "search", "synth", "util", "video"},
 }
 INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]([^>"]+)[>"]')
 SQL_CALL = re.compile(r'\b(prepare|queryInt|queryText|exec)\s*\(\s*"')

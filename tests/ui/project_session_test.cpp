@@ -190,8 +190,11 @@ class ProjectSessionTest : public QObject {
       auto other = Project::open(path.toStdString(), OpenMode::ReadWrite);
       addSequenceExemplars(*other, "default", seqs[1]);
     }
+    QCOMPARE(s.exemplarUndo()->count(), 1);  // the tab's own add
     QTRY_COMPARE(changed.count(), 1);
     QTRY_COMPARE(tab.panel()->model()->rowCount(), 2);
+    // That history was made on the search as it was: an undo would drop the other program's add.
+    QCOMPARE(s.exemplarUndo()->count(), 0);
     QTRY_COMPARE_WITH_TIMEOUT(preview->lastResult().exemplars, 2, 30000);  // the heatmap fuses both
     QVERIFY(!s.changedElsewhere());
     {
@@ -203,6 +206,17 @@ class ProjectSessionTest : public QObject {
     }
     QTRY_COMPARE(bench.clusterModel()->rowCount(), 6);
     QCOMPARE(changed.count(), 2);
+    // The workbench may look first (an edit refused because the project changed): every view
+    // still hears of the change, at once.
+    {
+      auto other = Project::open(path.toStdString(), OpenMode::ReadWrite);
+      addSequenceExemplars(*other, "default", seqs[0]);
+    }
+    selectClusters(bench, 0, 1);
+    QVERIFY(!bench.mergeSelected());
+    QVERIFY2(bench.lastError().contains("changed by another window"), qPrintable(bench.lastError()));
+    QCOMPARE(changed.count(), 3);
+    QCOMPARE(tab.panel()->model()->rowCount(), 3);
   }
 };
 

@@ -21,7 +21,7 @@
 #include "core/embed/descriptor.h"
 #include "core/search/engine.h"
 #include "core/search/exemplars.h"
-#include "core/search/steer_sim.h"
+#include "core/testbed/steer_sim.h"
 #include "core/synth/synth.h"
 #include "core/util/json.h"
 #include "tests/bench/search/bench_args.h"

@@ -290,7 +290,7 @@ TEST(WardLinkage, BadInput) {
   EXPECT_NE(message(x.data(), 5, 4, bad).find("neighbours"), std::string::npos);
   bad = WardOptions{};
   bad.numThreads = -1;
-  EXPECT_NE(message(x.data(), 5, 4, bad).find("numThreads"), std::string::npos);
+  EXPECT_NE(message(x.data(), 5, 4, bad).find("threads must be in [0, 1024], got -1"), std::string::npos);
 }
 
 TEST(WardLinkage, CancelledBeforeStart) {

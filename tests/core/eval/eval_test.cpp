@@ -240,7 +240,7 @@ TEST(Protocol, OptionTablesNameTheBadField) {
   ClassifyOptions c;
   EXPECT_EQ(field([&] { c.check(); }), "ok");
   c.shots.clear();
-  EXPECT_EQ(field([&] { c.check(); }), "shots | shots takes 1 to 64 values, got 0");
+  EXPECT_EQ(field([&] { c.check(); }), "shots | shots takes 1 to 1000 values, got 0");
   c = ClassifyOptions();
   c.repeats = 0;
   EXPECT_EQ(field([&] { c.check(); }), "repeats | repeats must be in [1, 100000], got 0");

@@ -1,7 +1,7 @@
 # core/search tests (heatmap arithmetic, engine, steering, dive pack and runtime) and the project
 # service core/project/search_service (exemplars in a project).
 reef_add_gtest(search_test SOURCES heatmap_test.cpp engine_test.cpp steer_test.cpp steer_sim_test.cpp
-  DEPS reef_search reef_synth reef_embed reef_util LABELS search TIMEOUT 600)
+  DEPS reef_testbed reef_search reef_synth reef_embed reef_util LABELS search TIMEOUT 600)
 reef_add_gtest(search_pack_test SOURCES pack_test.cpp
   DEPS reef_search reef_synth reef_embed reef_util LABELS search TIMEOUT 600)
 reef_add_gtest(search_service_test SOURCES search_service_test.cpp

@@ -1,7 +1,7 @@
 // The closed-loop steering simulation (core/search/steer_sim): determinism, the corridor crop, and
 // that its geometry is the right way round (a perfect operator records more target than never
 // rolling, and more than the same operator with left and right swapped would).
-#include "core/search/steer_sim.h"
+#include "core/testbed/steer_sim.h"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>

@@ -1,4 +1,4 @@
-#include "core/search/steer_sim.h"
+#include "core/testbed/steer_sim.h"
 
 #include <opencv2/imgproc.hpp>
 
