@@ -294,7 +294,7 @@ void MainWindow::buildMenus() {
   QAction* train = pipeline->addAction(tr("&Train..."), this, [this] {
     // Triplet fine-tuning of a descriptor as a job on the shared runner (ui/train_dialog.h).
     if (!m_session->isOpen()) return showError(tr("No project"), tr("Open or create a project first."));
-    auto* dialog = new TrainDialog(m_runner, m_projectPath, this);
+    auto* dialog = new TrainDialog(m_runner, m_session, this);
     dialog->setAttribute(Qt::WA_DeleteOnClose);
     dialog->show();
   });

@@ -1,5 +1,7 @@
 #include "ui/train_dialog.h"
 
+#include "ui/project_session.h"
+
 #include "core/embed/descriptor.h"
 #include "core/util/fileio.h"
 
@@ -62,8 +64,8 @@ QString fewShotCell(const Json& fs, const char* where, const char* shots) {
 
 }  // namespace
 
-TrainDialog::TrainDialog(JobRunner* runner, const QString& projectPath, QWidget* parent)
-    : QDialog(parent), m_runner(runner), m_projectPath(projectPath) {
+TrainDialog::TrainDialog(JobRunner* runner, ProjectSession* session, QWidget* parent)
+    : QDialog(parent), m_runner(runner), m_session(session), m_projectPath(session->path()) {
   setObjectName(QStringLiteral("trainDialog"));
   setWindowTitle(tr("Train a descriptor (triplet fine-tuning)"));
   buildUi();
@@ -77,6 +79,13 @@ TrainDialog::TrainDialog(JobRunner* runner, const QString& projectPath, QWidget*
 }
 
 TrainDialog::~TrainDialog() = default;
+
+Project& TrainDialog::project() const {
+  Project* p = m_session->project();
+  REEF_CHECK(p && m_session->path() == m_projectPath, m_projectPath.toStdString(),
+             ": the project this dialog was opened on is no longer open");
+  return *p;
+}
 
 void TrainDialog::buildUi() {
   const TrainOptions d;
@@ -276,7 +285,7 @@ void TrainDialog::reload() {
   m_unfinished = 0;
   QString unfinished;
   try {
-    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    Project* project = &this->project();  // the session's connection
     for (const ModelRow& m : listModels(*project)) {
       const QString name = QString::fromStdString(m.name);
       const QString backend = QString::fromStdString(m.backend);
@@ -414,7 +423,7 @@ QString TrainDialog::check(const TrainOptions& o) {
     if (m_start->currentData(kKindRole).toString() == QLatin1String(kStartFile) && o.weights.empty())
       throw Error("choose the ResNet18 weights file to start from (or another starting point)");
     o.check();
-    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    Project* project = &this->project();  // the session's connection
     Database& db = project->db();
     // What trainModel refuses before any work: LibTorch missing, bad options, the start, a taken name.
     preflightTraining(*project, o);
@@ -518,7 +527,7 @@ bool TrainDialog::resumeUnfinished() {
   if (m_running) return false;
   TrainOptions o = options();
   try {
-    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    Project* project = &this->project();  // the session's connection
     const std::vector<TrainRunRow> runs = unfinishedTrainRuns(*project);
     if (runs.empty()) {
       setStatus(tr("The project has no unfinished training run."), true);
@@ -605,7 +614,7 @@ void TrainDialog::onEvent(const QString& kind, const QString& payload) {
 void TrainDialog::loadRunCurve(qint64 runId) {
   // A resumed run: its epochs so far are in its checkpoint (train_runs.curve).
   try {
-    auto project = Project::open(m_projectPath.toStdString(), OpenMode::ReadOnly);
+    Project* project = &this->project();  // the session's connection
     TrainRunRow run;
     if (findTrainRun(*project, static_cast<std::int64_t>(runId), &run)) {
       for (const auto& c : run.curve.items()) {

@@ -34,6 +34,7 @@ class QPushButton;
 class QSpinBox;
 
 namespace reef {
+class Project;
 struct TrainOptions;
 struct TrainReport;
 }  // namespace reef
@@ -41,11 +42,14 @@ struct TrainReport;
 namespace reef::ui {
 
 class JobRunner;
+class ProjectSession;
 
 class TrainDialog : public QDialog {
   Q_OBJECT
  public:
-  TrainDialog(JobRunner* runner, const QString& projectPath, QWidget* parent = nullptr);
+  // Reads the form's data (models, classes, unfinished runs) on `session`'s connection; the job
+  // writes through its own. `session` must outlive the dialog.
+  TrainDialog(JobRunner* runner, ProjectSession* session, QWidget* parent = nullptr);
   ~TrainDialog() override;
 
   // Re-reads the project: its models (starting points) and its unfinished training runs.
@@ -106,7 +110,9 @@ class TrainDialog : public QDialog {
   void showReport();
 
   JobRunner* m_runner;
-  QString m_projectPath;
+  ProjectSession* m_session;
+  QString m_projectPath;  // the session's project when the dialog opened: the one the job trains
+  Project& project() const;  // that project on the session's connection; reef::Error once it closed
   std::shared_ptr<TrainReport> m_pending;  // written by the worker, read after it ended
   std::unique_ptr<TrainReport> m_report;
   bool m_running = false;

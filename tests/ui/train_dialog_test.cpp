@@ -32,6 +32,7 @@
 #include "tests/core/train/train_fixture.h"
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
+#include "ui/project_session.h"
 #include "ui/train_dialog.h"
 
 using namespace reef;
@@ -159,7 +160,9 @@ class TrainDialogTest : public QObject {
     QVERIFY(coreMessage.find("no classes to train from in weak mode") != std::string::npos);
     const std::int64_t models = count(path, "SELECT count(*) FROM models");
     JobRunner runner;
-    TrainDialog d(&runner, QString::fromStdString(path));
+    ProjectSession dialogSession;
+    QVERIFY(dialogSession.open(QString::fromStdString(path)));
+    TrainDialog d(&runner, &dialogSession);
     fastHead(d, 2, 48, 2);
     QVERIFY(!d.start());
     QVERIFY(!runner.isRunning());
@@ -212,14 +215,18 @@ class TrainDialogTest : public QObject {
     const std::string path = testing::labelledReefCopy(m_dir);
     JobRunner runner;
     {
-      TrainDialog d(&runner, QString::fromStdString(path));
+      ProjectSession dialogSession;
+      QVERIFY(dialogSession.open(QString::fromStdString(path)));
+      TrainDialog d(&runner, &dialogSession);
       QCOMPARE(QString::fromStdString(d.options().precision), QStringLiteral("auto"));
     }
     fp32->trigger();
     QVERIFY(fp32->isChecked() && !autoA->isChecked());
     QCOMPARE(QSettings().value(QStringLiteral("compute/precision")).toString(), QStringLiteral("fp32"));
     {
-      TrainDialog d(&runner, QString::fromStdString(path));
+      ProjectSession dialogSession;
+      QVERIFY(dialogSession.open(QString::fromStdString(path)));
+      TrainDialog d(&runner, &dialogSession);
       QCOMPARE(QString::fromStdString(d.options().precision), QStringLiteral("fp32"));
     }
     MainWindow again;  // a new window shows the remembered choice
@@ -227,10 +234,29 @@ class TrainDialogTest : public QObject {
     QSettings().remove(QStringLiteral("compute/precision"));
   }
 
+  // The dialog reads on the window's session (no connection of its own); once that project is
+  // closed it says so instead of reading another one, and refuses to start.
+  void theDialogReadsOnTheSession() {
+    const std::string path = testing::labelledReefCopy(m_dir);
+    JobRunner runner;
+    ProjectSession dialogSession;
+    QVERIFY(dialogSession.open(QString::fromStdString(path)));
+    TrainDialog d(&runner, &dialogSession);
+    QVERIFY2(d.validate().isEmpty(), qPrintable(d.validate()));
+    dialogSession.close();
+    d.reload();
+    QVERIFY2(d.statusText().contains(QStringLiteral("no longer open")), qPrintable(d.statusText()));
+    QVERIFY(!d.validate().isEmpty());
+    QVERIFY(!d.start());
+    QVERIFY(!runner.isRunning());
+  }
+
   void anotherJobOfTheSharedRunnerBlocksTraining() {
     const std::string path = testing::labelledReefCopy(m_dir);
     JobRunner runner;
-    TrainDialog d(&runner, QString::fromStdString(path));
+    ProjectSession dialogSession;
+    QVERIFY(dialogSession.open(QString::fromStdString(path)));
+    TrainDialog d(&runner, &dialogSession);
     QVERIFY(runner.start(QStringLiteral("other"), [](JobContext& ctx) {
       while (!ctx.cancelled()) QThread::msleep(5);
     }));
@@ -250,7 +276,9 @@ class TrainDialogTest : public QObject {
     const std::int64_t classic = count(path, "SELECT id FROM models WHERE name = 'classic-v1'");
     QVERIFY(classic > 0);
     JobRunner runner;
-    TrainDialog d(&runner, QString::fromStdString(path));
+    ProjectSession dialogSession;
+    QVERIFY(dialogSession.open(QString::fromStdString(path)));
+    TrainDialog d(&runner, &dialogSession);
     fastHead(d, 3, 240, 3);
     d.resize(1180, 760);
     d.show();
@@ -309,7 +337,9 @@ class TrainDialogTest : public QObject {
     const std::string path = testing::labelledReefCopy(m_dir);
     const std::int64_t models = count(path, "SELECT count(*) FROM models");
     JobRunner runner;
-    TrainDialog d(&runner, QString::fromStdString(path));
+    ProjectSession dialogSession;
+    QVERIFY(dialogSession.open(QString::fromStdString(path)));
+    TrainDialog d(&runner, &dialogSession);
     fastHead(d, 4, 480, 4);
     bool cancelAsked = false;
     auto onCheckpoint = connect(&runner, &JobRunner::noted, this, [&](const QString& t) {
@@ -337,7 +367,7 @@ class TrainDialogTest : public QObject {
     QCOMPARE(d.unfinishedRuns(), 1);
 
     // Resume, from a fresh dialog (as after closing it): the run's options come from the project.
-    TrainDialog again(&runner, QString::fromStdString(path));
+    TrainDialog again(&runner, &dialogSession);  // the same window, its session still open
     QCOMPARE(again.unfinishedRuns(), 1);
     again.epochsBox()->setValue(1);  // overridden by the run's own options
     again.threadsBox()->setValue(2);
