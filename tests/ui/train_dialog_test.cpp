@@ -242,11 +242,12 @@ class TrainDialogTest : public QObject {
     ProjectSession dialogSession;
     QVERIFY(dialogSession.open(QString::fromStdString(path)));
     TrainDialog d(&runner, &dialogSession);
-    QVERIFY2(d.validate().isEmpty(), qPrintable(d.validate()));
+    // (Without LibTorch the form is refused for that, with the project open.)
+    QVERIFY2(!d.validate().contains(QStringLiteral("no longer open")), qPrintable(d.validate()));
     dialogSession.close();
     d.reload();
     QVERIFY2(d.statusText().contains(QStringLiteral("no longer open")), qPrintable(d.statusText()));
-    QVERIFY(!d.validate().isEmpty());
+    QVERIFY2(d.validate().contains(QStringLiteral("no longer open")), qPrintable(d.validate()));
     QVERIFY(!d.start());
     QVERIFY(!runner.isRunning());
   }
