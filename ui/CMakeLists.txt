@@ -11,6 +11,7 @@ add_library(reef_ui STATIC
   heatmap_worker.cpp heatmap_worker.h
   preview_view.cpp preview_view.h
   search_panel.cpp search_panel.h
+  search_tab.cpp search_tab.h
   eval_report.cpp eval_report.h
   project_session.cpp project_session.h
   train_dialog.cpp train_dialog.h train_curve_view.cpp train_curve_view.h

@@ -43,6 +43,7 @@
 #include "ui/job_panel.h"
 #include "ui/job_runner.h"
 #include "ui/search_panel.h"
+#include "ui/search_tab.h"
 #include "ui/train_dialog.h"
 #include "ui/workbench.h"
 

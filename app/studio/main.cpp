@@ -16,6 +16,7 @@
 #include "ui/main_window.h"
 #include "ui/preview_view.h"
 #include "ui/search_panel.h"
+#include "ui/search_tab.h"
 
 int main(int argc, char** argv) {
   reef::keepFreedMemory();  // the preview's per-frame buffers (core/util/memory.h)

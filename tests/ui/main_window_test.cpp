@@ -23,6 +23,7 @@
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
 #include "ui/search_panel.h"
+#include "ui/search_tab.h"
 #include "tests/common/ui_fixture.h"
 
 using namespace reef;

@@ -23,6 +23,7 @@
 #include "ui/preview_view.h"
 #include "ui/project_session.h"
 #include "ui/search_panel.h"
+#include "ui/search_tab.h"
 #include "ui/workbench.h"
 
 using namespace reef;

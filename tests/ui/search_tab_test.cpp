@@ -44,6 +44,7 @@
 #include "ui/preview_view.h"
 #include "ui/message_banner.h"
 #include "ui/search_panel.h"
+#include "ui/search_tab.h"
 #include "ui/workbench.h"
 
 using namespace reef;
