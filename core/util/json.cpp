@@ -201,11 +201,14 @@ class JsonSaxBuilder {
   // Copied, not moved: the lexer keeps its token buffer's capacity for the next string.
   bool string(Sax::string_t& s) { return add(Json(s)); }
   bool binary(Sax::binary_t&) { return fail("binary value"); }
-  bool start_object(std::size_t) { return open(Json::object()); }
-  bool start_array(std::size_t) { return open(Json::array()); }
+  bool start_object(std::size_t) { return open(false); }
+  bool start_array(std::size_t) { return open(true); }
+  // The member goes onto the scratch list with its key here and gets its value in add(), so the
+  // key is copied once. A duplicate is looked for among this object's members only.
   bool key(Sax::string_t& k) {
-    if (m_stack.back().has(k)) return fail("duplicate key '" + k + "'");
-    m_keys.back().assign(k);
+    for (size_t i = m_frames.back().start; i < m_members.size(); ++i)
+      if (m_members[i].first == k) return fail("duplicate key '" + k + "'");
+    m_members.emplace_back(k, Json());
     return true;
   }
   bool end_object() { return close(); }
@@ -231,31 +234,43 @@ class JsonSaxBuilder {
     if (m_error.empty()) m_error = why;
     return false;
   }
-  bool open(Json container) {
-    if (m_stack.size() >= static_cast<size_t>(Json::kMaxDepth)) return fail("nested too deep: more than " + std::to_string(Json::kMaxDepth) + " levels");
-    m_stack.push_back(std::move(container));
-    m_keys.emplace_back();
+  // The children of the open containers wait on two scratch lists (values of arrays, members of
+  // objects); a closed container takes its own from the end of the list into a vector of exactly
+  // their number. Growing each container's vector as its children came was a third of the parse.
+  struct Frame {
+    bool array;
+    size_t start;  // where this container's children begin on its scratch list
+  };
+  bool open(bool array) {
+    if (m_frames.size() >= static_cast<size_t>(Json::kMaxDepth)) return fail("nested too deep: more than " + std::to_string(Json::kMaxDepth) + " levels");
+    m_frames.push_back({array, array ? m_values.size() : m_members.size()});
     return true;
   }
   bool close() {
-    Json done = std::move(m_stack.back());
-    m_stack.pop_back();
-    m_keys.pop_back();
+    const Frame f = m_frames.back();
+    m_frames.pop_back();
+    Json done;
+    if (f.array) {
+      done = Json::array();
+      done.m_items.assign(std::make_move_iterator(m_values.begin() + f.start), std::make_move_iterator(m_values.end()));
+      m_values.resize(f.start);
+    } else {
+      done = Json::object();
+      done.m_fields.assign(std::make_move_iterator(m_members.begin() + f.start), std::make_move_iterator(m_members.end()));
+      m_members.resize(f.start);
+    }
     return add(std::move(done));
   }
   bool add(Json v) {
-    if (m_stack.empty()) {
-      m_root = std::move(v);
-      return true;
-    }
-    Json& top = m_stack.back();
-    if (top.isArray()) top.m_items.push_back(std::move(v));
-    else top.m_fields.emplace_back(m_keys.back(), std::move(v));  // key() refused a duplicate
+    if (m_frames.empty()) m_root = std::move(v);
+    else if (m_frames.back().array) m_values.push_back(std::move(v));
+    else m_members.back().second = std::move(v);  // key() added the member
     return true;
   }
   std::string m_what;
-  std::vector<Json> m_stack;
-  std::vector<std::string> m_keys;
+  std::vector<Frame> m_frames;
+  std::vector<Json> m_values;
+  std::vector<std::pair<std::string, Json>> m_members;
   Json m_root;
   std::string m_error;
   std::size_t m_errorOffset = 0;  // nlohmann's position of a grammar error (0: not known)
