@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <future>
 #include <memory>
 
 #include "core/project/frames.h"
@@ -83,6 +84,28 @@ QImage toQImage(const cv::Mat& bgr) {
   return img.convertToFormat(QImage::Format_RGB32);  // a deep copy in the format painting likes
 }
 
+// The frame the worker expects to be asked for next, read and fitted into the engine's square on a
+// thread of its own while the worker describes the frame before it (as `steer` and DiveRuntime's
+// replay do). The cursor belongs to that thread until the worker takes the result.
+struct Ahead {
+  cv::Mat frame;
+  double decodeMs = 0;
+  FittedFrame fitted;      // empty when no engine was there to say how to fit
+  bool failed = false;     // the read failed: the worker reads it again itself and reports why
+};
+struct Prefetch {
+  PreviewSource source;
+  qint64 index = -1;
+  int size = 0;            // the square it was fitted into (0: not fitted)
+  FitMode mode = FitMode::Letterbox;
+  std::future<Ahead> result;
+  bool pending() const { return result.valid(); }
+};
+
+// Frames the preview reads ahead: the step between the last two requests of one source when it is
+// forward and short (playing, or stepping with the arrow keys); anything else is a seek.
+constexpr qint64 kMaxPrefetchStep = 8;
+
 }  // namespace
 
 HeatmapWorker::HeatmapWorker(QObject* parent) : QObject(parent) {
@@ -128,6 +151,11 @@ void HeatmapWorker::setColourFit(bool fit) {
   m_fit = fit;
 }
 
+void HeatmapWorker::setReadAhead(bool on) {
+  std::lock_guard<std::mutex> lock(m_mutex);
+  m_readAhead = on;
+}
+
 quint64 HeatmapWorker::request(const PreviewSource& source, qint64 index) {
   quint64 serial;
   {
@@ -167,13 +195,49 @@ void HeatmapWorker::run() {
   double frameDecodeMs = 0;
   std::optional<FrameDescriptor> descriptor;
   std::string descriptorKey;
+  FittedFrame fitted;  // the frame in the engine's square, when the read-ahead fitted it
+  int fittedSize = 0;
+  FitMode fittedMode = FitMode::Letterbox;
+  Prefetch ahead;
+  Ahead held;  // the read-ahead's frame, until a request takes it
+  PreviewSource heldSource;
+  qint64 heldIndex = -1;
+  int heldSize = 0;
+  FitMode heldMode = FitMode::Letterbox;
+  qint64 lastIndex = -1;
+  PreviewSource lastSource;
+  // Starts reading (and fitting) frame `index` of the cursor's source on a thread of its own.
+  const auto readAhead = [&](qint64 index, int size, FitMode mode) {
+    ahead.source = cursor->source();
+    ahead.index = index;
+    ahead.size = size;
+    ahead.mode = mode;
+    FrameCursor* c = cursor.get();
+    ahead.result = std::async(std::launch::async, [c, index, size, mode] {
+      Ahead a;
+      try {
+        const auto t0 = Clock::now();
+        a.frame = c->read(index);
+        a.decodeMs = msSince(t0);
+        const auto t1 = Clock::now();
+        a.fitted.fit = FrameFit::make(a.frame.cols, a.frame.rows, size, mode);
+        a.fitted.square = a.fitted.fit.apply(a.frame);
+        a.fitted.fitMs = msSince(t1);
+        a.fitted.decodeMs = a.decodeMs;
+      } catch (...) {
+        a = Ahead();
+        a.failed = true;
+      }
+      return a;
+    });
+  };
 
   for (;;) {
     Request req;
     std::string path, search;
     quint64 generation;
     double lo, hi;
-    bool fit = false;
+    bool fit = false, readAheadOn = true;
     {
       std::unique_lock<std::mutex> lock(m_mutex);
       m_working = false;
@@ -188,18 +252,41 @@ void HeatmapWorker::run() {
       lo = m_lo;
       hi = m_hi;
       fit = m_fit;
+      readAheadOn = m_readAhead;
     }
     HeatmapFrame out;
     out.serial = req.serial;
     out.source = req.source;
     out.frameIndex = req.index;
 
-    // 1. The frame (cached when it is the one on screen).
+    // 1. The frame (cached when it is the one on screen, or read ahead while the last was described).
     bool haveFrame = false;
+    if (ahead.pending()) {
+      held = ahead.result.get();  // the cursor is the worker's again
+      heldSource = ahead.source;
+      heldIndex = held.failed ? -1 : ahead.index;
+      heldSize = ahead.size;
+      heldMode = ahead.mode;
+    }
     if (frameIndex == req.index && frameSource.sameAs(req.source) && !frame.empty()) {
+      haveFrame = true;
+    } else if (heldIndex == req.index && heldSource.sameAs(req.source)) {
+      descriptor.reset();
+      frame = held.frame;
+      frameDecodeMs = held.decodeMs;
+      frameSource = req.source;
+      frameIndex = req.index;
+      fitted = held.fitted;
+      fittedSize = fitted.square.empty() ? 0 : heldSize;
+      fittedMode = heldMode;
+      held = Ahead();
+      heldIndex = -1;
+      out.readAhead = true;
       haveFrame = true;
     } else {
       descriptor.reset();
+      fitted = FittedFrame();
+      fittedSize = 0;
       try {
         if (!cursor || !cursor->source().sameAs(req.source)) {
           cursor.reset();
@@ -221,6 +308,9 @@ void HeatmapWorker::run() {
         out.error = QStringLiteral("%1: cannot decode frame %2").arg(req.source.path).arg(req.index);
       }
     }
+    const qint64 step = lastSource.sameAs(req.source) ? req.index - lastIndex : 0;
+    lastSource = req.source;
+    lastIndex = req.index;
     if (cursor && cursor->source().sameAs(req.source)) out.source = cursor->source();
     if (!haveFrame) {
       QMetaObject::invokeMethod(this, [this, out] { Q_EMIT ready(out); }, Qt::QueuedConnection);
@@ -275,12 +365,21 @@ void HeatmapWorker::run() {
       continue;
     }
 
-    // 3. The heatmap: the frame's descriptor once per frame (and fit), the rest every time.
+    // 3. The heatmap: the frame's descriptor once per frame (and fit), the rest every time. While
+    //    the backend describes it, the next frame is read and fitted (readAhead).
     try {
       const EngineSettings& es = engine->settings();
       const std::string key = backendModel + "/" + fitModeName(es.fit) + "/" + std::to_string(es.size);
       if (!descriptor || descriptorKey != key) {
-        descriptor = engine->describeFrame(frame);
+        if (readAheadOn && step > 0 && step <= kMaxPrefetchStep && cursor && cursor->source().sameAs(req.source) &&
+            req.index + step < cursor->source().frameCount)
+          readAhead(req.index + step, es.size, es.fit);
+        if (fittedSize == es.size && fittedMode == es.fit && !fitted.square.empty()) {
+          descriptor = engine->describeFitted(fitted);
+        } else {
+          descriptor = engine->describeFrame(frame);
+          out.readAhead = false;  // fitted here after all (the engine's square changed): not overlapped
+        }
         descriptorKey = key;
         out.descriptorCached = false;
       } else {

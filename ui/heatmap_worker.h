@@ -7,6 +7,11 @@
 // replaces the one still waiting (counted in dropped()), so a slow frame never builds a queue and
 // the GUI never waits. Results come back on the GUI thread through ready().
 //
+// Reading ahead: when the last two requests of a source step forward by at most 8 frames (playing,
+// stepping), the next frame at that step is decoded and fitted into the engine's square on a thread
+// of its own while the backend describes the current one, as `steer` does (HeatmapFrame::readAhead
+// says a result used it). A request for any other frame waits for that read, then reads its own.
+//
 // Caching: the last decoded frame and its descriptor grid are kept, so a change of the exemplars,
 // their ranks, weights or signs (exemplarsChanged()) recomputes only the cheap part (sliding cosine,
 // fusion, upsampling) for the frame on screen. The backend is reopened only when the search's model
@@ -55,6 +60,7 @@ struct HeatmapFrame {
   QString searchMessage;       // why there is no heatmap (no exemplar, only negatives, model error)
   StageTimings timings;        // decode + fit + descriptor (0 when cached) + sliding + fusion + upsample
   bool descriptorCached = false;
+  bool readAhead = false;      // decoded and fitted while the frame before it was described
   RegionSums sums;             // the three steering regions of the map
   QString model;               // model the heatmap came from
   int exemplars = 0;           // exemplars fused
@@ -81,6 +87,8 @@ class HeatmapWorker : public QObject {
   // Fit: each frame's colour scale is the 2nd to 98th percentile of its own map (robustRange);
   // the range used comes back in HeatmapFrame::lo / hi.
   void setColourFit(bool fit);
+  // Reading ahead on (the default) or off (for side-by-side measurement: tests/bench/workbench).
+  void setReadAhead(bool on);
   // Asks for frame `index` of `source`. Replaces a request not yet started (latest wins). Returns
   // the request's serial (results carry it).
   quint64 request(const PreviewSource& source, qint64 index);
@@ -112,6 +120,7 @@ class HeatmapWorker : public QObject {
   quint64 m_specGeneration = 1;  // bumped by every change of project, search or exemplars
   double m_lo = 0.0, m_hi = 1.0;
   bool m_fit = false;
+  bool m_readAhead = true;
   QString m_searchName = QStringLiteral("default");
   std::thread m_thread;
 };

@@ -13,6 +13,7 @@
 #include <QVBoxLayout>
 
 #include <algorithm>
+#include <map>
 
 #include "core/util/error.h"
 
@@ -193,6 +194,21 @@ QString ImportLabelsDialog::problem() const {
   if (!o.coralnet.empty() && o.images.empty()) return tr("Choose the folder of the annotated images.");
   try {
     o.check();
+  } catch (const OptionError& e) {
+    // The core names the fields by their keys; the form names them by its labels.
+    static const std::map<std::string, const char*> labels = {
+        {"imagefolder", QT_TR_NOOP("the ImageFolder")},      {"group_by", QT_TR_NOOP("Group by")},
+        {"coralnet", QT_TR_NOOP("the CoralNet annotations")}, {"images", QT_TR_NOOP("Images folder")},
+        {"viame", QT_TR_NOOP("the VIAME CSV")},               {"biigle", QT_TR_NOOP("the BIIGLE CSV report")},
+        {"media", QT_TR_NOOP("Video or images")},             {"patch_size", QT_TR_NOOP("Patch size")},
+        {"border", QT_TR_NOOP("Border")},                     {"encoding", QT_TR_NOOP("Encoding")}};
+    const std::string m = e.worded([](const std::string& key) {
+      const auto it = labels.find(key);
+      return it == labels.end() ? key : tr(it->second).toStdString();
+    });
+    QString q = QString::fromStdString(m);
+    if (!q.isEmpty()) q[0] = q[0].toUpper();
+    return q;
   } catch (const Error& e) {
     return QString::fromStdString(e.what());
   }

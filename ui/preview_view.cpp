@@ -735,14 +735,15 @@ void PreviewPanel::onResult(const HeatmapFrame& r) {
   SteerDecision d = m_steering.update(t, r.sums);
   const Roll held = d.decision;
   m_view->setSteering(r.sums, true, r.sums.best(), held, held != Roll::None ? d.holdUntil - t : 0);
-  const double total = r.timings.totalMs();
+  // Read ahead, the frame's decode and fit ran while the frame before it was described.
+  const double total = r.timings.totalMs() - (r.readAhead ? r.timings.decodeMs + r.timings.fitMs : 0);
   const double fps = achievedFps();
   if (isPlaying() && fps > 0)
     m_fpsLabel->setText(tr("%1 fps achieved (%2 ms per frame)").arg(fps, 0, 'f', 1).arg(total, 0, 'f', 0));
   else
     m_fpsLabel->setText(tr("%1 ms per frame (%2 fps)").arg(total, 0, 'f', 0).arg(total > 0 ? 1000.0 / total : 0.0, 0, 'f', 1));
   const StageTimings& s = r.timings;
-  m_timingLabel->setText(tr("%1 · %2 exemplars · decode %3, fit %4, descriptor %5%6, sliding %7, fusion %8, upsample %9 ms")
+  m_timingLabel->setText(tr("%1 · %2 exemplars · decode %3, fit %4%10, descriptor %5%6, sliding %7, fusion %8, upsample %9 ms")
                              .arg(r.model)
                              .arg(r.exemplars)
                              .arg(s.decodeMs, 0, 'f', 1)
@@ -751,7 +752,8 @@ void PreviewPanel::onResult(const HeatmapFrame& r) {
                              .arg(r.descriptorCached ? tr(" (cached)") : QString())
                              .arg(s.slidingMs, 0, 'f', 1)
                              .arg(s.fusionMs, 0, 'f', 1)
-                             .arg(s.upsampleMs, 0, 'f', 1));
+                             .arg(s.upsampleMs, 0, 'f', 1)
+                             .arg(r.readAhead ? tr(" (read ahead)") : QString()));
   m_decisionLabel->setText(tr("<b>%1</b> · peak %2").arg(rollText(held != Roll::None ? held : r.sums.best())).arg(r.peakValue, 0, 'f', 2));
 }
 

@@ -444,7 +444,9 @@ QString TrainDialog::check(const TrainOptions& o) {
                              .arg(s["patches"].asInt()));
   } catch (const OptionError& e) {
     // The core names the field; the form names it by its label.
-    const QString message = QStringLiteral("%1: %2").arg(fieldLabel(e.field()), QString::fromStdString(e.rest()));
+    const QString message =
+        e.isRelation() ? QString::fromStdString(e.worded([](const std::string& k) { return fieldLabel(k).toStdString(); }))
+                       : QStringLiteral("%1: %2").arg(fieldLabel(e.field()), QString::fromStdString(e.rest()));
     setStatus(message, true);
     return message;
   } catch (const std::exception& e) {

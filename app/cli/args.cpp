@@ -2,10 +2,15 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
+
+#include "core/util/error.h"
+#include "core/util/options.h"
 
 namespace reef::cli {
 
@@ -274,6 +279,35 @@ std::string Args::help() const {
     o << "\n";
   }
   return o.str();
+}
+
+int runCommand(const char* name, int (*run)(int argc, char** argv), int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "reefsearch %s: %s\n", name, e.what());
+    return 2;
+  } catch (const Cancelled&) {
+    std::fprintf(stderr, "error: cancelled; nothing of the unfinished step was written\n");
+    return 1;
+  } catch (const OptionError& e) {
+    // A rule found while working names its fields by key: worded as this CLI's flags. Any other
+    // OptionError (a stored record's bad field) keeps the core's words.
+    if (!e.isRelation()) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 1;
+    }
+    const std::string m = e.worded([](const std::string& key) {
+      std::string flag = key;
+      std::replace(flag.begin(), flag.end(), '_', '-');
+      return "--" + flag;
+    });
+    std::fprintf(stderr, "error: %s\n", m.c_str());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
 }
 
 }  // namespace reef::cli

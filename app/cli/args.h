@@ -62,4 +62,10 @@ class Args {
   std::unique_ptr<Impl> m;
 };
 
+// Runs one command (argv without the program and the command's name) and turns what it throws into
+// the message and exit code every reefsearch command has: a UsageError "reefsearch NAME: ..." and
+// 2; a cancellation, a rule between options found while working (OptionError::relation, its
+// fields worded as flags: "choose another --name") or any other failure "error: ..." and 1.
+int runCommand(const char* name, int (*run)(int argc, char** argv), int argc, char** argv);
+
 }  // namespace reef::cli

@@ -42,9 +42,7 @@ int cmdExport(int argc, char** argv) {
   args.positionals("PROJECT.reef", 1, 1, "the project");
   args.option("format", "F", "csv, imagefolder, coco, coralnet, viame or biigle", "csv");
   args.option("out", "PATH", "the file (csv, coco) or folder (imagefolder) to write");
-  args.option("with-suggestions", "", "coralnet: add the operator's five most likely classes with confidences");
-  args.option("frames-dir", "DIR", "coralnet: write every frame the CSV names into DIR (new or empty)");
-  args.option("labelset", "FILE", "coralnet: the labelset file (default: PATH's stem + _labelset.csv)");
+  declareTable(args, ExportOptions::table());
   args.option("json", "", "print the results as JSON");
   args.required("out");
   if (!args.parse(argc, argv)) return 0;
@@ -55,15 +53,11 @@ int cmdExport(int argc, char** argv) {
   } catch (const Error& e) {
     throw UsageError(e.what());
   }
+  const ExportOptions options = readTable(args, ExportOptions::table());
+  checkWith(ExportOptions::table(), [&] { options.checkFor(format); });
   auto project = Project::open(args.positional()[0], OpenMode::ReadOnly);
   const bool json = args.has("json");
   TerminalProgress progress(json);  // also routes Ctrl-C to cancel
-  ExportOptions options;
-  options.withSuggestions = args.has("with-suggestions");
-  options.framesDir = args.get("frames-dir");
-  options.labelset = args.get("labelset");
-  if (format != ExportFormat::CoralNet && (options.withSuggestions || !options.framesDir.empty() || !options.labelset.empty()))
-    throw UsageError("--with-suggestions, --frames-dir and --labelset go with --format coralnet");
   ExportReport r = exportLabels(*project, format, args.get("out"), options, progress);
   progress.finish();
   if (json) {

@@ -187,21 +187,15 @@ int cmdWeights(int argc, char** argv) {
             "       (torchvision's own check; or --sha256 in full) and the file is a valid resnet18 state dict.\n"
             "check: reads a weight file and checks it as resnet18 (names, shapes, finite values).");
   args.positionals("fetch | check FILE", 1, 2, "the action");
-  args.option("url", "U", "where to download from", kResNet18ImageNetUrl);
-  args.option("out", "FILE", "where to write (default: " + defaultWeightsPath() + " for the official file)");
-  args.option("sha256", "HEX", "the expected full SHA-256 (required when the URL's file name has no -<hex> part)");
-  args.option("force", "", "download again even when a verified file is present");
+  declareTable(args, FetchOptions::table());
   args.option("json", "", "print the result as JSON");
   if (!args.parse(argc, argv)) return 0;
   const auto& pos = args.positional();
   const bool json = args.has("json");
   if (pos[0] == "fetch") {
     if (pos.size() != 1) throw UsageError("fetch takes no file argument (use --out)");
-    FetchOptions o;
-    o.url = args.get("url");
-    o.out = args.get("out");
-    o.sha256 = args.get("sha256");
-    o.force = args.has("force");
+    const FetchOptions o = readTable(args, FetchOptions::table());
+    checkTable(FetchOptions::table(), o);
     FetchReport r;
     {
       TerminalProgress progress;

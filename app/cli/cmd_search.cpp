@@ -477,37 +477,16 @@ int cmdSteer(int argc, char** argv) {
   args.positionals("PACK", 1, 1, "the dive pack");
   args.option("video", "V", "a video file");
   args.option("images", "DIR", "a folder of images (natural order)");
-  args.option("fps", "F", "nominal frame rate of an image folder", "10");
-  args.option("out", "CSV", "write the decisions as CSV");
-  args.option("overlay", "VIDEO", "write an overlay video (.avi or .mp4)");
-  args.option("hold", "S", "replace the pack's hold time (seconds)");
-  args.option("max-frames", "N", "stop after N frames (0 = all)", "0");
+  declareTable(args, ReplayOptions::table());
   declareRuntime(args, "");
+  declareTable(args, RuntimeOptions::table(), {"threads", "mode", "precision"});  // the rest: --hold
   args.option("json", "", "print the report as JSON");
   if (!args.parse(argc, argv)) return 0;
   if (args.has("video") == args.has("images")) throw UsageError("give either --video V or --images DIR");
-  RuntimeOptions ro;
-  ro.threads = static_cast<int>(args.getInt("threads"));
-  ro.mode = args.get("mode");
-  ro.precision = args.get("precision");
-  if (!ro.precision.empty()) {
-    try {
-      resolvePrecision(ro.precision);
-    } catch (const Error& e) {
-      throw UsageError(e.what());
-    }
-  }
-  if (args.has("hold")) {
-    ro.holdSeconds = args.getDouble("hold");
-    if (!(ro.holdSeconds > 0)) throw UsageError("--hold must be > 0 seconds");
-  }
-  ReplayOptions o;
-  o.csvPath = args.get("out");
-  o.overlayPath = args.get("overlay");
-  o.maxFrames = args.getInt("max-frames");
-  o.folderFps = args.getDouble("fps");
-  if (o.maxFrames < 0) throw UsageError("--max-frames must be >= 0");
-  if (!(o.folderFps > 0)) throw UsageError("--fps must be > 0");
+  RuntimeOptions ro = readTable(args, RuntimeOptions::table());
+  checkTable(RuntimeOptions::table(), ro);
+  const ReplayOptions o = readTable(args, ReplayOptions::table());
+  checkTable(ReplayOptions::table(), o);
   auto runtime = DiveRuntime::load(args.positional()[0], ro);
   ReplayReport rep;
   {

@@ -67,12 +67,11 @@ int cmdDemo(int argc, char** argv) {
             "stage the engine has. Reuses an existing demo unless --rebuild.");
   args.positionals("DIR", 1, 1, "folder for the demo (created if needed)");
   declareSynthOptions(args);
-  args.option("rebuild", "", "rebuild even if DIR/demo.reef exists");
+  declareTable(args, DemoOptions::table(), keysOf(SynthOptions::table()));  // the rest: rebuild
   args.option("json", "", "print the result as JSON");
   if (!args.parse(argc, argv)) return 0;
-  DemoOptions o;
+  DemoOptions o = readTable(args, DemoOptions::table(), DemoOptions{}, keysOf(SynthOptions::table()));
   synthOptionsFrom(args, o.synth);
-  o.rebuild = args.has("rebuild");
   DemoResult r;
   {
     TerminalProgress progress;

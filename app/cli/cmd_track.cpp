@@ -74,7 +74,6 @@ int cmdTrack(int argc, char** argv) {
 }
 
 int cmdImport(int argc, char** argv) {
-  LabelImportOptions d;
   Args args("import",
             "PROJECT.reef (--imagefolder DIR [--group-by REGEX] | --coralnet annotations.csv --images DIR "
             "[--patch-size N] [--border skip|pad] | --viame tracks.csv --media VIDEO|DIR | --biigle report.csv "
@@ -94,34 +93,11 @@ int cmdImport(int argc, char** argv) {
             "Bad input (a missing column, a missing or unreadable image, a point or box outside its image, a\n"
             "malformed row, no labels) is refused with the file and line named and nothing stored.");
   args.positionals("PROJECT.reef", 1, 1, "the project");
-  args.option("imagefolder", "DIR", "an ImageFolder of labelled patches: DIR/<class>/<image>");
-  args.option("group-by", "REGEX", "group pattern for --imagefolder (as eval classify --group-by)");
-  args.option("coralnet", "CSV", "a CoralNet annotation export (Name, Row, Column, Label)");
-  args.option("images", "DIR", "the folder of the images the CoralNet CSV names");
-  args.option("viame", "CSV", "a VIAME CSV of tracks (as DIVE exports them)");
-  args.option("biigle", "CSV", "a BIIGLE video or image annotation CSV report");
-  args.option("media", "PATH", "--viame/--biigle: the video file or image folder the annotations are on");
-  args.option("patch-size", "N", "CoralNet: patch side in pixels, centred on each point", std::to_string(d.patchSize));
-  args.option("border", "B", "CoralNet: a point closer than half a patch to the border: skip or pad (reflect)", d.border);
-  args.option("encoding", "E", "stored patch encoding: jpg (quality 95) or png", d.encoding);
+  declareTable(args, LabelImportOptions::table());
   args.option("json", "", "print the report as JSON");
   if (!args.parse(argc, argv)) return 0;
-  LabelImportOptions o;
-  o.imageFolder = args.get("imagefolder");
-  o.groupBy = args.get("group-by");
-  o.coralnet = args.get("coralnet");
-  o.images = args.get("images");
-  o.viame = args.get("viame");
-  o.biigle = args.get("biigle");
-  o.media = args.get("media");
-  o.patchSize = static_cast<int>(args.getInt("patch-size"));
-  o.border = args.get("border");
-  o.encoding = args.get("encoding");
-  try {
-    o.check();
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
+  const LabelImportOptions o = readTable(args, LabelImportOptions::table());
+  checkTable(LabelImportOptions::table(), o);
   auto project = Project::open(args.positional()[0], OpenMode::ReadWrite);
   LabelImportReport r;
   {
@@ -159,13 +135,10 @@ int cmdCombine(int argc, char** argv) {
             "--skip-duplicates), a shard with clusterings (unless --no-clusterings), a shard given twice.\n"
             "Then: reefsearch embed OUT (what is not embedded yet), reefsearch cluster OUT.");
   args.positionals("OUT.reef SHARD.reef...", 2, -1, "the new project, then the shards");
-  args.option("skip-duplicates", "", "keep only the first copy of a source that is in several shards");
-  args.option("no-clusterings", "", "leave the shards' clusterings out (classes are kept)");
+  declareTable(args, CombineOptions::table());
   args.option("json", "", "print the report as JSON");
   if (!args.parse(argc, argv)) return 0;
-  CombineOptions o;
-  o.skipDuplicates = args.has("skip-duplicates");
-  o.noClusterings = args.has("no-clusterings");
+  const CombineOptions o = readTable(args, CombineOptions::table());
   const auto& pos = args.positional();
   const std::vector<std::string> shards(pos.begin() + 1, pos.end());
   const bool json = args.has("json");

@@ -124,18 +124,7 @@ int main(int argc, char** argv) {
 #ifndef REEF_CLI_LIGHT
     reef::keepFreedMemory();  // per-frame and per-batch buffers are reused (core/util/memory.h)
 #endif
-    try {
-      return c.run(argc - 2, argv + 2);
-    } catch (const reef::cli::UsageError& e) {
-      std::fprintf(stderr, "reefsearch %s: %s\n", c.name, e.what());
-      return 2;
-    } catch (const reef::Cancelled&) {
-      std::fprintf(stderr, "error: cancelled; nothing of the unfinished step was written\n");
-      return 1;
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
-    }
+    return reef::cli::runCommand(c.name, c.run, argc - 2, argv + 2);
   }
   std::fprintf(stderr, "reefsearch: unknown command '%s'\n\n", name.c_str());
   usage(stderr);

@@ -74,22 +74,36 @@ T readTable(const Args& args, const OptionTable<T>& table, T o = T{}, const std:
   return o;
 }
 
-// o.check() with the core's field names worded as this CLI's flags; a usage error (exit 2). `own`
-// names the flags a command declares by hand for a field (cluster's --pca for "pca"); a field with
-// no flag here keeps the core's wording (its key).
-template <class T>
-void checkTable(const OptionTable<T>& table, const T& o, const std::map<std::string, std::string>& own = {}) {
+// o.check() (checkWith: any check) with the core's field names worded as this CLI's flags (also in
+// a rule between fields: "--images goes with --coralnet"); a usage error (exit 2). `own` names the
+// flags a command declares by hand for a field (cluster's --pca for "pca"); a field with no flag
+// here keeps the core's wording (its key).
+template <class T, class F>
+void checkWith(const OptionTable<T>& table, F&& check, const std::map<std::string, std::string>& own = {}) {
   try {
-    o.check();
+    check();
   } catch (const OptionError& e) {
-    const auto* f = table.find(e.field());
-    const auto it = own.find(e.field());
-    const std::string flag = it != own.end() ? it->second : f && !f->flag.empty() ? f->flag : std::string();
-    if (flag.empty()) throw UsageError(e.what());
-    throw UsageError("--" + flag + " " + e.rest());
+    throw UsageError(e.worded([&](const std::string& key) {
+      const auto* f = table.find(key);
+      const auto it = own.find(key);
+      const std::string flag = it != own.end() ? it->second : f && !f->flag.empty() ? f->flag : std::string();
+      return flag.empty() ? key : "--" + flag;
+    }));
   } catch (const std::exception& e) {
     throw UsageError(e.what());
   }
+}
+template <class T>
+void checkTable(const OptionTable<T>& table, const T& o, const std::map<std::string, std::string>& own = {}) {
+  checkWith(table, [&] { o.check(); }, own);
+}
+
+// The keys of a table's fields (to skip a nested table's fields that a command declares itself).
+template <class T>
+std::set<std::string> keysOf(const OptionTable<T>& table) {
+  std::set<std::string> keys;
+  for (const auto& f : table.fields()) keys.insert(f.key);
+  return keys;
 }
 
 }  // namespace reef::cli

@@ -106,7 +106,7 @@ void checkDescriptorInput(const std::vector<cv::Mat>& images) {
                "x", size.height);
   }
   REEF_CHECK(size.width % kCellSize == 0 && size.height % kCellSize == 0, "image size ", size.width, "x", size.height,
-             " is not a multiple of ", kCellSize, " (resize first, e.g. --size)");
+             " is not a multiple of ", kCellSize, " (resize it first)");
 }
 
 std::unique_ptr<DescriptorBackend> createBackend(const BackendOptions& options, JobContext* ctx) {
@@ -136,7 +136,7 @@ std::unique_ptr<DescriptorBackend> createBackend(const BackendOptions& options, 
   if (ctx && !backend->warning().empty()) ctx->note(backend->warning());
   if (ctx && options.backend == "resnet18" && options.precision == "bf16" && !cpuHasBf16())
     ctx->note("resnet18: bf16 was asked for on a CPU without bf16 instructions (avx512_bf16 or AMX); LibTorch "
-              "emulates it, slower than fp32 (--precision auto picks fp32 here)");
+              "emulates it, slower than fp32 (precision auto picks fp32 here)");
   return backend;
 }
 

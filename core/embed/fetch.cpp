@@ -137,7 +137,29 @@ std::string hashPrefixFromUrl(const std::string& url) {
   return isHex(hex) && hex.size() >= 6 ? hex : std::string();
 }
 
+const OptionTable<FetchOptions>& FetchOptions::table() {
+  using O = FetchOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .text("url", &O::url, "where to download from (default: the official torchvision resnet18 file)")
+          .metavar("U")
+          .text("out", &O::out, "where to write (default: the weights folder + the URL's file name)")
+          .metavar("FILE")
+          .text("sha256", &O::sha256, "the expected full SHA-256 (required when the URL's file name has no -<hex> part)")
+          .metavar("HEX")
+          .also([](const O& o) {
+            std::string h = o.sha256;
+            for (auto& c : h) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+            return h.empty() || (h.size() == 64 && isHex(h)) ? std::string() : "must be 64 hex digits, got '" + o.sha256 + "'";
+          })
+          .flag("force", &O::force, "download again even when a verified file is present");
+  return t;
+}
+
+void FetchOptions::check() const { table().check(*this); }
+
 FetchReport fetchWeights(const FetchOptions& options, JobContext& ctx) {
+  options.check();
   FetchReport r;
   r.url = options.url.empty() ? kResNet18ImageNetUrl : options.url;
   const std::string name = urlFileName(r.url);
@@ -146,9 +168,9 @@ FetchReport fetchWeights(const FetchOptions& options, JobContext& ctx) {
   const std::string prefix = hashPrefixFromUrl(r.url);
   std::string full = options.sha256;
   for (auto& c : full) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  REEF_CHECK(full.empty() || (full.size() == 64 && isHex(full)), "--sha256 must be 64 hex digits");
-  REEF_CHECK(!prefix.empty() || !full.empty(), r.url, ": no checksum to verify (the file name carries no -<hex> "
-             "part); pass --sha256 HEX");
+  if (prefix.empty() && full.empty())
+    throw OptionError::relation({r.url + ": no checksum to verify (the file name carries no -<hex> part); give ", "sha256",
+                                 " in full"});
 
   if (!options.force && pathExists(r.path)) {
     try {
@@ -188,7 +210,7 @@ FetchReport fetchWeights(const FetchOptions& options, JobContext& ctx) {
       rc = runProgram({wget, "-q", "-O", tmp.path, r.url}, ctx, r.url);
     } else {
       REEF_FAIL("cannot download ", r.url, ": neither curl nor wget is installed (apt-get install curl), or "
-                "download the file elsewhere and pass it with --weights");
+                "download the file elsewhere and give it as the weights file");
     }
     REEF_CHECK(rc == 0, r.url, ": download failed (", r.tool, " exited with ", rc, "); nothing was kept");
   }

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -24,6 +25,8 @@ struct FetchOptions {
   std::string out;     // "" = defaultWeightsPath()'s folder + the URL's file name
   std::string sha256;  // full expected hex SHA-256 (optional when the URL's name carries a prefix)
   bool force = false;  // download even when a verified target already exists
+  static const OptionTable<FetchOptions>& table();  // each field bound once (sha256: 64 hex digits or "")
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct FetchReport {

@@ -9,6 +9,7 @@
 
 #include "core/embed/resnet18_net.h"
 #include "core/util/error.h"
+#include "core/util/options.h"
 #include "core/util/plugin.h"
 
 namespace reef {
@@ -35,7 +36,7 @@ struct ResNet18Backend::Impl {
 ResNet18Backend::ResNet18Backend(const ResNet18Options& options) : m_impl(std::make_unique<Impl>()) {
   std::string why;
   NewResNet18NetFn factory = pluginFactory(&why);
-  if (!factory) REEF_FAIL("the resnet18 backend is not available: ", why, "; use --backend classic");
+  if (!factory) throw OptionError::relation({"the resnet18 backend is not available: " + why + "; use ", "backend", " classic"});
   REEF_CHECK(options.batchSize >= 1, "resnet18: batch size must be >= 1");
   m_impl->options = options;
   StateDict weights;
@@ -75,7 +76,7 @@ std::string ResNet18Backend::modelName() const {
 std::string ResNet18Backend::warning() const {
   if (!m_impl->random) return {};
   return "WARNING: resnet18 runs with RANDOMLY INITIALISED weights (no weight file; run 'reefsearch weights "
-         "fetch' on a machine with internet or pass --weights FILE). Its descriptors are close to useless for "
+         "fetch' on a machine with internet, or give a weights file). Its descriptors are close to useless for "
          "similarity (the paper's 'Randomly Initialized' row).";
 }
 

@@ -31,6 +31,9 @@ SequenceEmbeddingOptions SequenceEmbeddingOptions::parse(const std::string& name
            name.find_first_not_of("0123456789", 5) == std::string::npos) {
     o.rule = SequenceRule::Mean;
     o.maxPatches = std::atoi(name.c_str() + 5);
+    // In the rule's own words (the fields' checks below say the same by field).
+    REEF_CHECK(o.maxPatches != 1, "sequence rule mean-1 is the rule first; use first");
+    REEF_CHECK(o.maxPatches >= 2 && o.maxPatches <= 1000, "sequence rule ", name, ": mean-K takes K in [2, 1000]");
   } else {
     REEF_FAIL("unknown sequence-embedding rule '", name, "' (use random, first, middle, mean-all or mean-K)");
   }
@@ -38,10 +41,39 @@ SequenceEmbeddingOptions SequenceEmbeddingOptions::parse(const std::string& name
   return o;
 }
 
-void SequenceEmbeddingOptions::check() const {
-  REEF_CHECK(maxPatches >= 0 && maxPatches <= 1000, "sequence rule: patches per sequence must be in [0, 1000]");
-  REEF_CHECK(rule != SequenceRule::Mean || maxPatches != 1, "sequence rule: mean-1 is 'first'; use first");
+const char* sequenceRuleName(SequenceRule r) {
+  switch (r) {
+    case SequenceRule::Random: return "random";
+    case SequenceRule::First: return "first";
+    case SequenceRule::Middle: return "middle";
+    case SequenceRule::Mean: return "mean";
+  }
+  return "?";
 }
+
+SequenceRule parseSequenceRule(const std::string& name) {
+  for (SequenceRule r : {SequenceRule::Random, SequenceRule::First, SequenceRule::Middle, SequenceRule::Mean})
+    if (name == sequenceRuleName(r)) return r;
+  REEF_FAIL("unknown sequence rule '", name, "' (random, first, middle or mean)");
+}
+
+const OptionTable<SequenceEmbeddingOptions>& SequenceEmbeddingOptions::table() {
+  using O = SequenceEmbeddingOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .named("rule", &O::rule, "which patches of a sequence are described: random, first, middle or mean",
+                 sequenceRuleName, parseSequenceRule, {"random", "first", "middle", "mean"})
+          .integer("max_patches", &O::maxPatches, "mean: at most this many patches, spread over the sequence (0 = all)",
+                   0, 1000)
+          .also([](const O& o) {
+            return o.rule == SequenceRule::Mean && o.maxPatches == 1 ? std::string("must not be 1 with the mean rule (that is rule first)")
+                                                                     : std::string();
+          })
+          .uint64("seed", &O::seed, "random: the seed of the draw");
+  return t;
+}
+
+void SequenceEmbeddingOptions::check() const { table().check(*this); }
 
 std::vector<int> selectPatches(int length, std::int64_t sequenceId, const SequenceEmbeddingOptions& o) {
   REEF_CHECK(length >= 1, "sequence ", sequenceId, " has no patches");

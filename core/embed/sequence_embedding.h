@@ -14,19 +14,26 @@
 #include <string>
 #include <vector>
 
+#include "core/util/options.h"
+
 namespace reef {
 
 enum class SequenceRule { Random, First, Middle, Mean };
+const char* sequenceRuleName(SequenceRule r);             // "random", "first", "middle", "mean"
+SequenceRule parseSequenceRule(const std::string& name);  // one of those; reef::Error otherwise
 
 struct SequenceEmbeddingOptions {
   SequenceRule rule = SequenceRule::Mean;
   int maxPatches = 2;      // mean only: at most this many patches (0 = all)
   std::uint64_t seed = 0;  // random only
 
-  // "random", "first", "middle", "mean-all", "mean-K"; parse() accepts these and "mean" (= mean-all).
+  // Each field bound once: rule (by name), max_patches, seed.
+  static const OptionTable<SequenceEmbeddingOptions>& table();
+  // The options' one-word name, as records and the CLI give it: "random", "first", "middle",
+  // "mean-all", "mean-K"; parse() accepts these and "mean" (= mean-all), then checks the fields.
   std::string name() const;
   static SequenceEmbeddingOptions parse(const std::string& name, std::uint64_t seed = 0);
-  void check() const;
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 // The default rule's name ("mean-2": first and last patch).

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/util/error.h"
+#include "core/util/options.h"
 #include "core/util/fileio.h"
 
 namespace reef {
@@ -107,9 +108,10 @@ cv::Mat decodeMask(const cv::Mat& raw, const Palette& palette, const std::string
   REEF_CHECK(!raw.empty(), what, ": empty mask");
   cv::Mat out(raw.size(), CV_8UC1);
   if (palette.kind == Palette::Kind::Index) {
-    REEF_CHECK(raw.channels() == 1 && (raw.depth() == CV_8U || raw.depth() == CV_16U), what,
-               ": an index mask must be a one-channel 8- or 16-bit image (got ", raw.channels(),
-               " channels); colour masks need --palette");
+    if (!(raw.channels() == 1 && (raw.depth() == CV_8U || raw.depth() == CV_16U)))
+      throw OptionError::relation({what + ": an index mask must be a one-channel 8- or 16-bit image (got " +
+                                       std::to_string(raw.channels()) + " channels); colour masks need ",
+                                   "palette", ""});
     for (int y = 0; y < raw.rows; ++y)
       for (int x = 0; x < raw.cols; ++x) {
         const int v = raw.depth() == CV_8U ? raw.at<uchar>(y, x) : raw.at<std::uint16_t>(y, x);
@@ -158,8 +160,8 @@ cv::Mat readMask(const std::string& path, const Palette& palette) {
     // An index mask saved as grey RGB: accept when the three channels agree.
     std::vector<cv::Mat> ch;
     cv::split(raw, ch);
-    REEF_CHECK(cv::countNonZero(ch[0] != ch[1]) == 0 && cv::countNonZero(ch[1] != ch[2]) == 0, path,
-               ": a colour mask; pass --palette suim or --palette FILE");
+    if (cv::countNonZero(ch[0] != ch[1]) != 0 || cv::countNonZero(ch[1] != ch[2]) != 0)
+      throw OptionError::relation({path + ": a colour mask; give ", "palette", " suim or a palette file"});
     raw = ch[0];
   }
   return decodeMask(raw, palette, path);

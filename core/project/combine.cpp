@@ -22,8 +22,13 @@ namespace reef {
 
 namespace fs = std::filesystem;
 
-Json CombineOptions::toJson() const {
-  return Json::object().set("skip_duplicates", skipDuplicates).set("no_clusterings", noClusterings);
+const OptionTable<CombineOptions>& CombineOptions::table() {
+  using O = CombineOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .flag("skip_duplicates", &O::skipDuplicates, "keep only the first copy of a source that is in several shards")
+          .flag("no_clusterings", &O::noClusterings, "leave the shards' clusterings out (classes are kept)");
+  return t;
 }
 
 Json CombineReport::toJson() const {
@@ -89,18 +94,21 @@ void checkShard(const std::string& path, const CombineOptions& o, std::map<std::
   auto p = Project::open(path, OpenMode::ReadOnly);
   Database& db = p->db();
   const std::int64_t clusterings = db.queryInt("SELECT COUNT(*) FROM clusterings");
-  REEF_CHECK(o.noClusterings || clusterings == 0, path, ": has ", clusterings,
-             " clustering(s); the clusterings of different shards do not make one clustering (their labels live in them). "
-             "Combine shards before clustering and cluster the result, or pass --no-clusterings to leave them out "
-             "(the classes are kept)");
+  if (!o.noClusterings && clusterings != 0)
+    throw OptionError::relation({path + ": has " + std::to_string(clusterings) +
+                                     " clustering(s); the clusterings of different shards do not make one clustering "
+                                     "(their labels live in them). Combine shards before clustering and cluster the "
+                                     "result, or use ",
+                                 "no_clusterings", " to leave them out (the classes are kept)"});
   auto& q = db.prepare("SELECT path FROM sources ORDER BY id");
   std::vector<std::string> paths;
   while (q.step()) paths.push_back(q.text(0));
   q.reset();
   for (const auto& s : paths) {
     auto it = seen.find(s);
-    REEF_CHECK(o.skipDuplicates || it == seen.end(), "the source ", s, " is in both ", it == seen.end() ? "" : it->second,
-               " and ", path, "; pass --skip-duplicates to keep only the first copy");
+    if (!o.skipDuplicates && it != seen.end())
+      throw OptionError::relation({"the source " + s + " is in both " + it->second + " and " + path + "; use ",
+                                   "skip_duplicates", " to keep only the first copy"});
     seen.emplace(s, path);
   }
 }

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -35,7 +36,8 @@ class Project;
 struct CombineOptions {
   bool skipDuplicates = false;  // leave out a source that is already there instead of refusing
   bool noClusterings = false;   // leave the shards' clusterings out instead of refusing
-  Json toJson() const;
+  static const OptionTable<CombineOptions>& table();  // each field bound once
+  Json toJson() const { return table().toJson(*this); }
 };
 
 struct CombineReport {

@@ -81,6 +81,14 @@ void removeProjectFiles(const std::string& path) {
 }
 }  // namespace
 
+const OptionTable<DemoOptions>& DemoOptions::table() {
+  using O = DemoOptions;
+  static const OptionTable<O> t = OptionTable<O>()
+                                      .nest(&O::synth, SynthOptions::table())
+                                      .flag("rebuild", &O::rebuild, "rebuild even if DIR/demo.reef exists");
+  return t;
+}
+
 DemoResult buildDemo(const std::string& dir, const DemoOptions& options, JobContext& ctx) {
   options.synth.check();
   DemoResult result;
@@ -93,7 +101,7 @@ DemoResult buildDemo(const std::string& dir, const DemoOptions& options, JobCont
     Project::open(result.projectPath, OpenMode::ReadWrite);
     result.reused = true;
     result.labelsPath = dir + "/demo.labels.csv";
-    ctx.note("using the existing demo project " + result.projectPath + " (rebuild with --rebuild)");
+    ctx.note("using the existing demo project " + result.projectPath + " (rebuild it to start afresh)");
     return result;
   }
 

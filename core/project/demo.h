@@ -6,6 +6,7 @@
 
 #include "core/synth/synth.h"
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -15,6 +16,7 @@ class Project;
 struct DemoOptions {
   SynthOptions synth;       // the synthetic reef (defaults: 150 frames of 640x480)
   bool rebuild = false;     // rebuild even if DIR/demo.reef exists
+  static const OptionTable<DemoOptions>& table();  // SynthOptions' fields, then rebuild
 };
 
 struct DemoResult {

@@ -12,6 +12,7 @@
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
+#include "core/util/options.h"
 #include "core/util/job.h"
 
 namespace reef {
@@ -133,8 +134,10 @@ std::int64_t ensureEmbeddingModel(Database& db, const DescriptorBackend& backend
       const Json* r = p.find("sequence_rule");
       const Json* in = p.find("input_size");
       if (r && r->isString())
-        REEF_CHECK(r->asString("rule") == rule, "model '", name, "' embeds sequences with rule '", r->asString("rule"),
-                   "', not '", rule, "'; use --rule ", r->asString("rule"), " (one rule per model)");
+        if (r->asString("rule") != rule)
+          throw OptionError::relation({"model '" + name + "' embeds sequences with rule '" + r->asString("rule") +
+                                           "', not '" + rule + "'; use ",
+                                       "rule", " " + r->asString("rule") + " (one rule per model)"});
       if (in && in->isNumber())
         REEF_CHECK(in->asInt("input_size") == options.inputSize, "model '", name, "' embeds ", in->asInt("input_size"),
                    "-pixel patches, not ", options.inputSize);

@@ -495,7 +495,7 @@ Suggestions suggestClasses(Context& c, const std::vector<Row>& rows) {
   Database& db = c.project.db();
   const std::int64_t model = db.queryInt("SELECT COALESCE(model_id, 0) FROM clusterings WHERE id = ?", c.clustering);
   REEF_CHECK(model != 0, c.project.path(), ": the current clustering has no embedding model, so there are no class ",
-             "similarities to suggest (export without --with-suggestions, or embed and cluster first)");
+             "similarities to suggest (export without the suggestions, or embed and cluster first)");
   std::map<std::int64_t, std::int64_t> classOf;  // sequence -> class
   for (const auto& x : rows) classOf[x.sequence] = x.classId;
   std::vector<std::int64_t> ids;
@@ -751,14 +751,31 @@ void exportBiigle(Context& c, const std::string& out, ExportReport& r) {
 
 }  // namespace
 
+const OptionTable<ExportOptions>& ExportOptions::table() {
+  using O = ExportOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .flag("with_suggestions", &O::withSuggestions, "coralnet: add the operator's five most likely classes with confidences")
+          .text("frames_dir", &O::framesDir, "coralnet: write every frame the CSV names into DIR (new or empty)")
+          .metavar("DIR")
+          .text("labelset", &O::labelset, "coralnet: the labelset file (default: PATH's stem + _labelset.csv)")
+          .metavar("FILE");
+  return t;
+}
+
+void ExportOptions::checkFor(ExportFormat format) const {
+  table().check(*this);
+  if (format == ExportFormat::CoralNet || (!withSuggestions && framesDir.empty() && labelset.empty())) return;
+  throw OptionError::relation({"", "with_suggestions", ", ", "frames_dir", " and ", "labelset", " go with the coralnet format"});
+}
+
 ExportReport exportLabels(Project& project, ExportFormat format, const std::string& out, JobContext& ctx) {
   return exportLabels(project, format, out, ExportOptions{}, ctx);
 }
 
 ExportReport exportLabels(Project& project, ExportFormat format, const std::string& out, const ExportOptions& options,
                           JobContext& ctx) {
-  REEF_CHECK(format == ExportFormat::CoralNet || (!options.withSuggestions && options.framesDir.empty() && options.labelset.empty()),
-             "export: suggestions, a frames folder and a labelset file go with --format coralnet");
+  options.checkFor(format);
   REEF_CHECK(!out.empty(), "export: no output path given");
   auto t0 = std::chrono::steady_clock::now();
   // Cheap checks of the target first, so a bad path fails before any work.

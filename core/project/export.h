@@ -44,6 +44,7 @@
 #include <vector>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -78,6 +79,10 @@ struct ExportOptions {
   bool withSuggestions = false;  // coralnet: the machine suggestion and confidence columns
   std::string framesDir;         // coralnet: write every frame named into this folder (new or empty)
   std::string labelset;          // coralnet: the labelset file ("" = OUT's stem + "_labelset.csv")
+
+  static const OptionTable<ExportOptions>& table();  // each field bound once
+  // These options go with the coralnet format only: an OptionError naming them otherwise.
+  void checkFor(ExportFormat format) const;
 };
 
 // Exports the labels of the current clustering. Reports progress per patch through ctx and

@@ -79,7 +79,7 @@ ImportReport importSource(Project& project, const std::string& path, const Impor
   if (existing && !options.replace) {
     report.skipped = true;
     report.sourceId = existing;
-    ctx.note(report.path + ": already in the project (use --replace to track it again); nothing changed");
+    ctx.note(report.path + ": already in the project (replacing it tracks it again); nothing changed");
     return report;
   }
 

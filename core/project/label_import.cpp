@@ -176,8 +176,10 @@ std::vector<Item> readCoralNetItems(const LabelImportOptions& o, JobContext& ctx
   }
   r.groups = static_cast<std::int64_t>(groups.size());
   r.frames = static_cast<std::int64_t>(listing.size());
-  REEF_CHECK(!items.empty(), csv, ": every one of the ", points.size(), " points is closer than ", half,
-             " pixels to its image's border; use --border pad or a smaller --patch-size");
+  if (items.empty())
+    throw OptionError::relation({csv + ": every one of the " + std::to_string(points.size()) + " points is closer than " +
+                                     std::to_string(half) + " pixels to its image's border; use ",
+                                 "border", " pad or a smaller ", "patch_size", ""});
   return items;
 }
 
@@ -196,7 +198,7 @@ struct Media {
 Media openMedia(const std::string& path) {
   Media m;
   m.path = path;
-  REEF_CHECK(pathExists(path), path, ": no such video or image folder (--media)");
+  if (!pathExists(path)) throw OptionError::relation({path + ": no such video or image folder (", "media", ")"});
   struct stat st {};
   m.video = ::stat(path.c_str(), &st) == 0 && !S_ISDIR(st.st_mode);
   if (m.video) {
@@ -231,7 +233,7 @@ std::vector<Item> readTrackItems(const LabelImportOptions& o, const Media& media
   REEF_CHECK(parsed.rows > 0, file, ": no labels at all (no data rows)");
   if (!viame) {
     REEF_CHECK(parsed.video == media.video, file, ": a BIIGLE ", parsed.video ? "video" : "image",
-               " report needs --media ", parsed.video ? "VIDEO (the annotated video file)" : "DIR (the folder of its images)");
+               " report needs as its media ", parsed.video ? "the annotated video file" : "the folder of its images");
   }
   REEF_CHECK(media.video || !media.images.empty(), media.path, ": the folder holds no images");
   std::map<std::string, std::int64_t> frameOf;
@@ -276,7 +278,7 @@ std::vector<Item> readTrackItems(const LabelImportOptions& o, const Media& media
     items.push_back(std::move(it));
   }
   REEF_CHECK(!items.empty(), file, ": no labelled track on ", media.path,
-             r.otherMedia ? " (every annotation is on another video; --media must be the video the report names)" : "");
+             r.otherMedia ? " (every annotation is on another video; the media must be the video the report names)" : "");
   std::stable_sort(cuts.begin(), cuts.end(), [](const Cut& a, const Cut& b) { return a.frame < b.frame; });
   cv::VideoCapture cap;
   std::int64_t at = 0;  // video: the next frame read() returns
@@ -318,29 +320,62 @@ std::vector<Item> readTrackItems(const LabelImportOptions& o, const Media& media
 
 }  // namespace
 
-void LabelImportOptions::check() const {
-  const bool folder = !imageFolder.empty(), coral = !coralnet.empty(), tracks = !viame.empty() || !biigle.empty();
-  REEF_CHECK(int(folder) + int(coral) + int(!viame.empty()) + int(!biigle.empty()) == 1,
-             "import: give one of --imagefolder DIR, --coralnet annotations.csv --images DIR, --viame tracks.csv --media "
-             "VIDEO|DIR or --biigle report.csv --media VIDEO|DIR");
-  REEF_CHECK(!tracks || !media.empty(), "import: --", viame.empty() ? "biigle" : "viame",
-             " needs --media VIDEO|DIR (the video file or image folder the annotations are on)");
-  REEF_CHECK(tracks || media.empty(), "import: --media goes with --viame or --biigle");
-  REEF_CHECK(!coral || !images.empty(), "import: --coralnet needs --images DIR (the folder of the annotated images)");
-  REEF_CHECK(coral || images.empty(), "import: --images goes with --coralnet");
-  REEF_CHECK(folder || groupBy.empty(), "import: --group-by goes with --imagefolder (CoralNet points are grouped by image)");
-  REEF_CHECK(patchSize >= 32 && patchSize <= 1024, "import: --patch-size must be in [32, 1024], got ", patchSize);
-  REEF_CHECK(border == "skip" || border == "pad", "import: --border must be skip or pad, got '", border, "'");
-  REEF_CHECK(encoding == "jpg" || encoding == "png", "import: --encoding must be jpg or png, got '", encoding, "'");
+const OptionTable<LabelImportOptions>& LabelImportOptions::table() {
+  using O = LabelImportOptions;
+  const auto folder = [](const O& o) { return !o.imageFolder.empty(); };
+  const auto coral = [](const O& o) { return o.imageFolder.empty() && !o.coralnet.empty(); };
+  const auto tracks = [](const O& o) { return o.imageFolder.empty() && o.coralnet.empty() && (!o.viame.empty() || !o.biigle.empty()); };
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .text("encoding", &O::encoding, "stored patch encoding: jpg (quality 95) or png", {"jpg", "png"})
+          .metavar("E")
+          .text("imagefolder", &O::imageFolder, "an ImageFolder of labelled patches: DIR/<class>/<image>")
+          .metavar("DIR")
+          .storedIf(folder)
+          .text("group_by", &O::groupBy,
+                "the group of each image of the ImageFolder, searched in its path (capture group 1 or the whole "
+                "match), as eval classify's")
+          .metavar("REGEX")
+          .storedIf(folder)
+          .text("viame", &O::viame, "a VIAME CSV of tracks (as DIVE exports them)")
+          .metavar("CSV")
+          .storedIf([](const O& o) { return !o.viame.empty(); })
+          .text("biigle", &O::biigle, "a BIIGLE video or image annotation CSV report")
+          .metavar("CSV")
+          .storedIf([](const O& o) { return o.viame.empty() && !o.biigle.empty(); })
+          .text("media", &O::media, "the video file or image folder the VIAME or BIIGLE annotations are on")
+          .metavar("PATH")
+          .storedIf(tracks)
+          .text("coralnet", &O::coralnet, "a CoralNet annotation export (Name, Row, Column, Label)")
+          .metavar("CSV")
+          .storedIf(coral)
+          .text("images", &O::images, "the folder of the images the CoralNet CSV names")
+          .metavar("DIR")
+          .storedIf(coral)
+          .integer("patch_size", &O::patchSize, "CoralNet: patch side in pixels, centred on each point", 32, 1024)
+          .storedIf(coral)
+          .text("border", &O::border, "CoralNet: a point closer than half a patch to the border: skip or pad (reflect)",
+                {"skip", "pad"})
+          .metavar("B")
+          .storedIf(coral)
+          .exactlyOne({"imagefolder", "coralnet", "viame", "biigle"})
+          .needs("coralnet", "images", "the folder of the annotated images")
+          .needs("viame", "media", "the video file or image folder the annotations are on")
+          .needs("biigle", "media", "the video file or image folder the annotations are on")
+          .onlyWith("group_by", {"imagefolder"}, "CoralNet points are grouped by image")
+          .onlyWith("images", {"coralnet"})
+          .onlyWith("media", {"viame", "biigle"});
+  return t;
 }
 
-Json LabelImportOptions::toJson() const {
-  Json j = Json::object().set("encoding", encoding);
-  if (!imageFolder.empty()) j.set("imagefolder", imageFolder).set("group_by", groupBy);
-  else if (!viame.empty()) j.set("viame", viame).set("media", media);
-  else if (!biigle.empty()) j.set("biigle", biigle).set("media", media);
-  else j.set("coralnet", coralnet).set("images", images).set("patch_size", patchSize).set("border", border);
-  return j;
+void LabelImportOptions::check() const { table().check(*this); }
+
+std::string LabelImportOptions::kind() const {
+  if (!imageFolder.empty()) return "imagefolder";
+  if (!coralnet.empty()) return "coralnet";
+  if (!viame.empty()) return "viame";
+  if (!biigle.empty()) return "biigle";
+  return "";
 }
 
 Json LabelImportReport::toJson() const {
@@ -380,7 +415,7 @@ LabelImportReport importLabelledPatches(Project& project, const LabelImportOptio
   LabelImportReport r;
   std::vector<Item> items;
   const bool folder = !o.imageFolder.empty(), coral = !o.coralnet.empty();
-  r.kind = folder ? "imagefolder" : coral ? "coralnet" : !o.viame.empty() ? "viame" : "biigle";
+  r.kind = o.kind();
   const std::string& input = folder ? o.imageFolder : coral ? o.coralnet : !o.viame.empty() ? o.viame : o.biigle;
   REEF_CHECK(pathExists(input), input, folder ? ": no such folder" : ": no such file");
   Media media;  // VIAME / BIIGLE: the video or image folder

@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -58,8 +59,16 @@ struct LabelImportOptions {
   int patchSize = 128;      // CoralNet: the patch cut around each point (pixels)
   std::string border = "skip";    // CoralNet: points near the border: skip | pad
   std::string encoding = "jpg";   // stored patch encoding: jpg (quality 95) | png
-  void check() const;             // reef::Error naming the bad field
-  Json toJson() const;
+
+  // Each field bound once. The record (toJson) holds the fields of the kind of import given:
+  // encoding, then imagefolder + group_by, viame + media, biigle + media, or coralnet + images +
+  // patch_size + border. The rules between fields: exactly one of imagefolder, coralnet, viame and
+  // biigle; coralnet needs images, viame and biigle need media; group_by, images and media go only
+  // with their kind.
+  static const OptionTable<LabelImportOptions>& table();
+  void check() const;  // the first bad field or broken rule, as an OptionError naming the keys
+  Json toJson() const { return table().toJson(*this); }
+  std::string kind() const;  // "imagefolder", "coralnet", "viame", "biigle" ("" when none is given)
 };
 
 struct LabelImportReport {

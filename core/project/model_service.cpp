@@ -5,6 +5,7 @@
 #include "core/embed/resnet18.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
+#include "core/util/options.h"
 #include "core/util/fileio.h"
 #include "core/util/json.h"
 
@@ -72,8 +73,10 @@ ModelBlob loadModelBlob(Database& db, std::int64_t modelId) {
     seed->asInt(what + " random_seed");
     return b;
   }
-  REEF_CHECK(pathExists(source), what, " was made with the weights file ", source,
-             ", which is missing; put the file back (or pass --weights to embed anew)");
+  if (!pathExists(source))
+    throw OptionError::relation({what + " was made with the weights file " + source +
+                                     ", which is missing; put the file back (or give ",
+                                 "weights", " to embed anew)"});
   WeightFile f = readWeightFile(source);
   checkResNet18Weights(f.tensors, source);
   const std::string sha = resnet18WeightsSha256(f.tensors);

@@ -12,6 +12,7 @@
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "core/util/error.h"
+#include "core/util/options.h"
 #include "core/util/fileio.h"
 #include "core/util/job.h"
 
@@ -135,8 +136,9 @@ TrainOptions preflightTraining(Project& project, const TrainOptions& options) {
   TrainOptions o = options;
   o.trainable = resolveTrainable(project.db(), options);
   o = withTrainDefaults(o);
-  REEF_CHECK(o.name.empty() || findModel(project.db(), o.name) == 0, project.db().path(), ": a model named '", o.name,
-             "' exists already; choose another --name");
+  if (!o.name.empty() && findModel(project.db(), o.name) != 0)
+    throw OptionError::relation(
+        {project.db().path() + ": a model named '" + o.name + "' exists already; choose another ", "name"});
   return o;
 }
 

@@ -7,18 +7,31 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "core/util/error.h"
 
 namespace reef {
 
-namespace {
-
-void checkOptions(const OverlayOptions& o) {
-  REEF_CHECK(std::isfinite(o.lo) && std::isfinite(o.hi) && o.hi > o.lo, "overlay: the value range must have hi > lo (got [",
-             o.lo, ", ", o.hi, "])");
-  REEF_CHECK(o.alpha >= 0 && o.alpha <= 1, "overlay: alpha must be in [0, 1] (got ", o.alpha, ")");
+const OptionTable<OverlayOptions>& OverlayOptions::table() {
+  using O = OverlayOptions;
+  const double inf = std::numeric_limits<double>::infinity();
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .real("lo", &O::lo, "value drawn with the colour map's first colour", -inf, inf, false, false)
+          .real("hi", &O::hi, "value drawn with its last colour (above lo)", -inf, inf, false, false)
+          .also([](const O& o) {
+            return o.hi > o.lo ? std::string() : "must be above lo, got [" + Json(o.lo).dump() + ", " + Json(o.hi).dump() + "]";
+          })
+          .integer("colormap", &O::colormap, "an OpenCV colour map (cv::ColormapTypes)", 0, 21)
+          .real("alpha", &O::alpha, "weight of the colours over the frame", 0, 1, false, false)
+          .flag("legend", &O::legend, "draw the colour scale's legend");
+  return t;
 }
+
+void OverlayOptions::check() const { table().check(*this); }
+
+namespace {
 
 std::string formatValue(double v) {
   char buf[32];
@@ -56,7 +69,7 @@ std::pair<double, double> robustRange(const cv::Mat& map, double lowPercentile, 
 }
 
 cv::Mat colorizeHeatmap(const cv::Mat& map, const OverlayOptions& options) {
-  checkOptions(options);
+  options.check();
   REEF_CHECK(!map.empty() && map.type() == CV_32F, "overlay: the heatmap must be a non-empty CV_32F map");
   cv::Mat u8;
   // 255 * (v - lo) / (hi - lo), saturated to [0, 255] (clamping to [lo, hi]); NaN would become 0.
@@ -67,7 +80,7 @@ cv::Mat colorizeHeatmap(const cv::Mat& map, const OverlayOptions& options) {
 }
 
 void drawHeatmapLegend(cv::Mat& image, const OverlayOptions& options) {
-  checkOptions(options);
+  options.check();
   REEF_CHECK(!image.empty() && image.type() == CV_8UC3, "overlay: the legend needs a BGR image");
   const int barH = std::max(24, image.rows * 2 / 5), barW = std::max(6, image.cols / 60);
   const double scale = std::max(0.3, image.rows / 900.0);

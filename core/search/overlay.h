@@ -12,6 +12,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/util/options.h"
+
 namespace reef {
 
 struct OverlayOptions {
@@ -20,6 +22,8 @@ struct OverlayOptions {
   int colormap = cv::COLORMAP_TURBO;     // any cv::ColormapTypes value
   double alpha = 0.5;                    // weight of the colours over the frame, in [0, 1]
   bool legend = true;
+  static const OptionTable<OverlayOptions>& table();  // each field bound once (hi above lo)
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 // A colour scale fitted to a map: its `lowPercentile` and `highPercentile` values (robust to a few

@@ -48,12 +48,57 @@ SteerOptions steerOptionsFor(const DivePack& pack, const RuntimeOptions& o) {
 
 }  // namespace
 
+const OptionTable<RuntimeOptions>& RuntimeOptions::table() {
+  using O = RuntimeOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .integer("threads", &O::threads, "compute threads (0 = all cores)", 0, 4096)
+          .metavar("T")
+          .text("mode", &O::mode, "resnet18 execution: script (fastest), channels_last or eager", {"script", "channels_last", "eager"})
+          .metavar("M")
+          .text("precision", &O::precision, "resnet18 arithmetic: auto, fp32 or bf16 (default: what the pack says)",
+                {"auto", "fp32", "bf16"}, /*allowEmpty=*/true)
+          .metavar("P")
+          .real("hold_seconds", &O::holdSeconds, "replace the pack's hold time (seconds; 0 = the pack's)", 0,
+                std::numeric_limits<double>::infinity(), false, false)
+          .cliFlag("hold")
+          .metavar("S")
+          .flag("heatmap_while_held", &O::heatmapWhileHeld, "compute heatmaps of held frames too (for overlays)")
+          .cliFlag("");
+  return t;
+}
+
+void RuntimeOptions::check() const { table().check(*this); }
+
+const OptionTable<ReplayOptions>& ReplayOptions::table() {
+  using O = ReplayOptions;
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .text("csv_path", &O::csvPath, "write the decisions as CSV")
+          .cliFlag("out")
+          .metavar("CSV")
+          .text("overlay_path", &O::overlayPath, "write an overlay video (.avi or .mp4)")
+          .cliFlag("overlay")
+          .metavar("VIDEO")
+          .real("overlay_fps", &O::overlayFps, "the overlay video's rate (0 = the source's)", 0, 1000, false, false)
+          .cliFlag("")
+          .integer("max_frames", &O::maxFrames, "stop after N frames (0 = all)", 0, kOptionUnbounded)
+          .real("folder_fps", &O::folderFps, "nominal frame rate of an image folder", 0, 1000, true, false)
+          .cliFlag("fps")
+          .metavar("F");
+  return t;
+}
+
+void ReplayOptions::check() const { table().check(*this); }
+
 std::unique_ptr<DiveRuntime> DiveRuntime::load(const std::string& packPath, const RuntimeOptions& options) {
+  options.check();  // before the pack is read
   return std::make_unique<DiveRuntime>(readPackFile(packPath), options);
 }
 
 DiveRuntime::DiveRuntime(DivePack pack, const RuntimeOptions& options)
     : m_pack(std::move(pack)), m_options(options), m_steering(steerOptionsFor(m_pack, options)) {
+  options.check();
   BackendOptions runtime;
   runtime.threads = options.threads;
   runtime.mode = options.mode;
@@ -161,6 +206,7 @@ cv::Mat steeringOverlay(const cv::Mat& frame, const cv::Mat& heatmap, const Stee
 }
 
 ReplayReport replay(DiveRuntime& runtime, const std::string& source, const ReplayOptions& options, JobContext& ctx) {
+  options.check();
   FrameSourceOptions fo;
   fo.targetFps = 1000;  // every frame
   fo.downscale = 1.0;

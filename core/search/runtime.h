@@ -28,6 +28,7 @@
 #include "core/search/pack.h"
 #include "core/search/steer.h"
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -41,6 +42,8 @@ struct RuntimeOptions {
   std::string precision;
   double holdSeconds = 0;       // > 0 replaces the pack's hold time
   bool heatmapWhileHeld = false;  // compute heatmaps of held frames too (for overlays)
+  static const OptionTable<RuntimeOptions>& table();  // each field bound once
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct RuntimeOutput {
@@ -87,6 +90,8 @@ struct ReplayOptions {
   double overlayFps = 0;     // 0 = the source's rate
   std::int64_t maxFrames = 0;  // 0 = all
   double folderFps = 10.0;   // nominal rate of image folders
+  static const OptionTable<ReplayOptions>& table();  // each field bound once
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
 };
 
 struct ReplayReport {

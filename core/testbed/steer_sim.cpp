@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "core/search/engine.h"
@@ -61,26 +62,40 @@ const char* steerPolicyName(SteerPolicy p) {
   return "?";
 }
 
-void SteerSimOptions::check() const {
-  REEF_CHECK(targetClass >= 0 && targetClass < 6, "steering simulation: target class ", targetClass, " is not 0..5");
-  REEF_CHECK(speed >= 0 && speed <= 1000, "steering simulation: speed out of range");
-  REEF_CHECK(footprint >= 64 && footprint <= 1024, "steering simulation: footprint must be in [64, 1024]");
-  REEF_CHECK(lookahead >= 64 && lookahead <= 2048, "steering simulation: lookahead must be in [64, 2048]");
-  REEF_CHECK(heatmapHz > 0 && heatmapHz <= 100, "steering simulation: heatmapHz must be in (0, 100]");
-  REEF_CHECK(holdSeconds > 0 && recordEvery > 0 && recordings >= 1 && recordings <= 100000,
-             "steering simulation: hold, recording interval and count must be positive");
-  REEF_CHECK(coverage > 0 && coverage <= 1, "steering simulation: coverage must be in (0, 1]");
+const OptionTable<SteerSimOptions>& SteerSimOptions::table() {
+  using O = SteerSimOptions;
+  const double inf = std::numeric_limits<double>::infinity();
+  static const OptionTable<O> t =
+      OptionTable<O>()
+          .uint64("world_seed", &O::worldSeed, "core/synth world seed")
+          .integer("target_class", &O::targetClass, "the SynthClass id searched for (1 = branching coral)", 0, 5)
+          .custom(
+              "start", "world position [x, y] of the robot at t = 0",
+              [](const O& o) { return Json::array().push(o.startX).push(o.startY); },
+              [](O& o, const Json& j) {
+                const auto& v = j.items("start");
+                if (v.size() != 2) throw OptionError("start", "start must be [x, y], got " + j.dump());
+                o.startX = v[0].asDouble("start");
+                o.startY = v[1].asDouble("start");
+              },
+              [](const O& o) {
+                return std::isfinite(o.startX) && std::isfinite(o.startY) ? std::string() : std::string("must be finite");
+              })
+          .real("speed", &O::speed, "world px per second along the path", 0, 1000, false, false)
+          .real("meander", &O::meander, "sideways meander amplitude, world px (the sign picks the first side)", -10000, 10000, false, false)
+          .integer("footprint", &O::footprint, "recording camera footprint side, world px", 64, 1024)
+          .integer("lookahead", &O::lookahead, "depth of the front view, world px", 64, 2048)
+          .real("heatmap_hz", &O::heatmapHz, "evaluations per second while level", 0, 100, true, false)
+          .real("hold_seconds", &O::holdSeconds, "the paper's hold time", 0, inf, true, false)
+          .real("record_every", &O::recordEvery, "seconds between recordings", 0, inf, true, false)
+          .integer("recordings", &O::recordings, "images recorded (the paper's 40)", 1, 100000)
+          .real("coverage", &O::coverage, "target fraction for a recording to count", 0, 1, true, false)
+          .real("noise", &O::noise, "front camera noise sigma (grey levels)", 0, 255, false, false)
+          .real("blur", &O::blur, "front camera blur sigma (px)", 0, 50, false, false);
+  return t;
 }
 
-Json SteerSimOptions::toJson() const {
-  Json j = Json::object();
-  j.set("world_seed", static_cast<std::int64_t>(worldSeed)).set("target_class", targetClass);
-  j.set("start", Json::array().push(startX).push(startY)).set("speed", speed).set("meander", meander);
-  j.set("footprint", footprint).set("lookahead", lookahead).set("heatmap_hz", heatmapHz);
-  j.set("hold_seconds", holdSeconds).set("record_every", recordEvery).set("recordings", recordings);
-  j.set("coverage", coverage).set("noise", noise).set("blur", blur);
-  return j;
-}
+void SteerSimOptions::check() const { table().check(*this); }
 
 Json SteerSimResult::toJson() const {
   Json j = Json::object();

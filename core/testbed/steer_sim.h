@@ -36,6 +36,7 @@
 
 #include "core/search/steer.h"
 #include "core/util/json.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -60,8 +61,9 @@ struct SteerSimOptions {
   double noise = 6.0;           // front camera noise sigma (grey levels)
   double blur = 1.0;            // front camera blur sigma (px)
 
-  void check() const;
-  Json toJson() const;
+  static const OptionTable<SteerSimOptions>& table();  // each field bound once ("start" is [x, y])
+  void check() const;  // the first bad field, as an OptionError whose message starts with its key
+  Json toJson() const { return table().toJson(*this); }
 };
 
 struct SteerSimResult {

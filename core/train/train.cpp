@@ -19,6 +19,7 @@
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "core/util/error.h"
+#include "core/util/options.h"
 #include "core/util/job.h"
 
 namespace reef {
@@ -102,7 +103,7 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .text("eval_folder", &O::evalFolder, "also report few-shot accuracy on labelled images DIR/<class>/<image>")
           .notStored()
           .metavar("DIR")
-          .integer("eval_per_class", &O::evalPerClass, "at most N images per class of --eval-folder (0 = all)", 0,
+          .integer("eval_per_class", &O::evalPerClass, "at most N images per class of the evaluation folder (0 = all)", 0,
                    kOptionUnbounded)
           .notStored()
           .text("name", &O::name, "name of the new model (default <mode>-<trainable>-run<id>)")
@@ -452,12 +453,13 @@ TrainStart prepareStart(ModelBlob blob, std::int64_t modelId, const TrainOptions
   TrainStart s;
   s.blob = std::move(blob);
   s.modelId = modelId;
-  if (o.trainable == "head")
-    REEF_CHECK(s.blob.backend == "classic", "--trainable head trains a classic model's head; the starting model '",
-               s.blob.name, "' is ", s.blob.backend, " (use --trainable last or all)");
-  else
-    REEF_CHECK(s.blob.backend == "resnet18", "--trainable ", o.trainable, " trains a resnet18 trunk; the starting model '",
-               s.blob.name, "' is ", s.blob.backend, " (use --trainable head for classic)");
+  if (o.trainable == "head" && s.blob.backend != "classic")
+    throw OptionError::relation({"", "trainable", " head trains a classic model's head; the starting model '" + s.blob.name +
+                                                      "' is " + s.blob.backend + " (use ", "trainable", " last or all)"});
+  if (o.trainable != "head" && s.blob.backend != "resnet18")
+    throw OptionError::relation({"", "trainable", " " + o.trainable + " trains a resnet18 trunk; the starting model '" +
+                                                      s.blob.name + "' is " + s.blob.backend + " (use ", "trainable",
+                                 " head for classic)"});
   if (s.blob.backend == "resnet18") {
     if (s.blob.weights.empty()) {
       const Json* seed = s.blob.params.find("random_seed");
@@ -618,8 +620,9 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
     ctx.checkCancelled();
     const auto [acc, vloss] = eval.triplet(*net);
     const double score = o.select == "triplet" ? -1.0 : Evaluator::selectionScore(eval.fewShot(*net, false));
-    REEF_CHECK(o.select != "few-shot" || score >= 0, "--select few-shot: the validation side has no two classes to "
-               "classify; use --select triplet");
+    if (o.select == "few-shot" && score < 0)
+      throw OptionError::relation({"", "select", " few-shot: the validation side has no two classes to classify; use ",
+                                   "select", " triplet"});
     const double prevBest = bestAcc(), prevBestLoss = bestOf("val_loss"), prevBestScore = bestOf("val_few_shot");
     curve.push(Json::object()
                    .set("epoch", e)
@@ -687,7 +690,8 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
 
   std::string name = o.name;
   if (name.empty()) name = o.mode + "-" + o.trainable + "-run" + std::to_string(r.runId);
-  REEF_CHECK(!store.modelExists(name), store.where(), ": a model named '", name, "' exists already; choose another --name");
+  if (store.modelExists(name))
+    throw OptionError::relation({store.where() + ": a model named '" + name + "' exists already; choose another ", "name"});
   ModelBlob blob;
   blob.name = name;
   blob.backend = start.blob.backend;

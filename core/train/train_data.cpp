@@ -10,6 +10,7 @@
 
 #include "core/store/database.h"
 #include "core/util/error.h"
+#include "core/util/options.h"
 
 namespace reef {
 
@@ -116,9 +117,10 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
   TrainData d;
   d.mode = mode;
   d.clusteringId = db.queryInt("SELECT id FROM clusterings WHERE is_current = 1 ORDER BY id DESC LIMIT 1");
-  if (mode != "sequences")
-    REEF_CHECK(d.clusteringId != 0, db.path(), ": no clustering to train from in ", mode,
-               " mode; run 'reefsearch embed' and 'reefsearch cluster' first (or use --mode sequences)");
+  if (mode != "sequences" && d.clusteringId == 0)
+    throw OptionError::relation({db.path() + ": no clustering to train from in " + mode +
+                                     " mode; embed and cluster the project first (or use ",
+                                 "mode", " sequences)"});
   {
     auto& s = db.prepare("SELECT id, name FROM classes");
     while (s.step()) d.classNames[s.int64(0)] = s.text(1);
@@ -192,9 +194,11 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
   }
   d.sequences = std::move(kept);
   if (mode == "weak") {
-    REEF_CHECK(!d.sequences.empty(), db.path(),
-               ": no classes to train from in weak mode: name classes for the merged clusters in the workbench "
-               "first (or use --mode clusters or --mode sequences)");
+    if (d.sequences.empty())
+      throw OptionError::relation({db.path() +
+                                       ": no classes to train from in weak mode: name classes for the merged clusters "
+                                       "in the workbench first (or use ",
+                                   "mode", " clusters or sequences)"});
     std::map<std::int64_t, int> count;
     for (const auto& t : d.sequences) ++count[t.group];
     REEF_CHECK(count.size() >= 2, db.path(), ": weak mode needs at least two classes with sequences; the project has one ('",

@@ -30,7 +30,20 @@ namespace reef {
 class OptionError : public Error {
  public:
   OptionError(std::string field, const std::string& message) : Error(message), m_field(std::move(field)) {}
+  // A rule between fields (OptionTable::exactlyOne, needs, onlyWith): `parts` alternate text and
+  // field keys (text, key, text, key, ...); what() joins them with the keys as they are.
+  static OptionError relation(const std::vector<std::string>& parts) {
+    std::string m, first;
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      m += parts[i];
+      if (i % 2 && first.empty()) first = parts[i];
+    }
+    OptionError e(first, m);
+    e.m_parts = parts;
+    return e;
+  }
   const std::string& field() const { return m_field; }
+  bool isRelation() const { return !m_parts.empty(); }  // made by relation(): names fields inside it
   // The message without the leading key: "must be in [2, 1024], got 1".
   std::string rest() const {
     std::string m = what();
@@ -38,9 +51,22 @@ class OptionError : public Error {
     while (!m.empty() && m.front() == ' ') m.erase(0, 1);
     return m;
   }
+  // The message with every field named as a front end names it (the CLI: its flag; a form: its
+  // label): "--batch must be ...", "--images goes with --coralnet".
+  std::string worded(const std::function<std::string(const std::string&)>& name) const {
+    if (m_parts.empty()) {
+      const std::string m = what();
+      if (m.compare(0, m_field.size(), m_field) != 0) return m;
+      return name(m_field) + " " + rest();
+    }
+    std::string m;
+    for (std::size_t i = 0; i < m_parts.size(); ++i) m += i % 2 ? name(m_parts[i]) : m_parts[i];
+    return m;
+  }
 
  private:
   std::string m_field;
+  std::vector<std::string> m_parts;
 };
 
 enum class OptionKind { Int, UInt64, Double, Bool, Text, IntList, Custom, Constant };
@@ -71,6 +97,7 @@ class OptionTable {
     std::function<Json(const T&)> get;
     std::function<void(T&, const Json&)> set;         // from a stored value (type errors name the key)
     std::function<std::string(const T&)> check;       // "" or what is wrong, without the key
+    std::function<bool(const T&)> storedWhen;         // toJson writes the field only when this holds (unset: always)
     std::string range() const { return optionRange(*this); }  // "[2, 1024]", "(0, 1)", "one of a, b"
   };
 
@@ -129,8 +156,12 @@ class OptionTable {
     const std::string r = f.range();
     f.check = [m, lo, hi, loOpen, hiOpen, r](const T& o) {
       const double v = static_cast<double>(o.*m);
-      const bool ok = std::isfinite(v) && (loOpen ? v > lo : v >= lo) && (std::isinf(hi) || (hiOpen ? v < hi : v <= hi));
-      return ok ? std::string() : "must be " + std::string(std::isinf(hi) ? "" : "in ") + r + ", got " + Json(v).dump();
+      const bool ok = std::isfinite(v) && (std::isinf(lo) || (loOpen ? v > lo : v >= lo)) &&
+                      (std::isinf(hi) || (hiOpen ? v < hi : v <= hi));
+      if (ok) return std::string();
+      const std::string got = std::isfinite(v) ? Json(v).dump() : std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf";
+      if (std::isinf(lo) && std::isinf(hi)) return "must be a finite number, got " + got;
+      return "must be " + std::string(std::isinf(hi) ? "" : "in ") + r + ", got " + got;
     };
     return push(std::move(f));
   }
@@ -221,13 +252,20 @@ class OptionTable {
       if (in.get) f.get = [member, g = in.get](const T& o) { return g(o.*member); };
       if (in.set) f.set = [member, st = in.set](T& o, const Json& j) { st(o.*member, j); };
       if (in.check) f.check = [member, c = in.check](const T& o) { return c(o.*member); };
+      if (in.storedWhen) f.storedWhen = [member, w = in.storedWhen](const T& o) { return w(o.*member); };
       push(std::move(f));
     }
+    m_rules.push_back([member, inner](const OptionTable&, const T& o) {
+      inner.checkRules(o.*member);
+      return std::vector<std::string>();
+    });
     return *this;
   }
 
   // Modifiers of the field added last.
   OptionTable& notStored() { return last([](Field& f) { f.stored = false; }); }
+  // Stored only when `when` holds (a record whose fields depend on its kind); read back when present.
+  OptionTable& storedIf(std::function<bool(const T&)> when) { return last([&](Field& f) { f.storedWhen = std::move(when); }); }
   OptionTable& cliFlag(const std::string& flag) { return last([&](Field& f) { f.flag = flag; }); }
   OptionTable& metavar(const std::string& mv) { return last([&](Field& f) { f.metavar = mv; }); }
   // A check of its own (also run for a field whose range the table knows): "" or what is wrong.
@@ -239,6 +277,57 @@ class OptionTable {
         return m.empty() ? extra(o) : m;
       };
     });
+  }
+
+  // Rules between fields, checked after every field's own check. A field is given when its value
+  // differs from the default-constructed struct's (a text: not empty). Messages name the keys
+  // (OptionError::relation), and each front end words them (OptionError::worded).
+  // Exactly one of `keys` is given: "give one of a, b or c".
+  OptionTable& exactlyOne(std::vector<std::string> keys) {
+    for (const auto& k : keys) at(k);
+    m_rules.push_back([keys](const OptionTable& t, const T& o) {
+      int n = 0;
+      for (const auto& k : keys) n += t.given(o, k);
+      if (n == 1) return std::vector<std::string>();
+      std::vector<std::string> parts{n ? "give only one of " : "give one of "};
+      for (std::size_t i = 0; i < keys.size(); ++i) {
+        parts.push_back(keys[i]);
+        parts.push_back(i + 2 < keys.size() ? ", " : i + 2 == keys.size() ? " or " : "");
+      }
+      return parts;
+    });
+    return *this;
+  }
+  // When `key` is given, `other` is too: "a needs b (why)".
+  OptionTable& needs(const std::string& key, const std::string& other, const std::string& why = "") {
+    at(key), at(other);
+    m_rules.push_back([key, other, why](const OptionTable& t, const T& o) {
+      if (!t.given(o, key) || t.given(o, other)) return std::vector<std::string>();
+      return std::vector<std::string>{"", key, " needs ", other, why.empty() ? "" : " (" + why + ")"};
+    });
+    return *this;
+  }
+  // `key` is given only with one of `others`: "a goes with b or c (why)".
+  OptionTable& onlyWith(const std::string& key, std::vector<std::string> others, const std::string& why = "") {
+    at(key);
+    for (const auto& k : others) at(k);
+    m_rules.push_back([key, others, why](const OptionTable& t, const T& o) {
+      if (!t.given(o, key)) return std::vector<std::string>();
+      for (const auto& k : others)
+        if (t.given(o, k)) return std::vector<std::string>();
+      std::vector<std::string> parts{"", key, " goes with "};
+      for (std::size_t i = 0; i < others.size(); ++i) {
+        parts.push_back(others[i]);
+        parts.push_back(i + 2 < others.size() ? ", " : i + 2 == others.size() ? " or " : "");
+      }
+      parts.back() += why.empty() ? "" : " (" + why + ")";
+      return parts;
+    });
+    return *this;
+  }
+  bool given(const T& o, const std::string& key) const {
+    const Field& f = at(key);
+    return f.get(o).dump() != f.get(T{}).dump();
   }
 
   const std::vector<Field>& fields() const { return m_fields; }
@@ -257,7 +346,7 @@ class OptionTable {
   Json toJson(const T& o) const {
     Json j = Json::object();
     for (const auto& f : m_fields)
-      if (f.stored) j.set(f.key, f.get(o));
+      if (f.stored && (!f.storedWhen || f.storedWhen(o))) j.set(f.key, f.get(o));
     return j;
   }
   // `base` with every stored field present in `j` read back (absent ones keep base's value: a
@@ -281,12 +370,20 @@ class OptionTable {
       throw OptionError(f.key, f.key + ": " + e.what());
     }
   }
-  // The first field whose value is wrong, as an OptionError whose message starts with its key.
+  // The first field whose value is wrong, as an OptionError whose message starts with its key;
+  // then the first rule between fields that is broken (OptionError::relation).
   void check(const T& o) const {
     for (const auto& f : m_fields) {
       if (!f.check) continue;
       const std::string m = f.check(o);
       if (!m.empty()) throw OptionError(f.key, f.key + " " + m);
+    }
+    checkRules(o);
+  }
+  void checkRules(const T& o) const {
+    for (const auto& rule : m_rules) {
+      const std::vector<std::string> parts = rule(*this, o);
+      if (!parts.empty()) throw OptionError::relation(parts);
     }
   }
 
@@ -313,6 +410,7 @@ class OptionTable {
     return *this;
   }
   std::vector<Field> m_fields;
+  std::vector<std::function<std::vector<std::string>(const OptionTable&, const T&)>> m_rules;  // text, key, text, key, ... when broken
 };
 
 inline std::string optionRange(const OptionFieldInfo& f) {
@@ -323,6 +421,7 @@ inline std::string optionRange(const OptionFieldInfo& f) {
       return "[" + num(f.lo) + ", " + num(f.hi) + "]";
     case OptionKind::IntList: return "[" + num(f.lo) + ", " + num(f.hi) + "]";
     case OptionKind::Double:
+      if (std::isinf(f.lo) && std::isinf(f.hi)) return "finite";
       if (std::isinf(f.hi)) return std::string(f.loOpen ? "> " : ">= ") + num(f.lo);  // no upper bound
       return std::string(f.loOpen ? "(" : "[") + num(f.lo) + ", " + num(f.hi) + (f.hiOpen ? ")" : "]");
     case OptionKind::Text: {

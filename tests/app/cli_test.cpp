@@ -15,6 +15,7 @@
 
 #include "core/util/json.h"
 #include "core/util/npy.h"
+#include "tests/common/temp_dir.h"
 
 namespace {
 
@@ -23,12 +24,7 @@ struct CliRun {
   std::string out, err;
 };
 
-std::string tempDir() {
-  char tmpl[] = "/tmp/reef_cli_XXXXXX";
-  char* d = mkdtemp(tmpl);
-  if (!d) throw std::runtime_error("mkdtemp");
-  return d;
-}
+std::string tempDir() { return reef::scratchDir("reef_cli"); }
 
 CliRun run(const std::string& args) {
   static const std::string dir = tempDir();
@@ -160,6 +156,15 @@ TEST(Cli, TheParserChecksChoicesGroupsListsAndRequiredOptions) {
       {"linkage " + dir + "/x.npy --out " + dir + "/z.npy --micro -5", "--micro must be >= 0, got -5"},
       {"linkage " + dir + "/x.npy --out " + dir + "/z.npy --cell-size 1", "--cell-size must be in [2, 1000000], got 1"},
       {"cluster " + p + " --clusters 3000000000", "--clusters is out of range, got 3000000000"},
+      // The tables of export, weights fetch, steer (the runtime and the replay), demo.
+      {"export " + p + " --out " + dir + "/e.csv --labelset " + dir + "/l.csv",
+       "--with-suggestions, --frames-dir and --labelset go with the coralnet format"},
+      {"weights fetch --url file://" + dir + "/w.pth --sha256 12ab", "--sha256 must be 64 hex digits, got '12ab'"},
+      {"steer " + dir + "/none.pack --video v.mp4 --max-frames -1", "--max-frames must be >= 0, got -1"},
+      {"steer " + dir + "/none.pack --images d --fps 0", "--fps must be in (0, 1000], got 0"},
+      {"steer " + dir + "/none.pack --video v.mp4 --hold -2", "--hold must be >= 0, got -2"},
+      {"steer " + dir + "/none.pack --video v.mp4 --mode fast", "--mode must be one of script, channels_last, eager, got 'fast'"},
+      {"demo " + dir + "/d1 --rebuild=yes", "--rebuild takes no value"},
       {"info " + p + " --bogus", "unknown option --bogus"},
       {"info " + p + " --json=yes", "--json takes no value"},
   };
@@ -168,6 +173,11 @@ TEST(Cli, TheParserChecksChoicesGroupsListsAndRequiredOptions) {
     EXPECT_EQ(r.code, 2) << command << "\n" << r.err;
     EXPECT_NE(r.err.find(message), std::string::npos) << command << "\n" << r.err;
   }
+  // Found while working (exit 1): the core names the field, main words it as the flag.
+  CliRun noHash = run("weights fetch --url file://" + dir + "/plain.pth --out " + dir + "/w.pth");
+  EXPECT_EQ(noHash.code, 1) << noHash.err;
+  EXPECT_NE(noHash.err.find("no checksum to verify (the file name carries no -<hex> part); give --sha256 in full"),
+            std::string::npos) << noHash.err;
   // Refused before any work: nothing written.
   EXPECT_FALSE(std::ifstream(dir + "/sp2.reef").good());
   EXPECT_FALSE(std::ifstream(dir + "/s1/reef.avi").good());
@@ -208,8 +218,17 @@ TEST(Cli, ImportLabelledPatchesAndRefuseBadInput) {
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.err.find("lacks the column Column"), std::string::npos) << bad.err;
   EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
-  EXPECT_EQ(run("import " + dir + "/p.reef --coralnet " + dir + "/bad.csv").code, 2);  // no --images
-  EXPECT_EQ(run("import " + dir + "/p.reef --imagefolder " + dir + " --coralnet " + dir + "/bad.csv").code, 2);
+  // The core's rules between fields, worded with this command's flags.
+  CliRun noImages = run("import " + dir + "/p.reef --coralnet " + dir + "/bad.csv");
+  EXPECT_EQ(noImages.code, 2);
+  EXPECT_NE(noImages.err.find("--coralnet needs --images (the folder of the annotated images)"), std::string::npos) << noImages.err;
+  CliRun two = run("import " + dir + "/p.reef --imagefolder " + dir + " --coralnet " + dir + "/bad.csv");
+  EXPECT_EQ(two.code, 2);
+  EXPECT_NE(two.err.find("give only one of --imagefolder, --coralnet, --viame or --biigle"), std::string::npos) << two.err;
+  CliRun stray = run("import " + dir + "/p.reef --imagefolder " + dir + " --media " + dir);
+  EXPECT_EQ(stray.code, 2);
+  EXPECT_NE(stray.err.find("--media goes with --viame or --biigle"), std::string::npos) << stray.err;
+  EXPECT_EQ(run("import " + dir + "/p.reef --coralnet " + dir + "/bad.csv --images " + dir + " --patch-size 8").code, 2);
   std::ofstream(dir + "/good.csv") << "Name,Row,Column,Label\na.png,60,80,Coral\na.png,50,50,Sand\na.png,2,2,Sand\n";
   CliRun ok = run("import " + dir + "/p.reef --coralnet " + dir + "/good.csv --images " + dir + " --patch-size 64 --json");
   ASSERT_EQ(ok.code, 0) << ok.err;

@@ -1,6 +1,6 @@
 // A stand-in for reefsearch's main (app/cli/main.cpp) with only some commands, so that the tests of
-// those commands link without the other stages. Error handling and exit codes as in main.cpp:
-// 2 on a usage error or an unknown command, 1 on a failure or cancellation.
+// those commands link without the other stages. Error handling and exit codes are main.cpp's
+// (reef::cli::runCommand): 2 on a usage error or an unknown command, 1 on a failure or cancellation.
 #pragma once
 
 #include <cstdio>
@@ -23,19 +23,7 @@ inline int runCliDriver(int argc, char** argv, std::initializer_list<CliCommand>
   if (argc < 2) return 2;
   const char* name = argv[1];
   for (const CliCommand& c : commands) {
-    if (std::strcmp(name, c.name) != 0) continue;
-    try {
-      return c.run(argc - 2, argv + 2);
-    } catch (const reef::cli::UsageError& e) {
-      std::fprintf(stderr, "reefsearch %s: %s\n", name, e.what());
-      return 2;
-    } catch (const reef::Cancelled&) {
-      std::fprintf(stderr, "error: cancelled; nothing of the unfinished step was written\n");
-      return 1;
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
-    }
+    if (std::strcmp(name, c.name) == 0) return reef::cli::runCommand(name, c.run, argc - 2, argv + 2);
   }
   return 2;
 }

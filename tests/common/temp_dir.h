@@ -5,8 +5,10 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace reef {
 
@@ -26,5 +28,13 @@ struct TempDir {
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
 };
+
+// A fresh folder (a TempDir) that lives until the test program ends, for helpers that hand out
+// paths: "/tmp/<prefix>_XXXXXX".
+inline std::string scratchDir(const std::string& prefix = "reef_test") {
+  static std::vector<std::unique_ptr<TempDir>> dirs;  // removed at exit
+  dirs.push_back(std::make_unique<TempDir>(prefix));
+  return dirs.back()->path;
+}
 
 }  // namespace reef

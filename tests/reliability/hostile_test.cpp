@@ -21,17 +21,13 @@
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
+#include "tests/common/temp_dir.h"
 
 using namespace reef;
 
 namespace {
 
-std::string tempDir() {
-  char tmpl[] = "/tmp/reef_hostile_XXXXXX";
-  char* d = mkdtemp(tmpl);
-  if (!d) throw std::runtime_error("mkdtemp");
-  return d;
-}
+std::string tempDir() { return reef::scratchDir("reef_hostile"); }
 
 // A tmpfs of `size` mounted on a fresh temp dir; unmounted (lazily, so that a test that failed
 // with a file still open cannot leave it behind) and removed on destruction.

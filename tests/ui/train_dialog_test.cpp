@@ -153,11 +153,12 @@ class TrainDialogTest : public QObject {
       auto p = Project::open(path, OpenMode::ReadOnly);
       try {
         loadTrainData(p->db(), "weak", 0.2);
-      } catch (const Error& e) {
-        coreMessage = e.what();
+      } catch (const OptionError& e) {  // names the field: the dialog words it with its label
+        coreMessage = e.worded([](const std::string& k) { return TrainDialog::fieldLabel(k).toStdString(); });
       }
     }
-    QVERIFY(coreMessage.find("no classes to train from in weak mode") != std::string::npos);
+    QVERIFY2(coreMessage.find("no classes to train from in weak mode") != std::string::npos, coreMessage.c_str());
+    QVERIFY2(coreMessage.find("(or use Mode clusters or sequences)") != std::string::npos, coreMessage.c_str());
     const std::int64_t models = count(path, "SELECT count(*) FROM models");
     JobRunner runner;
     ProjectSession dialogSession;
@@ -168,7 +169,8 @@ class TrainDialogTest : public QObject {
     QVERIFY(!runner.isRunning());
     QVERIFY(!d.isRunning());
     // The dialog refuses with the training code's own first reason: without LibTorch that is the
-    // missing LibTorch (preflightTraining, as the CLI), else the data check's message.
+    // missing LibTorch (preflightTraining, as the CLI), else the data check's message, worded with
+    // the form's labels.
     if (trainingAvailable())
       QCOMPARE(d.statusText(), QString::fromStdString(coreMessage));
     else
@@ -190,6 +192,8 @@ class TrainDialogTest : public QObject {
     // A taken model name and an evaluation folder without images are refused before any job too.
     d.findChild<QLineEdit*>(QStringLiteral("modelName"))->setText(QStringLiteral("classic-v1"));
     QVERIFY(d.validate().contains(QStringLiteral("a model named 'classic-v1' exists already")));
+    // The core names the field; the form words it with its own label.
+    QVERIFY2(d.validate().endsWith(QStringLiteral("choose another Model name")), qPrintable(d.validate()));
     d.findChild<QLineEdit*>(QStringLiteral("modelName"))->clear();
     d.findChild<QLineEdit*>(QStringLiteral("evalFolder"))->setText(QString::fromStdString(m_dir + "/no-such-folder"));
     QVERIFY(d.validate().contains(QStringLiteral("no-such-folder")));

@@ -68,6 +68,8 @@ def main():
     print("|---|---|---|---|")
     for k, name in (("parse_s", "parse"), ("dump_s", "dump (compact)"), ("dump_pretty_s", "dump (indent 2)")):
         print(f"| {name} | {ours[k] * 1e3:.1f} ms | {ref[k] * 1e3:.1f} ms | {ours[k] / ref[k]:.2f} |")
+    print(f"\nnlohmann/json's own floor on this file (its SAX parser into a handler that keeps nothing): "
+          f"{ours['nlohmann_floor_s'] * 1e3:.1f} ms, {ours['nlohmann_floor_s'] / ours['parse_s']:.2f} of ReefSearch's parse")
 
 
 if __name__ == "__main__":

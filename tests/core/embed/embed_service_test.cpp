@@ -160,7 +160,7 @@ TEST(EmbedService, EmbedsEverySequenceOnceWithItsModel) {
     embedSequences(*p, other, ctx);
     FAIL() << "expected a rule conflict";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--rule"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("use rule mean-2 (one rule per model)"), std::string::npos) << e.what();
   }
   EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM embeddings"), sequences);
 }

@@ -22,6 +22,7 @@
 #include "core/util/fileio.h"
 #include "core/util/job.h"
 #include "reference.h"
+#include "tests/common/error_of.h"
 #include "tests/common/temp_dir.h"
 
 using namespace reef;
@@ -48,16 +49,6 @@ std::vector<cv::Mat> randomImages(int n, int h, int w, int seed) {
     out.push_back(m);
   }
   return out;
-}
-
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace
@@ -329,6 +320,17 @@ TEST(SequenceEmbedding, Rules) {
   }
   EXPECT_EQ(seen.size(), 6u);
   EXPECT_THROW(SequenceEmbeddingOptions::parse("median"), Error);
+  EXPECT_EQ(errorOf([] { SequenceEmbeddingOptions::parse("mean-1"); }), "sequence rule mean-1 is the rule first; use first");
+  EXPECT_EQ(errorOf([] { SequenceEmbeddingOptions::parse("mean-5000"); }), "sequence rule mean-5000: mean-K takes K in [2, 1000]");
+  // The fields set directly: checked by the table, by field.
+  SequenceEmbeddingOptions one;
+  one.maxPatches = 1;
+  EXPECT_EQ(errorOf([&] { one.check(); }), "max_patches must not be 1 with the mean rule (that is rule first)");
+  SequenceEmbeddingOptions fromTable = SequenceEmbeddingOptions::table().fromJson(Json::parse(R"({"rule":"mean","max_patches":3})"));
+  EXPECT_EQ(fromTable.name(), "mean-3");
+  EXPECT_EQ(SequenceEmbeddingOptions::table().toJson(SequenceEmbeddingOptions::parse("random", 7)).dump(),
+            R"({"rule":"random","max_patches":0,"seed":7})");
+  EXPECT_THROW(SequenceEmbeddingOptions::table().fromJson(Json::parse(R"({"rule":"median"})")), OptionError);
   EXPECT_THROW(SequenceEmbeddingOptions::parse("mean-1"), Error);
   EXPECT_THROW(selectPatches(0, 1, o), Error);
   EXPECT_NO_THROW(SequenceEmbeddingOptions::parse(kDefaultSequenceRule));
@@ -379,12 +381,18 @@ TEST(Fetch, VerifiesChecksumAndArchitecture) {
   EXPECT_NE(e.find("checksum mismatch"), std::string::npos) << e;
   EXPECT_FALSE(pathExists(b.out));
 
-  // No hash in the name: needs --sha256; with it, verified in full.
+  // No hash in the name: needs the sha256 field; with it, verified in full. A malformed one is
+  // refused before anything is read.
   writeFileAtomic(dir + "/plain.pth", bytes);
   FetchOptions p;
   p.url = "file://" + dir + "/plain.pth";
   p.out = dir + "/plain-out.pth";
-  EXPECT_NE(errorOf([&] { fetchWeights(p, ctx); }).find("--sha256"), std::string::npos);
+  EXPECT_NE(errorOf([&] { fetchWeights(p, ctx); }).find("no checksum to verify (the file name carries no -<hex> part); give sha256 in full"),
+            std::string::npos);
+  p.sha256 = "abc";
+  EXPECT_EQ(errorOf([&] { fetchWeights(p, ctx); }), "sha256 must be 64 hex digits, got 'abc'");
+  p.sha256 = std::string(64, 'A');
+  EXPECT_NE(errorOf([&] { fetchWeights(p, ctx); }).find("checksum mismatch"), std::string::npos);  // upper case is hex too
   p.sha256 = std::string(64, '0');
   EXPECT_NE(errorOf([&] { fetchWeights(p, ctx); }).find("checksum mismatch"), std::string::npos);
   EXPECT_FALSE(pathExists(p.out));

@@ -14,6 +14,7 @@
 #include "core/util/error.h"
 #include "core/util/fileio.h"
 #include "reference.h"
+#include "tests/common/error_of.h"
 
 using namespace reef;
 using reef::test::referenceDir;
@@ -21,16 +22,6 @@ using reef::test::referenceDir;
 namespace {
 
 std::string refPath(const std::string& name) { return referenceDir() + "/" + name; }
-
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 }  // namespace
 

@@ -24,23 +24,12 @@
 #include "core/util/job.h"
 #include "core/util/json.h"
 #include "tests/common/error_of.h"
+#include "tests/common/temp_dir.h"
 
 namespace fs = std::filesystem;
 using namespace reef;
 
 namespace {
-
-struct TempDir {
-  std::string path;
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "reef_eval_XXXXXX").string();
-    path = mkdtemp(t.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
 
 void writeFile(const std::string& path, const std::string& text) {
   fs::create_directories(fs::path(path).parent_path());
@@ -128,7 +117,7 @@ std::vector<std::pair<std::vector<int>, std::vector<int>>> metricCases() {
 }
 
 TEST(Metrics, ClassificationReportMatchesScikitLearn) {
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   const auto cases = metricCases();
   std::string in;
   for (const auto& [t, p] : cases) {
@@ -260,7 +249,7 @@ TEST(Protocol, OptionTablesNameTheBadField) {
 }
 
 TEST(Protocol, QueriesNeverAreOrShareAGroupWithAnExemplar) {
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   // 4 classes, 3 source groups per class, one class (grey) too small for 5 shots.
   makeImageFolder(tmp.path, {14, 9, 12, 5}, 3, 32);
   const PatchSet set = readImageFolder(tmp.path, "^[^/]+/src(\\d+)_");
@@ -310,7 +299,7 @@ TEST(Protocol, QueriesNeverAreOrShareAGroupWithAnExemplar) {
 }
 
 TEST(Protocol, ClassificationUsesTheInstrumentedSplits) {
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   makeImageFolder(tmp.path, {12, 8, 10}, 4, 112);
   const PatchSet set = readImageFolder(tmp.path, "^[^/]+/src(\\d+)_");
   auto backend = classic();
@@ -354,7 +343,7 @@ TEST(Protocol, ClassificationUsesTheInstrumentedSplits) {
 TEST(Protocol, LabelsAreTheClassFoldersNotTheColours) {
   // The same colour in two class folders cannot be told apart: accuracy must drop to chance-ish,
   // which a classifier reading anything but the descriptors (e.g. paths) would not show.
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   std::mt19937 rng(1);
   for (const char* c : {"a", "b"}) {
     fs::create_directories(tmp.path + "/" + c);
@@ -390,7 +379,7 @@ TEST(Masks, SuimCodeIsThresholdedPerChannel) {
 }
 
 TEST(Masks, PaletteFileColoursNamesAndIgnore) {
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   writeFile(tmp.path + "/p.txt", "# my classes\nsand 200 180 120\ncoral 255 0 255\ncoral 250 0 250  # a second shade\nignore 0 0 0\n");
   const Palette p = Palette::load(tmp.path + "/p.txt");
   ASSERT_EQ(p.names, (std::vector<std::string>{"sand", "coral"}));
@@ -422,7 +411,7 @@ TEST(Masks, PaletteFileColoursNamesAndIgnore) {
 }
 
 TEST(Masks, IndexMasksAndLetterboxedSquares) {
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   cv::Mat m(60, 120, CV_8UC1, cv::Scalar(1));
   m(cv::Rect(0, 0, 60, 60)).setTo(0);
   m.at<uchar>(5, 100) = 255;
@@ -431,7 +420,9 @@ TEST(Masks, IndexMasksAndLetterboxedSquares) {
   EXPECT_EQ(cv::countNonZero(back != m), 0);
   cv::Mat colour(4, 4, CV_8UC3, cv::Scalar(0, 0, 255));
   cv::imwrite(tmp.path + "/c.png", colour);
-  EXPECT_NE(errorOf([&] { readMask(tmp.path + "/c.png", Palette::index()); }).find("--palette"), std::string::npos);
+  // The core names the option by its key (each front end words it: the CLI "--palette").
+  EXPECT_NE(errorOf([&] { readMask(tmp.path + "/c.png", Palette::index()); }).find("colour mask; give palette suim or a palette file"),
+            std::string::npos);
   // Names for index values.
   writeFile(tmp.path + "/names.txt", "sand 0\ncoral 1  # index 1\n");
   const Palette named = Palette::load(tmp.path + "/names.txt");
@@ -473,7 +464,7 @@ void makeSegmentationSet(const std::string& dir, int images) {
 }
 
 TEST(Segment, ColourBandsAreSegmentedLeaveOneOut) {
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   makeSegmentationSet(tmp.path, 4);
   const SegmentationImages set = pairImagesAndMasks(tmp.path + "/images", tmp.path + "/masks");
   ASSERT_EQ(set.images.size(), 4u);
@@ -539,7 +530,7 @@ TEST(Segment, FusingWindowMapsBeforeUpsamplingIsExact) {
 // Bad input: clear errors that name the thing.
 
 TEST(BadInput, FoldersImagesAndMasks) {
-  TempDir tmp;
+  TempDir tmp("reef_eval");
   SilentJobContext ctx;
   auto backend = classic();
   ClassifyOptions o;

@@ -10,17 +10,13 @@
 #include "core/store/database.h"
 #include "core/util/error.h"
 #include "core/util/job.h"
+#include "tests/common/temp_dir.h"
 
 using namespace reef;
 
 namespace {
 
-std::string tempPath() {
-  char tmpl[] = "/tmp/reef_clsvc_XXXXXX";
-  char* d = mkdtemp(tmpl);
-  if (!d) throw std::runtime_error("mkdtemp");
-  return std::string(d) + "/p.reef";
-}
+std::string tempPath() { return reef::scratchDir("reef_clsvc") + "/p.reef"; }
 
 // n sequences in `groups` well separated Gaussian groups of dimension d, embedded under model "m".
 std::unique_ptr<Project> makeProject(int n, int groups, int d, std::vector<int>* truth = nullptr) {

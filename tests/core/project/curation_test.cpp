@@ -10,17 +10,13 @@
 #include "core/store/database.h"
 #include "core/util/error.h"
 #include "tests/common/curation_fixture.h"
+#include "tests/common/temp_dir.h"
 
 using namespace reef;
 
 namespace {
 
-std::string tempPath() {
-  char tmpl[] = "/tmp/reef_curation_XXXXXX";
-  char* d = mkdtemp(tmpl);
-  if (!d) throw std::runtime_error("mkdtemp");
-  return std::string(d) + "/p.reef";
-}
+std::string tempPath() { return reef::scratchDir("reef_curation") + "/p.reef"; }
 
 std::unique_ptr<Project> makeProject(const std::string& path, int n, int k) {
   return reef::testing::makeRoundRobinProject(path, n, k);

@@ -434,7 +434,7 @@ TEST_F(RoundTrip, BadTrackFilesAreRefusedWithNothingStored) {
   LabelImportOptions o;
   o.biigle = dir->path + "/bad.csv";
   o.media = dir->path;
-  EXPECT_NE(errorOf([&] { importLabelledPatches(*q, o, ctx); }).find("needs --media VIDEO"), std::string::npos);
+  EXPECT_NE(errorOf([&] { importLabelledPatches(*q, o, ctx); }).find("needs as its media the annotated video file"), std::string::npos);
   o.media = dir->path + "/nowhere.mp4";
   EXPECT_NE(errorOf([&] { importLabelledPatches(*q, o, ctx); }).find("no such video or image folder"), std::string::npos);
   o.media = video;  // on another video than the report's dive.mp4
@@ -443,7 +443,7 @@ TEST_F(RoundTrip, BadTrackFilesAreRefusedWithNothingStored) {
   EXPECT_EQ(testing::tableSnapshot(*q, kTables), before);
   LabelImportOptions none;
   none.viame = dir->path + "/bad.csv";
-  EXPECT_NE(errorOf([&] { none.check(); }).find("needs --media"), std::string::npos);
+  EXPECT_EQ(errorOf([&] { none.check(); }), "viame needs media (the video file or image folder the annotations are on)");
 }
 
 

@@ -22,16 +22,12 @@
 #include "core/util/job.h"
 #include "tests/common/curation_fixture.h"
 #include "tests/common/error_of.h"
+#include "tests/common/temp_dir.h"
 
 namespace reef {
 namespace {
 
-std::string tempDir() {
-  char tmpl[] = "/tmp/reef-labelimport-XXXXXX";
-  char* d = mkdtemp(tmpl);
-  EXPECT_TRUE(d);
-  return d;
-}
+std::string tempDir() { return reef::scratchDir("reef-labelimport"); }
 
 // A patch whose pixels encode (class, index): exact after PNG.
 cv::Mat patchOf(int cls, int index, int size = 48) {
@@ -309,14 +305,66 @@ TEST_F(LabelImportTest, BadInputIsRefusedWithNothingStored) {
   refusedFolder(root, "([", "group");
   writeFileAtomic(root + "/A/zz_corrupt.png", "garbage");
   refusedFolder(root, "", "cannot read or decode");
-  // Options that do not go together.
+  // Options that do not go together: the rules of the table, named by key, each front end's words.
   LabelImportOptions both;
   both.imageFolder = root;
   both.coralnet = dir + "/annotations.csv";
-  EXPECT_NE(errorOf([&] { both.check(); }).find("give one of --imagefolder DIR, --coralnet"), std::string::npos);
+  EXPECT_EQ(errorOf([&] { both.check(); }), "give only one of imagefolder, coralnet, viame or biigle");
+  EXPECT_EQ(errorOf([&] { LabelImportOptions().check(); }), "give one of imagefolder, coralnet, viame or biigle");
   LabelImportOptions noImages;
   noImages.coralnet = dir + "/annotations.csv";
-  EXPECT_NE(errorOf([&] { noImages.check(); }).find("--images"), std::string::npos);
+  EXPECT_EQ(errorOf([&] { noImages.check(); }), "coralnet needs images (the folder of the annotated images)");
+  try {
+    noImages.check();
+    ADD_FAILURE() << "no error";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.field(), "coralnet");
+    EXPECT_EQ(e.worded([](const std::string& k) { return "--" + k; }), "--coralnet needs --images (the folder of the annotated images)");
+  }
+  LabelImportOptions stray;
+  stray.imageFolder = root;
+  stray.media = dir;
+  EXPECT_EQ(errorOf([&] { stray.check(); }), "media goes with viame or biigle");
+  stray.media.clear();
+  stray.images = dir;
+  EXPECT_EQ(errorOf([&] { stray.check(); }), "images goes with coralnet");
+  LabelImportOptions grouped = noImages;
+  grouped.images = dir;
+  grouped.groupBy = "x";
+  EXPECT_EQ(errorOf([&] { grouped.check(); }), "group_by goes with imagefolder (CoralNet points are grouped by image)");
+  grouped.groupBy.clear();
+  EXPECT_NO_THROW(grouped.check());
+  grouped.patchSize = 16;
+  EXPECT_EQ(errorOf([&] { grouped.check(); }), "patch_size must be in [32, 1024], got 16");
+  grouped.patchSize = 128;
+  grouped.border = "wrap";
+  EXPECT_EQ(errorOf([&] { grouped.check(); }), "border must be one of skip, pad, got 'wrap'");
+}
+
+// The import's record holds the fields of its kind only, in the order it always had, and reads back.
+TEST(LabelImportOptionsTable, TheRecordHoldsTheFieldsOfItsKind) {
+  LabelImportOptions folder;
+  folder.imageFolder = "/data/if";
+  EXPECT_EQ(folder.toJson().dump(), R"({"encoding":"jpg","imagefolder":"/data/if","group_by":""})");
+  LabelImportOptions coral;
+  coral.coralnet = "/a.csv";
+  coral.images = "/img";
+  coral.patchSize = 64;
+  coral.border = "pad";
+  coral.encoding = "png";
+  EXPECT_EQ(coral.toJson().dump(), R"({"encoding":"png","coralnet":"/a.csv","images":"/img","patch_size":64,"border":"pad"})");
+  LabelImportOptions viame;
+  viame.viame = "/t.csv";
+  viame.media = "/v.mp4";
+  EXPECT_EQ(viame.toJson().dump(), R"({"encoding":"jpg","viame":"/t.csv","media":"/v.mp4"})");
+  LabelImportOptions biigle;
+  biigle.biigle = "/r.csv";
+  biigle.media = "/imgs";
+  EXPECT_EQ(biigle.toJson().dump(), R"({"encoding":"jpg","biigle":"/r.csv","media":"/imgs"})");
+  const LabelImportOptions back = LabelImportOptions::table().fromJson(coral.toJson());
+  EXPECT_EQ(back.toJson().dump(), coral.toJson().dump());
+  EXPECT_EQ(back.kind(), "coralnet");
+  EXPECT_EQ(biigle.kind(), "biigle");
 }
 
 }  // namespace

@@ -17,17 +17,13 @@
 #include "core/util/fileio.h"
 #include "core/util/job.h"
 #include "tests/common/curation_fixture.h"
+#include "tests/common/temp_dir.h"
 
 using namespace reef;
 
 namespace {
 
-std::string tempDir() {
-  char tmpl[] = "/tmp/reef_project_XXXXXX";
-  char* d = mkdtemp(tmpl);
-  if (!d) throw std::runtime_error("mkdtemp");
-  return d;
-}
+std::string tempDir() { return reef::scratchDir("reef_project"); }
 
 // A small synthetic reef video shared by the tests of this file.
 const std::string& synthVideo() {

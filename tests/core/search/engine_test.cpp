@@ -14,6 +14,7 @@
 #include "core/search/overlay.h"
 #include "core/util/error.h"
 #include "search_test_util.h"
+#include "tests/common/error_of.h"
 
 namespace reef {
 namespace {
@@ -363,6 +364,15 @@ TEST(Overlay, FixedRangeColoursAndLegend) {
   OverlayOptions bad;
   bad.hi = bad.lo;
   EXPECT_THROW(colorizeHeatmap(map, bad), Error);
+  // The options' table names the field.
+  EXPECT_EQ(errorOf([&] { colorizeHeatmap(map, bad); }), "hi must be above lo, got [0, 0]");
+  OverlayOptions nan;
+  nan.lo = std::nan("");
+  EXPECT_EQ(errorOf([&] { nan.check(); }), "lo must be a finite number, got nan");
+  OverlayOptions alpha;
+  alpha.alpha = 2;
+  EXPECT_EQ(errorOf([&] { heatmapOverlay(frame, map, alpha); }), "alpha must be in [0, 1], got 2");
+  EXPECT_EQ(OverlayOptions::table().toJson(OverlayOptions()).dump(), R"({"lo":0,"hi":1,"colormap":20,"alpha":0.5,"legend":true})");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "core/search/engine.h"
 #include "core/synth/synth_world.h"
 #include "core/util/error.h"
+#include "tests/common/error_of.h"
 
 namespace reef {
 namespace {
@@ -82,6 +83,34 @@ TEST(SteerSim, InformedNeedsAnEngineAndRuns) {
   SteerSimOptions bad = o;
   bad.coverage = 0;
   EXPECT_THROW(simulateSteering(SteerPolicy::Level, bad), Error);
+}
+
+// The options' table: the record keeps the text it had before the table, reads back, and a bad
+// field is an OptionError naming it.
+TEST(SteerSim, TheOptionTableKeepsTheRecordAndNamesTheBadField) {
+  SteerSimOptions o;
+  EXPECT_EQ(o.toJson().dump(),
+            R"({"world_seed":1,"target_class":1,"start":[0,0],"speed":16,"meander":60,"footprint":160,"lookahead":240,)"
+            R"("heatmap_hz":4,"hold_seconds":10,"record_every":2,"recordings":40,"coverage":0.25,"noise":6,"blur":1})");
+  o.startX = -12.5;
+  o.worldSeed = 9;
+  o.coverage = 0.5;
+  const SteerSimOptions back = SteerSimOptions::table().fromJson(o.toJson());
+  EXPECT_EQ(back.startX, -12.5);
+  EXPECT_EQ(back.worldSeed, 9u);
+  EXPECT_EQ(back.toJson().dump(), o.toJson().dump());
+  SteerSimOptions bad;
+  bad.coverage = 0;
+  EXPECT_EQ(errorOf([&] { bad.check(); }), "coverage must be in (0, 1], got 0");
+  bad = SteerSimOptions();
+  bad.footprint = 32;
+  try {
+    bad.check();
+    ADD_FAILURE() << "no error";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.field(), "footprint");
+  }
+  EXPECT_THROW(SteerSimOptions::table().fromJson(Json::parse(R"({"start":[1]})")), OptionError);
 }
 
 }  // namespace

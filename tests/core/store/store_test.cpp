@@ -9,26 +9,14 @@
 #include "core/store/database.h"
 #include "core/store/schema.h"
 #include "core/util/error.h"
+#include "tests/common/temp_dir.h"
+#include "tests/common/error_of.h"
 
 using namespace reef;
 
 namespace {
 
-std::string tempDir() {
-  char tmpl[] = "/tmp/reef_store_XXXXXX";
-  char* d = mkdtemp(tmpl);
-  if (!d) throw std::runtime_error("mkdtemp");
-  return d;
-}
-
-std::string errorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string tempDir() { return reef::scratchDir("reef_store"); }
 
 }  // namespace
 

@@ -155,7 +155,7 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
     p->db().exec("UPDATE clusters SET class_id = NULL");
     const std::string m = errorOf([&] { loadTrainData(p->db(), "weak", 0.2); });
     EXPECT_NE(m.find("no classes"), std::string::npos) << m;
-    EXPECT_NE(m.find("--mode clusters"), std::string::npos) << m;
+    EXPECT_NE(m.find("(or use mode clusters or sequences)"), std::string::npos) << m;
   }
   // A single class.
   {
