@@ -6,5 +6,5 @@ reef_set_warnings(bench_workbench)
 # The live preview's worker with and without reading ahead, beside the bare engine loop
 # (bench_preview.py drives it on real footage).
 add_executable(bench_preview bench_preview.cpp)
-target_link_libraries(bench_preview PRIVATE reef_ui Qt5::Test)
+target_link_libraries(bench_preview PRIVATE reef_ui)
 reef_set_warnings(bench_preview)

@@ -9,7 +9,7 @@
 // Prints one JSON object: ms per frame (median over rounds) of each, and the worker's stage means.
 
 #include <QCoreApplication>
-#include <QTest>
+#include <QEventLoop>
 
 #include <algorithm>
 #include <chrono>
@@ -51,8 +51,10 @@ WorkerRun runWorker(const QString& project, const QString& search, const QString
   src.kind = QStringLiteral("video");
   int results = 0;
   WorkerRun r;
+  QEventLoop loop;  // quits on each result (no polling between frames)
   QObject::connect(&worker, &HeatmapWorker::ready, &worker, [&](const HeatmapFrame& f) {
     ++results;
+    loop.quit();
     if (!f.error.isEmpty() || !f.searchMessage.isEmpty()) {
       std::fprintf(stderr, "bench_preview: %s%s\n", qPrintable(f.error), qPrintable(f.searchMessage));
       std::exit(1);
@@ -62,13 +64,16 @@ WorkerRun runWorker(const QString& project, const QString& search, const QString
       r.mean += f.timings;
     }
   });
+  const auto await = [&](int n) {
+    while (results < n) loop.exec();
+  };
   // Frame 0 opens the project, the backend and the video: not timed.
   worker.request(src, 0);
-  if (!QTest::qWaitFor([&] { return results == 1; }, 120000)) std::exit(1);
+  await(1);
   const auto t0 = Clock::now();
   for (int i = 1; i < frames; ++i) {
     worker.request(src, i);
-    if (!QTest::qWaitFor([&] { return results == i + 1; }, 120000)) std::exit(1);
+    await(i + 1);
   }
   r.msPerFrame = std::chrono::duration<double, std::milli>(Clock::now() - t0).count() / (frames - 1);
   const double n = frames - 1;
