@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -30,11 +31,15 @@ struct TempDir {
 };
 
 // A fresh folder (a TempDir) that lives until the test program ends, for helpers that hand out
-// paths: "/tmp/<prefix>_XXXXXX".
+// paths: "$TMPDIR/<prefix>_XXXXXX". Safe to call from several threads.
 inline std::string scratchDir(const std::string& prefix = "reef_test") {
+  static std::mutex mutex;
   static std::vector<std::unique_ptr<TempDir>> dirs;  // removed at exit
-  dirs.push_back(std::make_unique<TempDir>(prefix));
-  return dirs.back()->path;
+  auto dir = std::make_unique<TempDir>(prefix);
+  const std::string path = dir->path;
+  std::lock_guard<std::mutex> lock(mutex);
+  dirs.push_back(std::move(dir));
+  return path;
 }
 
 }  // namespace reef

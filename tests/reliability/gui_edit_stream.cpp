@@ -27,6 +27,7 @@
 #include "tests/reliability/state_line.h"
 #include "ui/cluster_models.h"
 #include "ui/project_session.h"
+#include "tests/common/ui_fixture.h"
 #include "ui/workbench.h"
 
 using namespace reef;
@@ -35,13 +36,7 @@ using namespace reef::ui;
 namespace {
 
 void selectRows(Workbench& w, const std::vector<int>& rows) {
-  QItemSelection sel;
-  for (int r : rows) {
-    QModelIndex i = w.clusterProxy()->index(r, 0);
-    sel.select(i, i);
-  }
-  w.clusterView()->selectionModel()->setCurrentIndex(w.clusterProxy()->index(rows[0], 0), QItemSelectionModel::NoUpdate);
-  w.clusterView()->selectionModel()->select(sel, QItemSelectionModel::ClearAndSelect);
+  test::selectRows(w.clusterView(), w.clusterProxy(), QVector<int>(rows.begin(), rows.end()));
 }
 
 }  // namespace

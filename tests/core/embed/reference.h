@@ -15,27 +15,17 @@
 #include <opencv2/core.hpp>
 
 #include "core/util/npy.h"
+#include "tests/common/temp_dir.h"
 
 namespace reef::test {
 
-// Temporary folders, removed when the test program exits (the reference data is ~220 MB).
-struct TempDirs {
-  std::vector<std::string> dirs;
-  ~TempDirs() {
-    for (const auto& d : dirs) {
-      std::error_code ec;
-      std::filesystem::remove_all(d, ec);
-    }
-  }
-};
-
+// A temporary folder, removed when the test program exits (the reference data is ~220 MB).
 inline std::string makeTempDir(const char* tag) {
-  static TempDirs registry;
-  std::string tmpl = std::string("/tmp/reef_") + tag + "_XXXXXX";
-  char* d = mkdtemp(tmpl.data());
-  if (!d) return std::string();
-  registry.dirs.push_back(d);
-  return d;
+  try {
+    return scratchDir(std::string("reef_") + tag);
+  } catch (const std::exception&) {
+    return std::string();
+  }
 }
 
 inline const std::string& referenceDir() {

@@ -11,24 +11,12 @@
 #include <gtest/gtest.h>
 
 #include "core/synth/synth_world.h"
+#include "tests/common/temp_dir.h"
 
 namespace reef::test {
 
 // A temporary folder removed at exit.
-inline std::string tempDir(const char* tag) {
-  struct Registry {
-    std::vector<std::string> dirs;
-    ~Registry() {
-      for (auto& d : dirs) std::system(("rm -rf '" + d + "'").c_str());
-    }
-  };
-  static Registry registry;
-  std::string tmpl = std::string("/tmp/reef_search_") + tag + "_XXXXXX";
-  char* d = mkdtemp(tmpl.data());
-  EXPECT_NE(d, nullptr);
-  registry.dirs.push_back(d ? d : "");
-  return d ? d : "";
-}
+inline std::string tempDir(const char* tag) { return scratchDir(std::string("reef_search_") + tag); }
 
 // A piece of the synthetic seabed (zoom 1, no haze): real reef-like texture with ground truth.
 inline cv::Mat seabed(cv::Point origin, cv::Size size, std::uint64_t seed = 3, cv::Mat* classes = nullptr) {

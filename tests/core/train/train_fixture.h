@@ -23,45 +23,15 @@
 #include "core/util/error.h"
 #include "core/util/fileio.h"
 #include "core/util/job.h"
+#include "tests/common/temp_dir.h"
 
 namespace reef::testing {
 
-// The folders makeTempDir made, removed when the test program exits: a training test copies the
+// A fresh folder removed when the test program exits (scratchDir): a training test copies the
 // labelled reef project several times (hundreds of MB each), and before this every run left its
 // copies in /tmp (41 GB had piled up on the development machine; a CI run once ran out of disk).
 // REEF_KEEP_TEST_DIRS=1 keeps them for a look.
-class TempDirs {
- public:
-  static TempDirs& instance() {
-    static TempDirs dirs;
-    return dirs;
-  }
-  void add(const std::string& d) {
-    std::lock_guard<std::mutex> lock(m_mutex);
-    m_dirs.push_back(d);
-  }
-  ~TempDirs() {
-    if (const char* keep = std::getenv("REEF_KEEP_TEST_DIRS"); keep && *keep == '1') return;
-    for (const auto& d : m_dirs) {
-      std::error_code ec;
-      std::filesystem::remove_all(d, ec);
-    }
-  }
-
- private:
-  std::mutex m_mutex;
-  std::vector<std::string> m_dirs;
-};
-
-inline std::string makeTempDir(const char* tag) {
-  std::string tmpl = std::string("/tmp/reef-") + tag + "-XXXXXX";
-  std::vector<char> buf(tmpl.begin(), tmpl.end());
-  buf.push_back('\0');
-  char* d = mkdtemp(buf.data());
-  REEF_CHECK(d, "mkdtemp failed");
-  TempDirs::instance().add(d);
-  return d;
-}
+inline std::string makeTempDir(const char* tag) { return scratchDir(std::string("reef-") + tag); }
 
 inline void copyFile(const std::string& from, const std::string& to) { writeFileAtomic(to, readFile(from)); }
 
