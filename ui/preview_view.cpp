@@ -743,9 +743,9 @@ void PreviewPanel::onResult(const HeatmapFrame& r) {
   else
     m_fpsLabel->setText(tr("%1 ms per frame (%2 fps)").arg(total, 0, 'f', 0).arg(total > 0 ? 1000.0 / total : 0.0, 0, 'f', 1));
   const StageTimings& s = r.timings;
-  m_timingLabel->setText(tr("%1 · %2 exemplars · decode %3, fit %4%10, descriptor %5%6, sliding %7, fusion %8, upsample %9 ms")
+  m_timingLabel->setText(tr("%1 · %2 · decode %3, fit %4%10, descriptor %5%6, sliding %7, fusion %8, upsample %9 ms")
                              .arg(r.model)
-                             .arg(r.exemplars)
+                             .arg(r.exemplars == 1 ? tr("1 exemplar") : tr("%1 exemplars").arg(r.exemplars))
                              .arg(s.decodeMs, 0, 'f', 1)
                              .arg(s.fitMs, 0, 'f', 1)
                              .arg(s.descriptorMs, 0, 'f', 1)
