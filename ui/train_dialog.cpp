@@ -219,6 +219,23 @@ void TrainDialog::buildUi() {
   m_status = new QLabel(tr("Set the options and press Train."), this);
   m_status->setObjectName(QStringLiteral("trainStatus"));
   m_status->setWordWrap(true);
+  // A taken model name is said as it is typed (the whole check, which reads the training data,
+  // runs when Train is pressed).
+  connect(m_name, &QLineEdit::textChanged, this, [this](const QString& text) {
+    if (m_running) return;
+    const QString name = text.trimmed();
+    bool taken = false;
+    try {
+      taken = !name.isEmpty() && m_session && m_session->isOpen() && findModel(project().db(), name.toStdString()) != 0;
+    } catch (const std::exception&) {
+      return;
+    }
+    if (taken)
+      setStatus(tr("A model named '%1' exists already; choose another Model name.").arg(name), true);
+    else if (m_nameTaken)
+      setStatus(tr("Set the options and press Train."), false);
+    m_nameTaken = taken;
+  });
   m_status->setTextInteractionFlags(Qt::TextSelectableByMouse);
   m_curve = new TrainCurveView(this);
   m_result = new QLabel(this);

@@ -139,6 +139,7 @@ class TrainDialog : public QDialog {
   QCheckBox* m_reembed = nullptr;
   QCheckBox* m_restart = nullptr;
   QLineEdit* m_name = nullptr;
+  bool m_nameTaken = false;  // the status says the typed name is taken
   QLineEdit* m_evalFolder = nullptr;
   QLabel* m_dataLabel = nullptr;
   QLabel* m_unfinishedLabel = nullptr;

@@ -191,9 +191,13 @@ class TrainDialogTest : public QObject {
     QCOMPARE(d.validate(), QString());
     // A taken model name and an evaluation folder without images are refused before any job too.
     d.findChild<QLineEdit*>(QStringLiteral("modelName"))->setText(QStringLiteral("classic-v1"));
+    // Said as it is typed, before Train is pressed.
+    QCOMPARE(d.statusText(), QStringLiteral("A model named 'classic-v1' exists already; choose another Model name."));
     QVERIFY(d.validate().contains(QStringLiteral("a model named 'classic-v1' exists already")));
     // The core names the field; the form words it with its own label.
     QVERIFY2(d.validate().endsWith(QStringLiteral("choose another Model name")), qPrintable(d.validate()));
+    d.findChild<QLineEdit*>(QStringLiteral("modelName"))->setText(QStringLiteral("classic-v1x"));
+    QCOMPARE(d.statusText(), QStringLiteral("Set the options and press Train."));  // a free name clears it
     d.findChild<QLineEdit*>(QStringLiteral("modelName"))->clear();
     d.findChild<QLineEdit*>(QStringLiteral("evalFolder"))->setText(QString::fromStdString(m_dir + "/no-such-folder"));
     QVERIFY(d.validate().contains(QStringLiteral("no-such-folder")));
