@@ -84,3 +84,15 @@ def timed(cmd):
         return json.loads(out[start:]), rss, wall
     return {}, rss, wall
 
+
+def exemplar_project(reefsearch, proj, video, count, frame_of, scale=1.0, search="crab"):
+    """A new project `proj` with `count` exemplar boxes cut from `video` into `search`: box k at
+    ((200 + 150 k), (300 + 40 (k mod 5))) x scale, side 128 x scale (at least 64), on frame_of(k)
+    (the boxes of the Brackish benchmarks)."""
+    remove_project(proj)
+    subprocess.run([reefsearch, "new", proj], check=True, stdout=subprocess.DEVNULL)
+    for k in range(count):
+        x, y = int((200 + 150 * k) * scale), int((300 + 40 * (k % 5)) * scale)
+        side = max(64, int(128 * scale))
+        subprocess.run([reefsearch, "exemplar", "add", proj, "--search", search, "--file", video, "--frame",
+                        str(frame_of(k)), "--box", f"{x},{y},{side},{side}"], check=True, stdout=subprocess.DEVNULL)

@@ -23,7 +23,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu, remove_project, run_json  # noqa: E402
+from bench_common import cpu, exemplar_project, run_json  # noqa: E402
 
 
 def main():
@@ -44,12 +44,7 @@ def main():
     model, flags, ncpu = cpu()
     print(f"CPU: {model}, {ncpu} cores; flags: {flags}")
     proj = os.path.join(work, "p.reef")
-    remove_project(proj)
-    subprocess.run([R, "new", proj], check=True, stdout=subprocess.DEVNULL)
-    for k in range(a.exemplars):
-        x, y = 200 + 150 * k, 300 + 40 * (k % 5)
-        subprocess.run([R, "exemplar", "add", proj, "--search", "crab", "--file", V, "--frame", str(10 + 20 * k), "--box",
-                        f"{x},{y},128,128"], check=True, stdout=subprocess.DEVNULL)
+    exemplar_project(R, proj, V, a.exemplars, lambda k: 10 + 20 * k)
     pack = os.path.join(work, "crab.pack")
     subprocess.run([R, "pack", proj, "--search", "crab", "--out", pack], check=True, stdout=subprocess.DEVNULL)
     cap = cv2.VideoCapture(V)

@@ -20,7 +20,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu, remove_project  # noqa: E402
+from bench_common import cpu, exemplar_project  # noqa: E402
 
 
 def main():
@@ -58,14 +58,7 @@ def main():
     print("|---|---|---|---|---|---|---|---|")
     for label, video, w in (("crab_test.mp4 1920x1080", V, 1920), ("crab_640.avi 640x360", small, 640)):
         proj = os.path.join(work, f"p{w}.reef")
-        remove_project(proj)
-        subprocess.run([R, "new", proj], check=True, stdout=subprocess.DEVNULL)
-        scale = w / 1920
-        for k in range(a.exemplars):
-            x, y = int((200 + 150 * k) * scale), int((300 + 40 * (k % 5)) * scale)
-            side = max(64, int(128 * scale))
-            subprocess.run([R, "exemplar", "add", proj, "--search", "crab", "--file", video, "--frame", str(1 + k % a.frames),
-                            "--box", f"{x},{y},{side},{side}"], check=True, stdout=subprocess.DEVNULL)
+        exemplar_project(R, proj, video, a.exemplars, lambda k: 1 + k % a.frames, scale=w / 1920)
         cv2.setNumThreads(1)
         cap = cv2.VideoCapture(video)
         t0 = time.perf_counter()
