@@ -81,6 +81,17 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .constant("batchnorm", "eval mode: running statistics frozen, affine trained")
           .intList("head_widths", &O::headWidths, "layer widths of a new classic head (ReLU between)", 1, 4096, 1, 4)
           .metavar("W[,W]")
+          .text("head_init", &O::headInit,
+                "how a new classic head starts: identity (its output is the standardised classic descriptor), random "
+                "(PyTorch's default) or auto (identity where the widths allow it)",
+                {"auto", "identity", "random"})
+          .also([](const O& o) {
+            return o.headInit == "identity" && !headCanStartAsIdentity(o.headWidths)
+                       ? std::string("identity needs head widths that pass the 48 classic channels through "
+                                     "(the last at least 48, the others at least 96)")
+                       : std::string();
+          })
+          .storedIf([](const O& o) { return o.trainable == "head"; })
           .integer("few_shot_repeats", &O::fewShotEpisodes, "few-shot repeats of the before / after evaluation", 1,
                    kOptionUnbounded)
           .cliFlag("repeats")
@@ -483,6 +494,7 @@ TrainOptions withTrainDefaults(TrainOptions o) {
   if (o.epochs == 0) o.epochs = head ? 20 : 10;
   if (o.patience == 0) o.patience = head ? 5 : 3;
   o.precision = head ? "fp32" : precisionName(resolvePrecision(o.precision));
+  if (o.headInit == "auto") o.headInit = headCanStartAsIdentity(o.headWidths) ? "identity" : "random";
   return o;
 }
 
@@ -506,6 +518,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
   if (start.blob.backend == "classic" && start.tensors.empty()) {
     trainingStatistics(data, o, &no.inputMean, &no.inputInvStd);
     no.headWidths = o.headWidths;
+    no.identityStart = o.headInit == "identity";
     no.initSeed = o.seed;
   }
   auto net = createTripletNet(no);

@@ -68,6 +68,11 @@ struct TrainOptions {
   // it; the classic head always trains in fp32. Part of the run's key: a bf16 run resumes as bf16.
   std::string precision = "fp32";
   std::vector<int> headWidths = {128, 64};  // a new classic head's layers (ReLU between)
+  // How a new classic head starts: "identity" (its output is the standardised classic descriptor,
+  // so epoch 0 is the standardised operator; the spare units small and random), "random" (PyTorch's
+  // default initialisation) or "auto" (identity where head_widths can pass 48 channels through,
+  // else random). withTrainDefaults resolves auto; a head run stores it, a resnet18 run does not.
+  std::string headInit = "auto";
   std::string name;                 // the new model's name; "" = "<mode>-<trainable>-run<id>"
 
   // Each field bound once to its key, help, range and check (core/util/options.h); the CLI, the

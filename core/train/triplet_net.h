@@ -26,10 +26,22 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/embed/classic.h"
 #include "core/embed/descriptor.h"
 #include "core/embed/weights.h"
 
 namespace reef {
+
+// Whether a classic head of these widths (ReLU between) can start as the identity on the 48
+// standardised channels: one layer at least 48 wide; else the last at least 48 and every other at
+// least 96 (each carries x and -x).
+inline bool headCanStartAsIdentity(const std::vector<int>& widths) {
+  if (widths.empty()) return false;
+  if (widths.back() < kClassicChannels) return false;
+  for (std::size_t i = 0; i + 1 < widths.size(); ++i)
+    if (widths[i] < 2 * kClassicChannels) return false;
+  return true;
+}
 
 struct TripletNetOptions {
   std::string backend = "resnet18";  // "resnet18" or "classic"
@@ -39,6 +51,10 @@ struct TripletNetOptions {
   // A new classic head: its input statistics (48 values each; required) and layer widths.
   std::vector<float> inputMean, inputInvStd;
   std::vector<int> headWidths = {128, 64};
+  // The new head's output starts as its standardised input (headCanStartAsIdentity must hold):
+  // the first layer passes x and -x, the last adds them back (ReLU(x) - ReLU(-x) = x), every other
+  // weight and bias is the random initialisation scaled by 0.1.
+  bool identityStart = false;
   std::uint64_t initSeed = 0;        // the new head's initialisation
   double lr = 6e-4;
   double margin = 0.5;

@@ -380,6 +380,34 @@ ClassicHead newClassicHead(const TripletNetOptions& o) {
     h.layers.push_back(std::move(l));
     in = width;
   }
+  if (o.identityStart) {
+    REEF_CHECK(headCanStartAsIdentity(o.headWidths), "training: these head widths cannot start as the identity");
+    const int C = kClassicChannels;
+    const std::size_t n = h.layers.size();
+    for (std::size_t li = 0; li < n; ++li) {
+      ClassicHeadLayer& l = h.layers[li];
+      for (auto& v : l.weight) v *= 0.1f;
+      for (auto& v : l.bias) v *= 0.1f;
+      auto set = [&l](int r, int c, float v) {
+        l.weight[static_cast<std::size_t>(r) * static_cast<std::size_t>(l.in) + static_cast<std::size_t>(c)] = v;
+        l.bias[static_cast<std::size_t>(r)] = 0.0f;
+      };
+      for (int k = 0; k < C; ++k) {
+        if (n == 1) {
+          set(k, k, 1.0f);  // one linear layer: x
+        } else if (li == 0) {
+          set(k, k, 1.0f);  // x and -x; the ReLUs keep their positive parts
+          set(C + k, k, -1.0f);
+        } else if (li + 1 < n) {
+          set(k, k, 1.0f);  // both parts passed on
+          set(C + k, C + k, 1.0f);
+        } else {
+          set(k, k, 1.0f);  // ReLU(x) - ReLU(-x) = x
+          set(k, C + k, -1.0f);
+        }
+      }
+    }
+  }
   return h;
 }
 

@@ -17,6 +17,12 @@ Sets (from ../shared/data, skipped when absent):
              the second half's points are cut into an ImageFolder (the same 128 px patches) and
              evaluated with --group-by the image, so no query shares an image with an exemplar.
              A held-out-quadrats reef: no image is on both sides.
+  suim       the 8 SUIM images (other reefs, wrecks and divers, another camera): up to 40 points per
+             mask class and image whose 64 px surround is >= 80% that class (seed 1), written as a
+             CoralNet export; the images at even positions (sorted) are imported with --coralnet,
+             the other four's points (classes the training side has) are cut into an ImageFolder
+             and evaluated with --group-by a 160 px tile of the image (four test images are too few
+             groups for eval classify's exclusion at 5 shots). A reef unlike Sea-thru.
 
 Usage: /usr/bin/python3 tests/bench/train/bench_learning.py [--build build] [--data ../shared/data]
            [--sets seathru,points] [--out DIR] [--seed S]
@@ -107,7 +113,9 @@ def train_project(R, tmp, import_args, seed):
     return proj, imp, tr, t_import, t_train
 
 
-def cut_points(rows, images_dir, out_dir, size=128):
+def cut_points(rows, images_dir, out_dir, size=128, tile=0):
+    """Cuts a size-px patch around every row's point into out_dir/<Label>/<image>__<i>.png; with tile,
+    the group part of the name is <image>_t<row/tile><col/tile>, a tile of the image."""
     import cv2
     half = size // 2
     n = 0
@@ -122,9 +130,50 @@ def cut_points(rows, images_dir, out_dir, size=128):
             continue
         d = os.path.join(out_dir, r["Label"])
         os.makedirs(d, exist_ok=True)
-        cv2.imwrite(os.path.join(d, f"{os.path.splitext(name)[0]}__{i}.png"), im[y - half:y + half, x - half:x + half])
+        group = os.path.splitext(name)[0].rstrip("_") + (f"_t{y // tile}{x // tile}" if tile else "")
+        cv2.imwrite(os.path.join(d, f"{group}__{i}.png"), im[y - half:y + half, x - half:x + half])
         n += 1
     return n
+
+
+SUIM_CLASSES = {0: "water", 1: "diver", 2: "plant", 3: "wreck", 4: "robot", 5: "reef", 6: "fish", 7: "rock"}
+
+
+def suim_points(data, seed=1):
+    """Rows (Name, Row, Column, Label) of points well inside one SUIM mask class."""
+    import cv2
+    import glob
+    rng = np.random.default_rng(seed)
+    sdir = os.path.join(data, "suim", "images")
+    rows = []
+    for f in sorted(os.listdir(sdir)):
+        img = cv2.imread(os.path.join(sdir, f))
+        m = cv2.imread(glob.glob(os.path.join(data, "suim", "masks", os.path.splitext(f)[0] + ".*"))[0])
+        m = cv2.resize(m, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_NEAREST)
+        code = ((m[:, :, 2] > 127) * 4 + (m[:, :, 1] > 127) * 2 + (m[:, :, 0] > 127)).astype(int)
+        h, w = code.shape
+        for c in np.unique(code):
+            ys, xs = np.where(code == c)
+            n = 0
+            for j in rng.choice(len(ys), min(400, len(ys)), replace=False):
+                y, x = int(ys[j]), int(xs[j])
+                if y < 64 or x < 64 or y + 64 > h or x + 64 > w:
+                    continue
+                if (code[y - 32:y + 32, x - 32:x + 32] == c).mean() < 0.8:
+                    continue
+                rows.append({"Name": f, "Row": str(y), "Column": str(x), "Label": SUIM_CLASSES[int(c)]})
+                n += 1
+                if n >= 40:
+                    break
+    return rows
+
+
+def write_points(rows, path):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["Name", "Row", "Column", "Label"])
+        for r in rows:
+            w.writerow([r["Name"], r["Row"], r["Column"], r["Label"]])
 
 
 def main():
@@ -163,17 +212,32 @@ def main():
             images = sorted(set(r["Name"] for r in rows))
             first = set(images[: len(images) // 2])
             train_csv = os.path.join(tmp, "train_points.csv")
-            with open(train_csv, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(["Name", "Row", "Column", "Label"])
-                for r in rows:
-                    if r["Name"] in first:
-                        w.writerow([r["Name"], r["Row"], r["Column"], r["Label"]])
+            write_points([r for r in rows if r["Name"] in first], train_csv)
             train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
             if not os.path.isdir(test_dir):
                 cut_points([r for r in rows if r["Name"] in first], seq, train_dir)
                 cut_points([r for r in rows if r["Name"] not in first], seq, test_dir)
             import_args = ["--coralnet", train_csv, "--images", seq]
+            group_by = r"^[^/]+/(.+)__"
+            groups = lambda p: os.path.basename(p).split("__")[0]
+        elif name == "suim":
+            sdir = os.path.join(data, "suim", "images")
+            if not os.path.isdir(sdir):
+                print(f"{name}: {sdir} absent, skipped")
+                continue
+            rows = suim_points(data, a.seed)
+            images = sorted(set(r["Name"] for r in rows))
+            first = set(images[0::2])
+            train_rows = [r for r in rows if r["Name"] in first]
+            kept = set(r["Label"] for r in train_rows)
+            test_rows = [r for r in rows if r["Name"] not in first and r["Label"] in kept]
+            train_csv = os.path.join(tmp, "train_points.csv")
+            write_points(train_rows, train_csv)
+            train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
+            if not os.path.isdir(test_dir):
+                cut_points(train_rows, sdir, train_dir, tile=160)
+                cut_points(test_rows, sdir, test_dir, tile=160)
+            import_args = ["--coralnet", train_csv, "--images", sdir]
             group_by = r"^[^/]+/(.+)__"
             groups = lambda p: os.path.basename(p).split("__")[0]
         else:

@@ -296,6 +296,23 @@ TEST(TrainOptionsTable, StoredRecordRoundTripAndFieldNamedErrors) {
   EXPECT_EQ(back.augment, 0);
   EXPECT_EQ(back.colourJitter, 1);
   EXPECT_EQ(back.headWidths, (std::vector<int>{96, 32, 16}));
+  // A head run stores how its head starts, resolved; a resnet18 run's record has no such field.
+  EXPECT_NE(o.toJson().dump().find("\"head_init\":\"auto\""), std::string::npos);
+  EXPECT_EQ(withTrainDefaults(o).headInit, "random");  // 32 and 16 cannot carry the 48 channels
+  TrainOptions wide = o;
+  wide.headWidths = {128, 64};
+  EXPECT_EQ(withTrainDefaults(wide).headInit, "identity");
+  wide.headWidths = {48};
+  EXPECT_EQ(withTrainDefaults(wide).headInit, "identity");
+  TrainOptions narrow = o;
+  narrow.headInit = "identity";
+  EXPECT_EQ(errorOf([&] { narrow.check(); }),
+            "head_init identity needs head widths that pass the 48 classic channels through (the last at least "
+            "48, the others at least 96)");
+  narrow.headInit = "random";
+  EXPECT_EQ(errorOf([&] { narrow.check(); }), "(no error)");
+  narrow.headInit = "zeros";
+  EXPECT_NE(errorOf([&] { narrow.check(); }).find("head_init must be one of"), std::string::npos);
   EXPECT_EQ(back.threads, d.threads);
   EXPECT_EQ(back.name, "");
   // A record from before a field existed keeps that field's default.

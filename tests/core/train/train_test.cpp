@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "core/embed/classic.h"
 #include "core/embed/classic_head.h"
 #include "core/embed/model_blob.h"
 #include "core/eval/classify.h"
@@ -124,6 +125,57 @@ TEST_F(TrainTest, ClassicHeadWeakModeRaisesFewShotAccuracy) {
   double diff = 0;
   for (size_t i = 0; i < e.size(); ++i) diff = std::max(diff, std::fabs(e[i] - d.data[i] / norm));
   EXPECT_LT(diff, 1e-5);
+}
+
+// A new head that starts as the identity (the default where its widths allow) gives, before any
+// step, the standardised classic descriptor: epoch 0 is the standardised operator, not a random
+// projection of it. Random initialisation does not (the control).
+TEST_F(TrainTest, IdentityStartHeadOutputsTheStandardisedDescriptor) {
+  cv::Mat patch(128, 128, CV_8UC3);
+  cv::randu(patch, 0, 255);
+  ClassicBackend classic(ClassicOptions{});
+  const DescriptorBatch d = classic.describe({patch});
+  const int cells = d.rows * d.cols;
+  std::vector<float> mean(kClassicChannels), invStd(kClassicChannels);
+  for (int c = 0; c < kClassicChannels; ++c) {
+    mean[static_cast<size_t>(c)] = 0.01f * static_cast<float>(c % 7);
+    invStd[static_cast<size_t>(c)] = 1.0f + 0.25f * static_cast<float>(c % 5);
+  }
+  std::vector<double> x(static_cast<size_t>(kClassicChannels * cells));
+  for (int c = 0; c < kClassicChannels; ++c)
+    for (int k = 0; k < cells; ++k) {
+      const size_t i = static_cast<size_t>(c * cells + k);
+      x[i] = (d.data[i] - mean[static_cast<size_t>(c)]) * invStd[static_cast<size_t>(c)];
+    }
+  auto cosineToStandardised = [&](bool identity, std::vector<int> widths) {
+    TripletNetOptions no;
+    no.backend = "classic";
+    no.trainable = "head";
+    no.inputMean = mean;
+    no.inputInvStd = invStd;
+    no.headWidths = widths;
+    no.identityStart = identity;
+    no.initSeed = 3;
+    no.threads = 1;
+    auto net = createTripletNet(no);
+    const std::vector<float> e = net->embed({patch});  // L2-normalised, CHW: the first 48 channels first
+    EXPECT_EQ(e.size(), static_cast<size_t>(widths.back() * cells));
+    double dot = 0, nx = 0;
+    for (size_t i = 0; i < x.size(); ++i) dot += e[i] * x[i], nx += x[i] * x[i];
+    return dot / std::sqrt(nx);
+  };
+  EXPECT_GT(cosineToStandardised(true, {128, 64}), 0.98);
+  EXPECT_GT(cosineToStandardised(true, {96, 96, 48}), 0.98);
+  EXPECT_GT(cosineToStandardised(true, {48}), 0.98);
+  EXPECT_LT(std::fabs(cosineToStandardised(false, {128, 64})), 0.9);
+  TripletNetOptions narrow;
+  narrow.backend = "classic";
+  narrow.trainable = "head";
+  narrow.inputMean = mean;
+  narrow.inputInvStd = invStd;
+  narrow.headWidths = {64, 64};
+  narrow.identityStart = true;
+  EXPECT_THROW(createTripletNet(narrow), Error);
 }
 
 TEST_F(TrainTest, RealSeathruSampleWeakTrainingRaisesClassifyAccuracy) {
