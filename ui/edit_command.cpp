@@ -5,9 +5,11 @@
 namespace reef::ui {
 
 namespace {
-const QString kChangedElsewhere = QStringLiteral(
-    "the project was changed by another window or program; nothing was changed, the view is reloaded to show the "
-    "project as it is now");
+QString changedElsewhereText(const Workbench* w) {
+  return QStringLiteral("the project was changed by %1; nothing was changed, the view is reloaded to show the "
+                        "project as it is now")
+      .arg(w->changedBy());
+}
 }  // namespace
 
 EditCommand::EditCommand(Workbench* workbench, const QString& text, Edit edit)
@@ -34,7 +36,7 @@ void EditCommand::redo() {
       m_workbench->applyResult(r);
     } else {
       if (m_workbench->changedElsewhere()) {
-        m_workbench->reportError(QStringLiteral("Redo %1").arg(text()), kChangedElsewhere);
+        m_workbench->reportError(QStringLiteral("Redo %1").arg(text()), changedElsewhereText(m_workbench));
         return;
       }
       m_workbench->applyResult(c->redo(), Workbench::Applied::Redo, text());
@@ -50,7 +52,7 @@ void EditCommand::undo() {
   if (m_workbench->replaying()) return;
   if (m_workbench->changedElsewhere()) {
     // Undoing now could undo someone else's edit: reload (deferred) and let the person look first.
-    m_workbench->reportError(QStringLiteral("Undo %1").arg(text()), kChangedElsewhere);
+    m_workbench->reportError(QStringLiteral("Undo %1").arg(text()), changedElsewhereText(m_workbench));
     return;
   }
   try {

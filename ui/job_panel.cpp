@@ -65,6 +65,15 @@ JobPanel::JobPanel(JobRunner* runner, QWidget* parent) : QWidget(parent), m_runn
 
 QString JobPanel::log() const { return m_log->toPlainText(); }
 
+void JobPanel::projectOpened(const QString& path) {
+  append(tr("opened %1").arg(path));
+  if (m_runner->isRunning()) return;
+  m_title->setText(tr("No job running"));
+  m_bar->setRange(0, 1);
+  m_bar->setValue(0);
+  m_status->clear();
+}
+
 void JobPanel::append(const QString& line) {
   m_log->appendPlainText(QTime::currentTime().toString(QStringLiteral("HH:mm:ss  ")) + line);
 }

@@ -21,6 +21,9 @@ class JobPanel : public QWidget {
   QPushButton* cancelButton() const { return m_cancel; }
   QProgressBar* progressBar() const { return m_bar; }
   QString log() const;
+  // Another project was opened: the line of the last job (of the project before) is cleared when no
+  // job runs, and the log notes the change (its earlier lines stay).
+  void projectOpened(const QString& path);
 
  private:
   void onStarted(const QString& title);

@@ -121,6 +121,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   connect(m_workbench, &Workbench::statusMessage, this, [this](const QString& m) { statusBar()->showMessage(m, 6000); });
 
   m_jobPanel = new JobPanel(m_runner, this);
+  connect(m_session, &ProjectSession::opened, m_jobPanel, [this] { m_jobPanel->projectOpened(m_session->path()); });
   auto* dock = new QDockWidget(tr("Jobs"), this);
   dock->setObjectName(QStringLiteral("jobsDock"));
   dock->setWidget(m_jobPanel);
@@ -129,9 +130,11 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
 
   buildActions();
   buildMenus();
+  connect(m_runner, &JobRunner::started, this, [this](const QString& title) { m_session->setRunningJob(title); });
   connect(m_runner, &JobRunner::finished, this, [this](bool ok, bool, const QString& message) {
     updateActions();
     if (!m_session->checkNow()) refresh();  // what the job wrote reaches every view (refresh included)
+    m_session->setRunningJob(QString());  // its last commit was seen just now, as the job's
     m_searchTab->preview()->refreshSources();
     if (!ok && !message.isEmpty()) showError(tr("Job failed"), message);
   });

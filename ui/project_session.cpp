@@ -95,6 +95,10 @@ bool ProjectSession::checkNow() {
 
 void ProjectSession::poll() { checkNow(); }
 
+QString ProjectSession::changedBy() const {
+  return m_runningJob.isEmpty() ? tr("another window or program") : tr("the running job (%1)").arg(m_runningJob);
+}
+
 void ProjectSession::startCheckpoint() {
   if (!m_project) return;
   if (m_checkpoint.valid() && m_checkpoint.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;

@@ -55,6 +55,11 @@ class ProjectSession : public QObject {
   // Looks now rather than at the next poll: when another connection committed, marks it seen and
   // emits changedExternally() (every view reloads); false when nothing changed.
   bool checkNow();
+  // Who a change seen now comes from, for the messages of the views: while a job of this window
+  // runs (the main window says which), its own commits move data_version too, so it is named
+  // rather than "another window or program".
+  void setRunningJob(const QString& title) { m_runningJob = title; }
+  QString changedBy() const;
 
   // Time spent with this project open in the studio, over every session (stored in the project).
   qint64 secondsSpent() const;
@@ -78,6 +83,7 @@ class ProjectSession : public QObject {
   QTimer* m_pollTimer;
   QTimer* m_checkpointTimer;
   std::int64_t m_seenVersion = -1;
+  QString m_runningJob;
   // WAL checkpoints run on a worker with their own connection, never inside an edit's commit (a
   // checkpoint of a large WAL with synchronous=FULL can take a second).
   std::future<void> m_checkpoint;

@@ -21,6 +21,7 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSpinBox>
+#include <QTextBrowser>
 #include <QStandardItemModel>
 #include <QVBoxLayout>
 
@@ -59,7 +60,7 @@ QString fewShotCell(const Json& fs, const char* where, const char* shots) {
   if (!s) return QStringLiteral("–");
   const Json* sd = s->find("std");
   return QString::number((*s)["accuracy"].asDouble(), 'f', 3) +
-         (sd ? QStringLiteral(" ± ") + QString::number(sd->asDouble(), 'f', 3) : QString());
+         (sd ? QStringLiteral("&nbsp;±&nbsp;") + QString::number(sd->asDouble(), 'f', 3) : QString());  // one line
 }
 
 }  // namespace
@@ -238,14 +239,12 @@ void TrainDialog::buildUi() {
   });
   m_status->setTextInteractionFlags(Qt::TextSelectableByMouse);
   m_curve = new TrainCurveView(this);
-  m_result = new QLabel(this);
+  m_result = new QTextBrowser(this);
   m_result->setObjectName(QStringLiteral("trainResult"));
-  m_result->setTextFormat(Qt::RichText);
-  m_result->setWordWrap(true);
-  m_result->setTextInteractionFlags(Qt::TextSelectableByMouse);
-  m_result->setAlignment(Qt::AlignLeft | Qt::AlignTop);
-  m_result->setMinimumHeight(m_result->fontMetrics().height() * 8 + 8);
-  m_result->setText(tr("<i>The new model and its before / after figures appear here when the run ends.</i>"));
+  m_result->setFrameShape(QFrame::NoFrame);
+  m_result->viewport()->setAutoFillBackground(false);  // reads as text of the dialog, not a field
+  m_result->setMinimumHeight(m_result->fontMetrics().height() * 9 + 8);
+  m_result->setHtml(tr("<i>The new model and its before / after figures appear here when the run ends.</i>"));
   m_log = new QPlainTextEdit(this);
   m_log->setReadOnly(true);
   m_log->setMaximumBlockCount(2000);
@@ -501,6 +500,13 @@ QString TrainDialog::fieldLabel(const std::string& key) {
 
 bool TrainDialog::start() { return startWith(options()); }
 
+QString TrainDialog::jobTitle(const TrainOptions& o) {
+  const int epochs = o.trainable.empty() ? o.epochs : withTrainDefaults(o).epochs;  // 0 = what fits the part
+  return (epochs > 0 ? tr("Training (%1 mode, %2, up to %3 epochs)") : tr("Training (%1 mode, %2)"))
+      .arg(QString::fromStdString(o.mode), QString::fromStdString(o.trainable))
+      .arg(epochs);
+}
+
 bool TrainDialog::startWith(const TrainOptions& o) {
   if (m_running || m_runner->isRunning()) {
     setStatus(tr("Another job is running; wait for it or cancel it first."), true);
@@ -509,9 +515,8 @@ bool TrainDialog::startWith(const TrainOptions& o) {
   if (!check(o).isEmpty()) return false;
   const std::string path = m_projectPath.toStdString();
   auto pending = std::make_shared<TrainReport>();
-  const QString title = tr("Training (%1 mode, %2, %3 epochs)")
-                            .arg(QString::fromStdString(o.mode), QString::fromStdString(o.trainable))
-                            .arg(o.epochs);
+  const int epochs = o.trainable.empty() ? o.epochs : withTrainDefaults(o).epochs;
+  const QString title = jobTitle(o);
   const bool started = m_runner->start(title, [path, o, pending](JobContext& ctx) {
     auto p = Project::open(path, OpenMode::ReadWrite);
     runRecordedJob(*p, "train", o.toJson(), [&] { *pending = trainModel(*p, o, ctx); });
@@ -525,8 +530,8 @@ bool TrainDialog::startWith(const TrainOptions& o) {
   m_running = true;
   m_lastEpochSeen = 0;
   m_curve->clear();
-  m_curve->setPlannedEpochs(o.epochs);
-  m_result->setText(tr("<i>Training...</i>"));
+  m_curve->setPlannedEpochs(epochs);
+  m_result->setHtml(tr("<i>Training...</i>"));
   m_log->clear();
   m_progress->setRange(0, 0);
   setStatus(tr("Reading the data and the starting model..."));
@@ -584,7 +589,7 @@ void TrainDialog::setStatus(const QString& text, bool error) {
 
 QString TrainDialog::statusText() const { return m_status->text(); }
 
-QString TrainDialog::resultText() const { return m_result->text(); }
+QString TrainDialog::resultText() const { return m_result->toPlainText(); }
 
 void TrainDialog::onProgress(qint64 done, qint64 total, const QString& text) {
   if (!m_running) return;
@@ -693,10 +698,13 @@ void TrainDialog::showReport() {
   QString fewShot;
   for (const char* where : {"val_sequences", "folder"}) {
     if (!r.fewShotBefore.find(where) && !r.fewShotAfter.find(where)) continue;
+    // Short row labels under a section row per side: the values (mean ± std) keep the width.
+    const bool folder = QLatin1String(where) == QLatin1String("folder");
+    if (folder) fewShot += tr("<tr><td colspan='3'><i>eval folder</i></td></tr>");
     for (const char* shots : {"1-shot", "5-shot", "10-shot"})
-      fewShot += tr("<tr><td>few-shot %1, %2</td><td align='right'>%3</td><td align='right'>%4</td></tr>")
+      fewShot += tr("<tr><td style='white-space: nowrap'>%1</td><td align='right' style='white-space: nowrap'>%2</td>"
+                    "<td align='right' style='white-space: nowrap; padding-left: 8px'>%3</td></tr>")
                      .arg(QLatin1String(shots))
-                     .arg(QLatin1String(where) == QLatin1String("folder") ? tr("eval folder") : tr("val. sequences"))
                      .arg(fewShotCell(r.fewShotBefore, where, shots), fewShotCell(r.fewShotAfter, where, shots));
   }
   QString reembed;
@@ -705,11 +713,12 @@ void TrainDialog::showReport() {
                  "yet).")
                   .arg(r.reembed["embed"]["embedded"].asInt())
                   .arg(r.reembed["cluster"]["clusters"].asInt());
-  m_result->setText(
+  m_result->setHtml(
       tr("<b>Model %1</b> (id %2) from %3, on %4. Best epoch %5 of %6%7. %8 trainable parameters, %9 triplets/s."
-         "<table cellspacing='0' cellpadding='2'><tr><th align='left'></th><th align='right' width='70'>before</th>"
-         "<th align='right' width='70'>after</th></tr>"
-         "<tr><td>val. triplet accuracy</td><td align='right'>%10</td><td align='right'>%11</td></tr>%12</table>%13")
+         "<table cellspacing='0' cellpadding='2'><tr><th align='left'></th><th align='right'>before</th>"
+         "<th align='right'>after</th></tr>"
+         "<tr><td colspan='3'><i>validation side</i></td></tr>"
+         "<tr><td>triplets</td><td align='right'>%10</td><td align='right'>%11</td></tr>%12</table>%13")
           .arg(QString::fromStdString(r.modelName).toHtmlEscaped())
           .arg(r.modelId)
           .arg(QString::fromStdString(r.startModel).toHtmlEscaped(), QString::fromStdString(r.device))
@@ -723,8 +732,6 @@ void TrainDialog::showReport() {
           .arg(r.valAccuracyBefore, 0, 'f', 3)
           .arg(r.valAccuracyAfter, 0, 'f', 3)
           .arg(fewShot, reembed));
-  m_result->setMinimumHeight(std::max(m_result->fontMetrics().height() * 8 + 8,
-                                      m_result->heightForWidth(std::max(300, m_result->width()))));
 }
 
 }  // namespace reef::ui

@@ -27,6 +27,7 @@ class QCheckBox;
 class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
+class QTextBrowser;
 class QLineEdit;
 class QPlainTextEdit;
 class QProgressBar;
@@ -81,6 +82,9 @@ class TrainDialog : public QDialog {
   // The form's label of a TrainOptions field (its table key): the core's OptionError messages name
   // the key, the dialog shows "Label: must be ...".
   static QString fieldLabel(const std::string& key);
+  // The jobs bar's title of a run: mode, trainable part and its epochs as the run resolves them
+  // ("up to 20 epochs" for the head's automatic 0; early stopping may end it sooner).
+  static QString jobTitle(const TrainOptions& o);
   QSpinBox* epochsBox() const { return m_epochs; }
   QSpinBox* tripletsBox() const { return m_triplets; }
   QSpinBox* batchBox() const { return m_batch; }
@@ -147,7 +151,7 @@ class TrainDialog : public QDialog {
   QProgressBar* m_progress = nullptr;
   QLabel* m_status = nullptr;
   TrainCurveView* m_curve = nullptr;
-  QLabel* m_result = nullptr;
+  QTextBrowser* m_result = nullptr;  // scrolls where the figures are taller than its place
   QPlainTextEdit* m_log = nullptr;
   QPushButton* m_startButton = nullptr;
   QPushButton* m_cancelButton = nullptr;

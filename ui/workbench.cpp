@@ -342,7 +342,13 @@ void Workbench::applyResult(const EditResult& result, Applied how, const QString
     for (auto id : result.addedClusters) added << id;
     Q_EMIT statusMessage(tr("%1: new cluster %2, selected with %3").arg(m_pendingText.isEmpty() ? tr("Done") : m_pendingText,
                                                                          names(added), names(shown(result.changedClusters))));
-  } else if (m_anchorRow >= 0 && selectedClusters().empty() && m_proxy->rowCount() > 0) {
+  } else {
+    // Any other edit (a merge, a class, junk, reviewed) says what it did, so that the line above the
+    // grid never goes on showing an earlier edit's or an undo's message.
+    if (!m_pendingText.isEmpty()) Q_EMIT statusMessage(tr("%1: done (Ctrl+Z undoes it).").arg(m_pendingText));
+  }
+  if (how == Applied::Edit && result.addedClusters.empty() && m_anchorRow >= 0 && selectedClusters().empty() &&
+      m_proxy->rowCount() > 0) {
     // The edit took the selection out of the view (a filter such as "Not reviewed" or "Without
     // class"): the cluster now at its place, the next one still in the view, becomes the selection.
     const QModelIndex next = m_proxy->index(std::min(m_anchorRow, m_proxy->rowCount() - 1), 0);
@@ -398,14 +404,16 @@ bool Workbench::push(const QString& text, std::function<EditResult(Curation&)> e
 bool Workbench::refuseIfChangedElsewhere(const QString& what) {
   if (!changedElsewhere()) return false;
   m_session->checkNow();  // every view reloads, this one through onChangedExternally
-  m_lastError = tr("%1 was not applied: the project was changed by another window or program, and this view "
+  m_lastError = tr("%1 was not applied: the project was changed by %2, and this view "
                    "was reloaded to show it. Check the clusters and repeat the edit if it still applies.")
-                    .arg(what);
+                    .arg(what, m_session->changedBy());
   Q_EMIT errorOccurred(m_lastError);
   return true;
 }
 
 bool Workbench::changedElsewhere() { return m_curation && !m_replaying && m_session->changedElsewhere(); }
+
+QString Workbench::changedBy() const { return m_session->changedBy(); }
 
 void Workbench::reloadFromProject() {
   if (!m_curation) return;
@@ -441,7 +449,7 @@ void Workbench::onChangedExternally() {
     m_newClusteringSaid.start();
   } else if (!m_newClusteringSaid.isValid() || m_newClusteringSaid.elapsed() > 5000) {
     // (A write that follows a re-clustering, e.g. a checkpoint, must not hide that message.)
-    Q_EMIT statusMessage(tr("The project was changed by another window or program; the view was reloaded."));
+    Q_EMIT statusMessage(tr("The project was changed by %1; the view was reloaded.").arg(m_session->changedBy()));
   }
 }
 
@@ -523,11 +531,8 @@ bool Workbench::moveSequences(const QVector<qint64>& seqs, qint64 cluster) {
   std::vector<std::int64_t> ids(seqs.begin(), seqs.end());
   const QString what = seqs.size() == 1 ? tr("Move 1 sequence") : tr("Move %1 sequences").arg(seqs.size());
   if (!cluster) return push(tr("%1 to a new cluster").arg(what), [ids](Curation& c) { return c.moveSequences(ids, 0); });
-  const QString text = tr("%1 to #%2").arg(what).arg(cluster);
-  const bool ok = push(text, [ids, cluster](Curation& c) { return c.moveSequences(ids, cluster); });
-  // A drop changes nothing else on screen the person would notice at once: say what it did.
-  if (ok) Q_EMIT statusMessage(tr("%1: done (Ctrl+Z undoes it).").arg(text));
-  return ok;
+  // A drop changes nothing else on screen the person would notice at once: applyResult says what it did.
+  return push(tr("%1 to #%2").arg(what).arg(cluster), [ids, cluster](Curation& c) { return c.moveSequences(ids, cluster); });
 }
 
 bool Workbench::assignSelected(int classIndex) {

@@ -159,6 +159,8 @@ class Workbench : public QWidget {
   bool refuseIfChangedElsewhere(const QString& what);
   // The same test without side effects (for undo/redo, which must not reload inside the stack).
   bool changedElsewhere();
+  // Who made such a change, for the messages: "another window or program", or the running job.
+  QString changedBy() const;
   // Reloads the view from the project: the journal and models, or the whole clustering when another
   // one became current.
   void reloadFromProject();

@@ -624,8 +624,9 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
       r.tripletsTrained += st.triplets;
       const std::int64_t done = static_cast<std::int64_t>(e - 1) * o.tripletsPerEpoch + static_cast<std::int64_t>(end);
       char text[160];
-      std::snprintf(text, sizeof text, "epoch %d/%d: loss %.4f, val triplet accuracy %.3f", e, o.epochs,
-                    lossSum / static_cast<double>(steps), lastAcc());
+      // The loss is this epoch's so far; the validation figure is the last epoch's (the start's in epoch 1).
+      std::snprintf(text, sizeof text, "epoch %d/%d: loss %.4f so far; val triplet accuracy %.3f after epoch %d", e,
+                    o.epochs, lossSum / static_cast<double>(steps), lastAcc(), e - 1);
       sendEvent(TrainEvent::Kind::Batch, e, lossSum / static_cast<double>(steps), lastAcc());
       ctx.report(done, total, text);
     }

@@ -8,6 +8,7 @@
 #include <QPushButton>
 #include <QSettings>
 #include <QSplitter>
+#include <QLabel>
 #include <QSignalSpy>
 #include <QStandardItemModel>
 #include <QStandardPaths>
@@ -166,6 +167,15 @@ class MainWindowTest : public QObject {
     QCOMPARE(finished.at(0).at(0).toBool(), false);
     QVERIFY(w.lastError().contains("corrupt.mp4"));
     QCOMPARE(w.sourcesModel()->rowCount(), 0);
+    // The jobs bar says the job failed, until another project is opened: then it does not go on
+    // naming the last project's job; the log keeps it.
+    auto* title = w.jobPanel()->findChild<QLabel*>(QStringLiteral("jobTitle"));
+    QVERIFY(title);
+    QVERIFY2(title->text().startsWith(QStringLiteral("Failed:")), qPrintable(title->text()));
+    QVERIFY(w.createProject(m_dir.path() + "/c2.reef"));
+    QCOMPARE(title->text(), QStringLiteral("No job running"));
+    QVERIFY(w.jobPanel()->log().contains("failed:"));
+    QVERIFY(w.jobPanel()->log().contains("c2.reef"));
   }
 
   void demoBuildsOpensAndIsScreenshotted() {

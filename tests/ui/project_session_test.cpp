@@ -218,6 +218,23 @@ class ProjectSessionTest : public QObject {
     QVERIFY2(bench.lastError().contains("changed by another window"), qPrintable(bench.lastError()));
     QCOMPARE(changed.count(), 3);
     QCOMPARE(tab.panel()->model()->rowCount(), 3);
+    // While a job of this window runs, its own commits move data_version too: the messages name
+    // the job, not another program (the main window sets and clears it around every job).
+    s.setRunningJob(QStringLiteral("Training (weak mode, head, up to 20 epochs)"));
+    {
+      auto other = Project::open(path.toStdString(), OpenMode::ReadWrite);
+      Curation c(*other);
+      auto clusters = c.clusters();
+      QVERIFY(clusters.size() >= 2);
+      c.merge({clusters[0].id, clusters[1].id});
+    }
+    selectClusters(bench, 0, 1);
+    QVERIFY(!bench.mergeSelected());
+    QVERIFY2(bench.lastError().contains("changed by the running job (Training (weak mode, head, up to 20 epochs))"),
+             qPrintable(bench.lastError()));
+    QVERIFY(!bench.lastError().contains("another window"));
+    s.setRunningJob(QString());
+    QCOMPARE(s.changedBy(), QStringLiteral("another window or program"));
   }
 };
 

@@ -279,6 +279,18 @@ class TrainDialogTest : public QObject {
     QCOMPARE(count(path, "SELECT count(*) FROM jobs WHERE kind = 'train'"), std::int64_t(0));
   }
 
+  // The jobs bar names the epochs the run resolves, not the automatic 0.
+  void jobTitleNamesTheResolvedEpochs() {
+    TrainOptions o;
+    o.trainable = "head";
+    QCOMPARE(TrainDialog::jobTitle(o), QStringLiteral("Training (weak mode, head, up to 20 epochs)"));
+    o.trainable = "last";
+    o.mode = "sequences";
+    QCOMPARE(TrainDialog::jobTitle(o), QStringLiteral("Training (sequences mode, last, up to 10 epochs)"));
+    o.epochs = 3;
+    QCOMPARE(TrainDialog::jobTitle(o), QStringLiteral("Training (sequences mode, last, up to 3 epochs)"));
+  }
+
   void shortRunPlotsEveryEpochAndStoresAModel() {
     if (!trainingAvailable()) QSKIP("built without LibTorch: training is refused");
     const std::string path = testing::labelledReefCopy(m_dir);

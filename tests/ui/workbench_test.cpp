@@ -520,6 +520,16 @@ class WorkbenchTest : public QObject {
     QVERIFY(paneMatchesSelection());
     QVERIFY2(status.last().at(0).toString().contains(QStringLiteral("new cluster #%1,").arg(fresh)),
              qPrintable(status.last().at(0).toString() + QStringLiteral(" / expected #%1").arg(fresh)));
+    // An undo says what came back; the next edit (a merge) says what it did in its place, so the
+    // line above the grid never goes on naming the undo.
+    w.undoStack()->undo();
+    QVERIFY2(status.last().at(0).toString().startsWith(QStringLiteral("Undone:")), qPrintable(status.last().at(0).toString()));
+    select(w, {0, 1});
+    QVERIFY2(w.mergeSelected(), qPrintable(w.lastError()));
+    QVERIFY2(status.last().at(0).toString().startsWith(QStringLiteral("Merge")) &&
+                 status.last().at(0).toString().endsWith(QStringLiteral(": done (Ctrl+Z undoes it).")),
+             qPrintable(status.last().at(0).toString()));
+    QCOMPARE(w.messageBanner()->text(), status.last().at(0).toString());
   }
 
   // T asks for the target among the clusters with no default (Enter by reflex moved sequences into
