@@ -105,7 +105,8 @@ void ClusterDelegate::paint(QPainter* p, const QStyleOptionViewItem& option, con
   QRect text(r.x() + 4, mosaic.bottom() + 4, r.width() - 8, r.bottom() - mosaic.bottom() - 4);
   QString className = index.data(ClassNameRole).toString();
   QString line = QStringLiteral("%1 · %2").arg(index.data(Qt::DisplayRole).toString()).arg(index.data(SizeRole).toLongLong());
-  if (!className.isEmpty()) line += QStringLiteral(" · ") + className;
+  // A cluster named after its class (an import makes one per class) says the name once.
+  if (!className.isEmpty() && className != index.data(Qt::DisplayRole).toString()) line += QStringLiteral(" · ") + className;
   QFont font = option.font;
   if (m_side < 96) {
     // Small tiles: the id (T and the messages name clusters by it) and, where it fits, the size, in

@@ -3,6 +3,7 @@
 #include <QComboBox>
 #include <QDialogButtonBox>
 #include <QFileDialog>
+#include <QFileInfo>
 #include <QFormLayout>
 #include <QHBoxLayout>
 #include <QLabel>
@@ -184,6 +185,15 @@ void ImportLabelsDialog::setTracks(bool biigle, const QString& csv, const QStrin
   m_media->setText(media);
 }
 
+void ImportLabelsDialog::setOptions(const LabelImportOptions& o) {
+  const QString media = QString::fromStdString(o.media);
+  if (!o.imageFolder.empty()) setImageFolder(QString::fromStdString(o.imageFolder), QString::fromStdString(o.groupBy));
+  if (!o.coralnet.empty())
+    setCoralNet(QString::fromStdString(o.coralnet), QString::fromStdString(o.images), o.patchSize, o.border == "pad");
+  if (!o.viame.empty()) setTracks(false, QString::fromStdString(o.viame), media);
+  if (!o.biigle.empty()) setTracks(true, QString::fromStdString(o.biigle), media);
+}
+
 QString ImportLabelsDialog::problem() const {
   const LabelImportOptions o = options();
   if (m_kind->currentIndex() >= 2 && m_trackCsv->text().trimmed().isEmpty())
@@ -192,6 +202,15 @@ QString ImportLabelsDialog::problem() const {
   if (o.imageFolder.empty() && o.coralnet.empty() && m_kind->currentIndex() < 2)
     return m_kind->currentIndex() == 0 ? tr("Choose the ImageFolder.") : tr("Choose the CoralNet CSV.");
   if (!o.coralnet.empty() && o.images.empty()) return tr("Choose the folder of the annotated images.");
+  // Said as the path is typed, before Import is offered (the job would refuse it after the dialog closed).
+  auto missing = [](const std::string& path, bool folder) {
+    const QFileInfo f(QString::fromStdString(path));
+    return !path.empty() && (folder ? !f.isDir() : !f.exists());
+  };
+  for (const auto& [path, folder] : {std::pair<const std::string&, bool>{o.imageFolder, true}, {o.images, true}})
+    if (missing(path, folder)) return tr("%1: no such folder.").arg(QString::fromStdString(path));
+  for (const std::string* path : {&o.coralnet, &o.viame, &o.biigle, &o.media})
+    if (missing(*path, false)) return tr("%1: no such file or folder.").arg(QString::fromStdString(*path));
   try {
     o.check();
   } catch (const OptionError& e) {

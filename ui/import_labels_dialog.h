@@ -26,6 +26,9 @@ class ImportLabelsDialog : public QDialog {
   void setCoralNet(const QString& csv, const QString& images, int patchSize = 128, bool pad = false);
   void setTracks(bool biigle, const QString& csv, const QString& media);  // VIAME (false) or BIIGLE
   QString problem() const;  // the core's message for the current fields, empty when they are fine
+  // The fields of an earlier import (the main window reopens the dialog with the last one, so a
+  // refused import can be corrected rather than typed again).
+  void setOptions(const LabelImportOptions& o);
 
  private:
   void updateState();

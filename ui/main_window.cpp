@@ -198,7 +198,11 @@ void MainWindow::buildActions() {
   m_importLabelsAction->setStatusTip(tr("Labels you already have: an ImageFolder or a CoralNet annotation export"));
   connect(m_importLabelsAction, &QAction::triggered, this, [this] {
     ImportLabelsDialog dialog(this);
-    if (dialog.exec() == QDialog::Accepted) importLabels(dialog.options());
+    dialog.setOptions(m_lastLabelImport);  // the last one's fields: a refused import is corrected, not retyped
+    if (dialog.exec() == QDialog::Accepted) {
+      m_lastLabelImport = dialog.options();
+      importLabels(m_lastLabelImport);
+    }
   });
   m_importFolderAction = new QAction(tr("Import Image &Folder..."), this);
   m_importFolderAction->setShortcut(QKeySequence(tr("Ctrl+Shift+I")));

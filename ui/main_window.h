@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "core/project/export.h"
+#include "core/project/label_import.h"
 
 class QAction;
 class QLabel;
@@ -92,6 +93,7 @@ class MainWindow : public QMainWindow {
   ProjectSession* m_session;  // the open project: its connection, undo stacks, change detection
   QString m_projectPath;
   QString m_lastError;
+  LabelImportOptions m_lastLabelImport;  // the fields the import dialog reopens with
   JobRunner* m_runner;
   JobPanel* m_jobPanel;
   QStandardItemModel* m_summary;

@@ -15,6 +15,8 @@
 
 #include "core/project/project.h"
 #include "core/store/database.h"
+#include <QDialogButtonBox>
+#include <QPushButton>
 #include "ui/import_labels_dialog.h"
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
@@ -26,20 +28,43 @@ class ImportLabelsDialogTest : public QObject {
   Q_OBJECT
  private Q_SLOTS:
   void refusesWhatTheCoreRefuses() {
+    QTemporaryDir tmp;
+    QVERIFY(tmp.isValid());
+    const QString csv = tmp.path() + QStringLiteral("/a.csv"), folder = tmp.path() + QStringLiteral("/folder");
+    QFile f(csv);
+    QVERIFY(f.open(QIODevice::WriteOnly));
+    f.write("Name,Row,Column,Label\n");
+    f.close();
+    QVERIFY(QDir().mkpath(folder));
     ImportLabelsDialog d;
     QVERIFY(!d.problem().isEmpty());  // nothing chosen yet
-    d.setCoralNet(QStringLiteral("/tmp/a.csv"), QString());
+    d.setCoralNet(csv, QString());
     QVERIFY2(d.problem().contains(QStringLiteral("images")), qPrintable(d.problem()));
-    d.setCoralNet(QStringLiteral("/tmp/a.csv"), QStringLiteral("/tmp"), 128, true);
+    d.setCoralNet(csv, tmp.path(), 128, true);
     QVERIFY2(d.problem().isEmpty(), qPrintable(d.problem()));
     const LabelImportOptions o = d.options();
     QCOMPARE(QString::fromStdString(o.border), QStringLiteral("pad"));
     QCOMPARE(o.patchSize, 128);
     QVERIFY(o.imageFolder.empty());
-    d.setImageFolder(QStringLiteral("/tmp/folder"), QStringLiteral("^([a-z]+)_"));
+    // A path that is not there is said as it is typed, and Import is not offered.
+    d.setCoralNet(tmp.path() + QStringLiteral("/none.csv"), tmp.path());
+    QVERIFY2(d.problem().endsWith(QStringLiteral("none.csv: no such file or folder.")), qPrintable(d.problem()));
+    d.setCoralNet(csv, tmp.path() + QStringLiteral("/no-images"));
+    QVERIFY2(d.problem().endsWith(QStringLiteral("no-images: no such folder.")), qPrintable(d.problem()));
+    d.setImageFolder(tmp.path() + QStringLiteral("/nope"));
+    QVERIFY2(d.problem().endsWith(QStringLiteral("nope: no such folder.")), qPrintable(d.problem()));
+    auto* ok = d.findChild<QDialogButtonBox*>()->button(QDialogButtonBox::Ok);
+    QVERIFY(!ok->isEnabled());
+    d.setImageFolder(folder, QStringLiteral("^([a-z]+)_"));
     QVERIFY(d.problem().isEmpty());
+    QVERIFY(ok->isEnabled());
     QCOMPARE(QString::fromStdString(d.options().groupBy), QStringLiteral("^([a-z]+)_"));
     QVERIFY(d.options().coralnet.empty());
+    // The fields of an earlier import come back (the main window reopens the dialog with them).
+    ImportLabelsDialog again;
+    again.setOptions(d.options());
+    QCOMPARE(QString::fromStdString(again.options().imageFolder), folder);
+    QCOMPARE(QString::fromStdString(again.options().groupBy), QStringLiteral("^([a-z]+)_"));
   }
 
   void mainWindowImportsAnImageFolder() {
@@ -80,16 +105,29 @@ class ImportLabelsDialogTest : public QObject {
   }
 
   void tracksPageGivesViameOrBiigleWithMedia() {
+    QTemporaryDir tmp;
+    QVERIFY(tmp.isValid());
+    auto touch = [&](const QString& name) {
+      QFile f(tmp.path() + "/" + name);
+      if (!f.open(QIODevice::WriteOnly)) return QString();
+      return tmp.path() + "/" + name;
+    };
+    const QString tracks = touch(QStringLiteral("tracks.csv")), report = touch(QStringLiteral("report.csv")),
+                  dive = touch(QStringLiteral("dive.mp4")), images = tmp.path() + QStringLiteral("/images");
+    QVERIFY(QDir().mkpath(images));
     ImportLabelsDialog d;
-    d.setTracks(false, QStringLiteral("/tmp/tracks.csv"), QString());
+    d.setTracks(false, tracks, QString());
     QVERIFY2(d.problem().contains(QStringLiteral("video or image folder")), qPrintable(d.problem()));
-    d.setTracks(true, QStringLiteral("/tmp/report.csv"), QStringLiteral("/tmp/dive.mp4"));
+    d.setTracks(true, report, dive);
     QVERIFY2(d.problem().isEmpty(), qPrintable(d.problem()));
-    QCOMPARE(QString::fromStdString(d.options().biigle), QStringLiteral("/tmp/report.csv"));
-    QCOMPARE(QString::fromStdString(d.options().media), QStringLiteral("/tmp/dive.mp4"));
+    QCOMPARE(QString::fromStdString(d.options().biigle), report);
+    QCOMPARE(QString::fromStdString(d.options().media), dive);
     QVERIFY(d.options().viame.empty() && d.options().coralnet.empty());
-    d.setTracks(false, QStringLiteral("/tmp/tracks.csv"), QStringLiteral("/tmp/images"));
-    QCOMPARE(QString::fromStdString(d.options().viame), QStringLiteral("/tmp/tracks.csv"));
+    d.setTracks(true, report, tmp.path() + QStringLiteral("/gone.mp4"));
+    QVERIFY2(d.problem().endsWith(QStringLiteral("gone.mp4: no such file or folder.")), qPrintable(d.problem()));
+    d.setTracks(false, tracks, images);
+    QVERIFY2(d.problem().isEmpty(), qPrintable(d.problem()));
+    QCOMPARE(QString::fromStdString(d.options().viame), tracks);
     QVERIFY(d.options().biigle.empty());
   }
 
