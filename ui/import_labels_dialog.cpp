@@ -192,6 +192,8 @@ void ImportLabelsDialog::setOptions(const LabelImportOptions& o) {
     setCoralNet(QString::fromStdString(o.coralnet), QString::fromStdString(o.images), o.patchSize, o.border == "pad");
   if (!o.viame.empty()) setTracks(false, QString::fromStdString(o.viame), media);
   if (!o.biigle.empty()) setTracks(true, QString::fromStdString(o.biigle), media);
+  const int encoding = m_encoding->findData(QString::fromStdString(o.encoding));
+  if (encoding >= 0) m_encoding->setCurrentIndex(encoding);
 }
 
 QString ImportLabelsDialog::problem() const {

@@ -67,7 +67,9 @@ QString JobPanel::log() const { return m_log->toPlainText(); }
 
 void JobPanel::projectOpened(const QString& path) {
   append(tr("opened %1").arg(path));
-  if (m_runner->isRunning()) return;
+  // A job that did what it was asked keeps its "Done" line (the demo's opens the project it made);
+  // a failed or cancelled one of the project before does not stay on show.
+  if (m_runner->isRunning() || m_lastOk) return;
   m_title->setText(tr("No job running"));
   m_bar->setRange(0, 1);
   m_bar->setValue(0);
@@ -107,6 +109,7 @@ void JobPanel::onFinished(bool ok, bool cancelled, const QString& message) {
   m_bar->setRange(0, 1);
   m_bar->setValue(ok ? 1 : 0);
   QString what = m_runner->title();
+  m_lastOk = ok;
   if (ok) {
     m_title->setText(tr("Done: %1").arg(what));
     append(tr("finished: %1 (%2)").arg(what, clock(m_clock.elapsed() / 1000.0)));

@@ -21,8 +21,8 @@ class JobPanel : public QWidget {
   QPushButton* cancelButton() const { return m_cancel; }
   QProgressBar* progressBar() const { return m_bar; }
   QString log() const;
-  // Another project was opened: the line of the last job (of the project before) is cleared when no
-  // job runs, and the log notes the change (its earlier lines stay).
+  // Another project was opened: the line of a failed or cancelled last job (of the project before)
+  // is cleared when no job runs, and the log notes the change (its earlier lines stay).
   void projectOpened(const QString& path);
 
  private:
@@ -38,6 +38,7 @@ class JobPanel : public QWidget {
   QPushButton* m_cancel;
   QPlainTextEdit* m_log;
   QElapsedTimer m_clock;
+  bool m_lastOk = true;  // the last job finished as asked (or none ran)
 };
 
 }  // namespace reef::ui

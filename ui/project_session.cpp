@@ -26,6 +26,7 @@ ProjectSession::ProjectSession(QObject* parent) : QObject(parent) {
 ProjectSession::~ProjectSession() { close(); }
 
 bool ProjectSession::open(const QString& path) {
+  m_runningJob.clear();  // a job of the window ran on the project before; this one is not its
   std::unique_ptr<Project> project;
   try {
     project = Project::open(path.toStdString(), OpenMode::ReadWrite);
@@ -55,6 +56,7 @@ bool ProjectSession::open(const QString& path) {
 }
 
 void ProjectSession::close() {
+  m_runningJob.clear();
   if (!m_project) return;
   Q_EMIT aboutToClose();
   m_pollTimer->stop();

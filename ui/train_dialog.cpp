@@ -502,9 +502,9 @@ bool TrainDialog::start() { return startWith(options()); }
 
 QString TrainDialog::jobTitle(const TrainOptions& o) {
   const int epochs = o.trainable.empty() ? o.epochs : withTrainDefaults(o).epochs;  // 0 = what fits the part
-  return (epochs > 0 ? tr("Training (%1 mode, %2, up to %3 epochs)") : tr("Training (%1 mode, %2)"))
-      .arg(QString::fromStdString(o.mode), QString::fromStdString(o.trainable))
-      .arg(epochs);
+  const QString mode = QString::fromStdString(o.mode), part = QString::fromStdString(o.trainable);
+  return epochs > 0 ? tr("Training (%1 mode, %2, up to %3 epochs)").arg(mode, part).arg(epochs)
+                    : tr("Training (%1 mode, %2)").arg(mode, part);
 }
 
 bool TrainDialog::startWith(const TrainOptions& o) {
@@ -560,7 +560,7 @@ bool TrainDialog::resumeUnfinished() {
     const Json params = runs.front().params;
     // The options that identify the run (the stored record, read through TrainOptions' table); the
     // fields it does not store keep the form's values.
-    o = TrainOptions::table().fromJson(params["options"], o);
+    o = TrainOptions::fromJson(params["options"], o);
     o.restart = false;
     setOptions(o);  // shown; the exact values (beyond the boxes' precision) start the run
   } catch (const std::exception& e) {

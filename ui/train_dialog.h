@@ -8,7 +8,7 @@
 // sequences for the split), then trainModel as a recorded job on the shared JobRunner.
 // While it runs: the progress bar, the running loss, and the loss and validation triplet accuracy
 // curves drawn live (TrainCurveView, QPainter) from the job's documented progress and checkpoint
-// notes ("epoch E/N: loss L, val triplet accuracy A", "epoch E: loss L, val triplet accuracy A ...;
+// notes ("epoch E/N: loss L so far; val triplet accuracy A after epoch E-1", "epoch E: loss L, val triplet accuracy A ...;
 // checkpoint stored"). Afterwards: the new model, validation accuracy and few-shot accuracy before
 // and after. Cancel keeps the last checkpoint in the project (no model is stored); Resume, or the
 // unfinished runs listed from train_runs, start the same run again and trainModel continues it.

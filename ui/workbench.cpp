@@ -427,7 +427,9 @@ void Workbench::reloadFromProject() {
   if (current != m_curation->clusteringId()) {
     // Re-clustered elsewhere: show the new current clustering (the old one keeps its edits).
     loadClustering();
-    Q_EMIT statusMessage(tr("Another window or program made a new clustering current; it is shown now."));
+    QString who = m_session->changedBy();
+    if (!who.isEmpty()) who[0] = who[0].toUpper();
+    Q_EMIT statusMessage(tr("%1 made a new clustering current; it is shown now.").arg(who));
     return;
   }
   resync();

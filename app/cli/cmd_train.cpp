@@ -55,8 +55,9 @@ int cmdTrain(int argc, char** argv) {
             "default: the ImageNet file of 'reefsearch weights fetch' when present, else random init;\n"
             "--trainable head trains the classic backend's per-cell head instead: the 48 classic values\n"
             "standardised with the training patches' statistics, then a 1x1-convolution MLP (--head-widths,\n"
-            "default 128,64) that starts as the identity (--head-init): before any step it gives the\n"
-            "standardised descriptor. Without --trainable: the head for a classic start (and when no ImageNet\n"
+            "default 128,64) that starts as the identity (--head-init): before any step its output is the\n"
+            "standardised descriptor plus small random units (cosine > 0.98 to it). Without --trainable: the\n"
+            "head for a classic start (and when no ImageNet\n"
             "weights are there), last for a resnet18 one.\n"
             "Before / after figures and the best epoch use eval classify's few-shot rule (mean cosine to\n"
             "N exemplars per class, 1/5/10 shots, mean +- std over --repeats) on the validation side.");

@@ -82,7 +82,7 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .intList("head_widths", &O::headWidths, "layer widths of a new classic head (ReLU between)", 1, 4096, 1, 4)
           .metavar("W[,W]")
           .text("head_init", &O::headInit,
-                "how a new classic head starts: identity (its output is the standardised classic descriptor), random "
+                "how a new classic head starts: identity (its output is about the standardised classic descriptor), random "
                 "(PyTorch's default) or auto (identity where the widths allow it)",
                 {"auto", "identity", "random"})
           .also([](const O& o) {
@@ -91,7 +91,9 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
                                      "(the last at least 48, the others at least 96)")
                        : std::string();
           })
-          .storedIf([](const O& o) { return o.trainable == "head"; })
+          // A head run with the random start (all head runs before the identity start) stores none:
+          // its record and run key keep their old form, so an unfinished one still resumes.
+          .storedIf([](const O& o) { return o.trainable == "head" && o.headInit != "random"; })
           .integer("few_shot_repeats", &O::fewShotEpisodes, "few-shot repeats of the before / after evaluation", 1,
                    kOptionUnbounded)
           .cliFlag("repeats")
@@ -159,7 +161,13 @@ void TrainOptions::check() const { table().check(*this); }
 
 Json TrainOptions::toJson() const { return table().toJson(*this); }
 
-TrainOptions TrainOptions::fromJson(const Json& j) { return table().fromJson(j); }
+TrainOptions TrainOptions::fromJson(const Json& j) { return fromJson(j, TrainOptions{}); }
+
+TrainOptions TrainOptions::fromJson(const Json& j, TrainOptions base) {
+  TrainOptions o = table().fromJson(j, std::move(base));
+  if (o.trainable == "head" && !j.find("head_init")) o.headInit = "random";  // a record from before it, or random
+  return o;
+}
 
 // bf16 runs say so; fp32 runs keep the keys they had before precision existed.
 Json trainOptionsKeyJson(const TrainOptions& o) {

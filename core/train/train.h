@@ -82,7 +82,9 @@ struct TrainOptions {
   Json toJson() const;  // the stored record (part of the run key)
   // The options of a stored record (a train_runs row's "options"); fields it lacks keep their
   // defaults, the fields it never stores (threads, name, ...) too.
+  // A head record without head_init (written before it existed, or a random start) reads as random.
   static TrainOptions fromJson(const Json& j);
+  static TrainOptions fromJson(const Json& j, TrainOptions base);  // the fields j lacks keep base's
   Json headWidthsJson() const;
 };
 
@@ -162,8 +164,9 @@ class TrainStore {
 
 // Runs (or resumes) a training run of `data` from `start` with resolved options (withTrainDefaults,
 // trainable set); see the file comment. Cancel (ctx) keeps the last checkpoint and throws
-// reef::Cancelled. Progress: ctx.report(triplets done, triplets in all epochs, "epoch E/N: loss L,
-// val triplet accuracy A"); ctx.note() after every checkpoint ("epoch E: ... checkpoint stored").
+// reef::Cancelled. Progress: ctx.report(triplets done, triplets in all epochs, "epoch E/N: loss L so
+// far; val triplet accuracy A after epoch E-1"); ctx.note() after every checkpoint ("epoch E: ...
+// checkpoint stored").
 // Leaves report.reembed empty (the job's).
 TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const TrainData& data, TrainStore& store,
                         JobContext& ctx);

@@ -62,7 +62,10 @@ class ImportLabelsDialogTest : public QObject {
     QVERIFY(d.options().coralnet.empty());
     // The fields of an earlier import come back (the main window reopens the dialog with them).
     ImportLabelsDialog again;
-    again.setOptions(d.options());
+    LabelImportOptions last = d.options();
+    last.encoding = "png";
+    again.setOptions(last);
+    QCOMPARE(QString::fromStdString(again.options().encoding), QStringLiteral("png"));
     QCOMPARE(QString::fromStdString(again.options().imageFolder), folder);
     QCOMPARE(QString::fromStdString(again.options().groupBy), QStringLiteral("^([a-z]+)_"));
   }

@@ -18,7 +18,7 @@ Sets (from ../shared/data, skipped when absent):
              evaluated with --group-by the image, so no query shares an image with an exemplar.
              A held-out-quadrats reef: no image is on both sides.
   suim       the 8 SUIM images (other reefs, wrecks and divers, another camera): up to 40 points per
-             mask class and image whose 64 px surround is >= 80% that class (seed 1), written as a
+             mask class and image whose 64 px surround is >= 80% that class (--seed), written as a
              CoralNet export; the images at even positions (sorted) are imported with --coralnet,
              the other four's points (classes the training side has) are cut into an ImageFolder
              and evaluated with --group-by a 160 px tile of the image (four test images are too few
@@ -130,7 +130,7 @@ def cut_points(rows, images_dir, out_dir, size=128, tile=0):
             continue
         d = os.path.join(out_dir, r["Label"])
         os.makedirs(d, exist_ok=True)
-        group = os.path.splitext(name)[0].rstrip("_") + (f"_t{y // tile}{x // tile}" if tile else "")
+        group = os.path.splitext(name)[0].rstrip("_") + (f"_t{y // tile}x{x // tile}" if tile else "")
         cv2.imwrite(os.path.join(d, f"{group}__{i}.png"), im[y - half:y + half, x - half:x + half])
         n += 1
     return n

@@ -311,6 +311,11 @@ TEST(TrainOptionsTable, StoredRecordRoundTripAndFieldNamedErrors) {
             "48, the others at least 96)");
   narrow.headInit = "random";
   EXPECT_EQ(errorOf([&] { narrow.check(); }), "(no error)");
+  // A random start stores no head_init: its record and run key keep the form of the runs before the
+  // identity start, and such a record (no head_init) reads back as random, so an unfinished one resumes.
+  EXPECT_EQ(narrow.toJson().dump().find("head_init"), std::string::npos);
+  EXPECT_EQ(TrainOptions::fromJson(narrow.toJson()).headInit, "random");
+  EXPECT_EQ(TrainOptions::fromJson(wide.toJson()).headInit, "auto");
   narrow.headInit = "zeros";
   EXPECT_NE(errorOf([&] { narrow.check(); }).find("head_init must be one of"), std::string::npos);
   EXPECT_EQ(back.threads, d.threads);
