@@ -8,6 +8,8 @@ reef_add_qtest(main_window_test SOURCES main_window_test.cpp DEPS reef_ui TIMEOU
 target_compile_definitions(main_window_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/screenshots")
 reef_add_qtest(workbench_test SOURCES workbench_test.cpp DEPS reef_ui)
 target_compile_definitions(workbench_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/screenshots")
+reef_add_qtest(workbench_view_test SOURCES workbench_view_test.cpp DEPS reef_ui)
+target_compile_definitions(workbench_view_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/screenshots")
 reef_add_qtest(search_tab_test SOURCES search_tab_test.cpp DEPS reef_ui)
 reef_add_qtest(heatmap_worker_test SOURCES heatmap_worker_test.cpp DEPS reef_ui)
 target_compile_definitions(search_tab_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/screenshots")
