@@ -500,8 +500,13 @@ QString TrainDialog::fieldLabel(const std::string& key) {
 
 bool TrainDialog::start() { return startWith(options()); }
 
+namespace {
+// The epochs a run of `o` plans, as the run resolves them (0 = what fits the trainable part).
+int plannedEpochs(const TrainOptions& o) { return o.trainable.empty() ? o.epochs : withTrainDefaults(o).epochs; }
+}  // namespace
+
 QString TrainDialog::jobTitle(const TrainOptions& o) {
-  const int epochs = o.trainable.empty() ? o.epochs : withTrainDefaults(o).epochs;  // 0 = what fits the part
+  const int epochs = plannedEpochs(o);
   const QString mode = QString::fromStdString(o.mode), part = QString::fromStdString(o.trainable);
   return epochs > 0 ? tr("Training (%1 mode, %2, up to %3 epochs)").arg(mode, part).arg(epochs)
                     : tr("Training (%1 mode, %2)").arg(mode, part);
@@ -515,9 +520,7 @@ bool TrainDialog::startWith(const TrainOptions& o) {
   if (!check(o).isEmpty()) return false;
   const std::string path = m_projectPath.toStdString();
   auto pending = std::make_shared<TrainReport>();
-  const int epochs = o.trainable.empty() ? o.epochs : withTrainDefaults(o).epochs;
-  const QString title = jobTitle(o);
-  const bool started = m_runner->start(title, [path, o, pending](JobContext& ctx) {
+  const bool started = m_runner->start(jobTitle(o), [path, o, pending](JobContext& ctx) {
     auto p = Project::open(path, OpenMode::ReadWrite);
     runRecordedJob(*p, "train", o.toJson(), [&] { *pending = trainModel(*p, o, ctx); });
   });
@@ -530,7 +533,7 @@ bool TrainDialog::startWith(const TrainOptions& o) {
   m_running = true;
   m_lastEpochSeen = 0;
   m_curve->clear();
-  m_curve->setPlannedEpochs(epochs);
+  m_curve->setPlannedEpochs(plannedEpochs(o));
   m_result->setHtml(tr("<i>Training...</i>"));
   m_log->clear();
   m_progress->setRange(0, 0);

@@ -147,17 +147,20 @@ TEST_F(TrainTest, IdentityStartHeadOutputsTheStandardisedDescriptor) {
       const size_t i = static_cast<size_t>(c * cells + k);
       x[i] = (d.data[i] - mean[static_cast<size_t>(c)]) * invStd[static_cast<size_t>(c)];
     }
-  auto cosineToStandardised = [&](bool identity, std::vector<int> widths) {
+  auto headOptions = [&](bool identity, std::vector<int> widths) {
     TripletNetOptions no;
     no.backend = "classic";
     no.trainable = "head";
     no.inputMean = mean;
     no.inputInvStd = invStd;
-    no.headWidths = widths;
+    no.headWidths = std::move(widths);
     no.identityStart = identity;
     no.initSeed = 3;
     no.threads = 1;
-    auto net = createTripletNet(no);
+    return no;
+  };
+  auto cosineToStandardised = [&](bool identity, std::vector<int> widths) {
+    auto net = createTripletNet(headOptions(identity, widths));
     const std::vector<float> e = net->embed({patch});  // L2-normalised, CHW: the first 48 channels first
     EXPECT_EQ(e.size(), static_cast<size_t>(widths.back() * cells));
     double dot = 0, nx = 0;
@@ -168,14 +171,7 @@ TEST_F(TrainTest, IdentityStartHeadOutputsTheStandardisedDescriptor) {
   EXPECT_GT(cosineToStandardised(true, {96, 96, 48}), 0.98);
   EXPECT_GT(cosineToStandardised(true, {48}), 0.98);
   EXPECT_LT(std::fabs(cosineToStandardised(false, {128, 64})), 0.9);
-  TripletNetOptions narrow;
-  narrow.backend = "classic";
-  narrow.trainable = "head";
-  narrow.inputMean = mean;
-  narrow.inputInvStd = invStd;
-  narrow.headWidths = {64, 64};
-  narrow.identityStart = true;
-  EXPECT_THROW(createTripletNet(narrow), Error);
+  EXPECT_THROW(createTripletNet(headOptions(true, {64, 64})), Error);
 }
 
 TEST_F(TrainTest, RealSeathruSampleWeakTrainingRaisesClassifyAccuracy) {
