@@ -36,6 +36,7 @@
 #include "core/train/fewshot.h"
 #include "core/project/train_service.h"
 #include "core/train/train_data.h"
+#include "core/train/triplet_net.h"
 #include "core/util/error.h"
 #include "core/util/job.h"
 #include "ui/compute_settings.h"
@@ -44,6 +45,26 @@
 namespace reef::ui {
 
 namespace {
+
+// "128,64" <-> {128, 64}. False where a part is not a whole number (an empty text parses to no
+// widths, which the options' own check refuses by count).
+bool parseHeadWidths(const QString& text, std::vector<int>* out) {
+  std::vector<int> widths;
+  for (const QString& part : text.split(QLatin1Char(','), Qt::SkipEmptyParts)) {
+    bool ok = false;
+    const int v = part.trimmed().toInt(&ok);
+    if (!ok) return false;
+    widths.push_back(v);
+  }
+  if (out) *out = std::move(widths);
+  return true;
+}
+
+QString headWidthsText(const std::vector<int>& widths) {
+  QStringList parts;
+  for (int v : widths) parts << QString::number(v);
+  return parts.join(QLatin1Char(','));
+}
 
 // Starting-point kinds of the "Start from" box (item data).
 const char* kStartDefault = "default";
@@ -128,6 +149,25 @@ void TrainDialog::buildUi() {
   fileRow->addWidget(m_weightsPath, 1);
   fileRow->addWidget(m_browse);
   netForm->addRow(tr("Weights file:"), fileRow);
+  // A new classic head's layers and start (TrainOptions' head_widths and head_init, as the CLI's
+  // --head-widths and --head-init); a start that is a trained head keeps its own layers.
+  const auto& headTable = TrainOptions::table();
+  m_headWidths = new QLineEdit(headWidthsText(d.headWidths), netBox);
+  m_headWidths->setObjectName(QStringLiteral("headWidths"));
+  m_headWidths->setToolTip(tr("%1, comma-separated, e.g. 128,64; for a new head")
+                               .arg(QString::fromStdString(headTable.at("head_widths").help)));
+  m_headInit = new QComboBox(netBox);
+  m_headInit->setObjectName(QStringLiteral("headInit"));
+  m_headInit->addItem(tr("auto: the identity where the widths allow it"), QStringLiteral("auto"));
+  m_headInit->addItem(tr("identity: about the standardised classic descriptor"), QStringLiteral("identity"));
+  m_headInit->addItem(tr("random: PyTorch's default initialisation"), QStringLiteral("random"));
+  m_headInit->setCurrentIndex(std::max(0, m_headInit->findData(QString::fromStdString(d.headInit))));
+  m_headInit->setToolTip(QString::fromStdString(headTable.at("head_init").help));
+  auto* headRow = new QHBoxLayout;
+  headRow->addWidget(m_headWidths, 1);
+  headRow->addWidget(new QLabel(tr("Head start:"), netBox));
+  headRow->addWidget(m_headInit, 2);
+  netForm->addRow(tr("Head widths:"), headRow);
   settings->addWidget(netBox);
 
   auto* runBox = new QGroupBox(tr("Run"), this);
@@ -276,6 +316,8 @@ void TrainDialog::buildUi() {
 
   connect(m_trainable, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { updateStartChoices(); });
   connect(m_start, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { updateStartChoices(); });
+  connect(m_headInit, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { updateStartChoices(); });
+  connect(m_headWidths, &QLineEdit::textChanged, this, [this] { updateStartChoices(); });
   connect(m_browse, &QPushButton::clicked, this, [this] {
     const QString f = QFileDialog::getOpenFileName(this, tr("ResNet18 weights"), QString(),
                                                    tr("Weights (*.pth *.safetensors)"));
@@ -339,10 +381,19 @@ void TrainDialog::reload() {
 
 void TrainDialog::updateStartChoices() {
   const bool head = m_trainable->currentData().toString() == QLatin1String("head");
-  m_backend->setText(head ? tr("classic (colour and texture cells; the head starts as the identity)")
-                          : tr("resnet18 (conv5 descriptor)"));
-  m_start->setItemText(0, head ? tr("Default: the classic descriptor (identity head)")
-                               : tr("Default: ImageNet weights if fetched, else random init"));
+  // What a new head starts as, resolved as the training code resolves auto.
+  std::vector<int> widths;
+  const bool identity = parseHeadWidths(m_headWidths->text(), &widths) &&
+                        (m_headInit->currentData().toString() == QLatin1String("identity") ||
+                         (m_headInit->currentData().toString() == QLatin1String("auto") && headCanStartAsIdentity(widths)));
+  m_backend->setText(!head      ? tr("resnet18 (conv5 descriptor)")
+                     : identity ? tr("classic (colour and texture cells; a new head starts as the identity)")
+                                : tr("classic (colour and texture cells; a new head starts from random weights)"));
+  m_start->setItemText(0, !head      ? tr("Default: ImageNet weights if fetched, else random init")
+                          : identity ? tr("Default: the classic descriptor (identity head)")
+                                     : tr("Default: the classic descriptor (random head)"));
+  m_headWidths->setEnabled(head && !m_running);
+  m_headInit->setEnabled(head && !m_running);
   // A start of the other backend is refused by the training code: offer only matching ones.
   auto* model = qobject_cast<QStandardItemModel*>(m_start->model());
   int firstEnabled = -1;
@@ -388,6 +439,10 @@ TrainOptions TrainDialog::options() const {
   o.reembed = m_reembed->isChecked();
   o.evalFolder = m_evalFolder->text().trimmed().toStdString();
   o.name = m_name->text().trimmed().toStdString();
+  if (o.trainable == "head") {  // else the defaults: the fields are off and their text is not checked
+    parseHeadWidths(m_headWidths->text(), &o.headWidths);  // check() refuses what does not parse
+    o.headInit = m_headInit->currentData().toString().toStdString();
+  }
   return o;
 }
 
@@ -424,6 +479,8 @@ void TrainDialog::setOptions(const TrainOptions& o) {
   m_reembed->setChecked(o.reembed);
   m_evalFolder->setText(QString::fromStdString(o.evalFolder));
   m_name->setText(QString::fromStdString(o.name));
+  m_headWidths->setText(headWidthsText(o.headWidths));
+  select(m_headInit, o.headInit);
   updateStartChoices();
 }
 
@@ -438,6 +495,9 @@ QString TrainDialog::check(const TrainOptions& o) {
   try {
     if (m_start->currentData(kKindRole).toString() == QLatin1String(kStartFile) && o.weights.empty())
       throw Error("choose the ResNet18 weights file to start from (or another starting point)");
+    if (o.trainable == "head" && !parseHeadWidths(m_headWidths->text(), nullptr))
+      throw OptionError("head_widths", "head_widths must be whole numbers separated by commas, such as 128,64; got '" +
+                                           m_headWidths->text().trimmed().toStdString() + "'");
     o.check();
     Project* project = &this->project();  // the session's connection
     Database& db = project->db();
@@ -490,6 +550,8 @@ QString TrainDialog::fieldLabel(const std::string& key) {
       {"input_size", QT_TR_NOOP("Patch size")},
       {"threads", QT_TR_NOOP("Threads")},
       {"augment", QT_TR_NOOP("Augment")},
+      {"head_widths", QT_TR_NOOP("Head widths")},
+      {"head_init", QT_TR_NOOP("Head start")},
       {"eval_folder", QT_TR_NOOP("Eval folder")},
       {"name", QT_TR_NOOP("Model name")},
       {"precision", QT_TR_NOOP("Tools > ResNet18 precision")},
@@ -583,6 +645,7 @@ void TrainDialog::updateButtons() {
                                                     m_patience, m_size, m_threads, m_lr, m_margin, m_valFraction,
                                                     m_augment, m_reembed, m_restart, m_name, m_evalFolder})
     w->setEnabled(!m_running);
+  updateStartChoices();  // the start's, the weights file's and the head's fields: by the trainable part too
 }
 
 void TrainDialog::setStatus(const QString& text, bool error) {

@@ -1,7 +1,8 @@
 #pragma once
 // Training dialog: the training job is core/project/train_service.h (the algorithm core/train).
 //
-// Pipeline > Train...: the options of `reefsearch train` (mode, what trains, starting point, epochs,
+// Pipeline > Train...: the options of `reefsearch train` (mode, what trains, starting point, a new
+// classic head's widths and start, epochs,
 // triplets per epoch, seed, re-embed and re-cluster afterwards, advanced hyperparameters), checked
 // with the training code's own checks before any work (preflightTraining and loadTrainData:
 // no clustering, no classes in weak mode, a single class, a class with one sequence, too few
@@ -92,6 +93,8 @@ class TrainDialog : public QDialog {
   QSpinBox* patienceBox() const { return m_patience; }
   QSpinBox* threadsBox() const { return m_threads; }
   QCheckBox* reembedBox() const { return m_reembed; }
+  QLineEdit* headWidthsBox() const { return m_headWidths; }
+  QComboBox* headInitBox() const { return m_headInit; }
   QPushButton* startButton() const { return m_startButton; }
   QPushButton* cancelButton() const { return m_cancelButton; }
 
@@ -140,6 +143,8 @@ class TrainDialog : public QDialog {
   QDoubleSpinBox* m_margin = nullptr;
   QDoubleSpinBox* m_valFraction = nullptr;
   QCheckBox* m_augment = nullptr;
+  QLineEdit* m_headWidths = nullptr;  // a new classic head's layer widths, "128,64"
+  QComboBox* m_headInit = nullptr;    // auto | identity | random
   QCheckBox* m_reembed = nullptr;
   QCheckBox* m_restart = nullptr;
   QLineEdit* m_name = nullptr;

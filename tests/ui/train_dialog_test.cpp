@@ -127,6 +127,42 @@ class TrainDialogTest : public QObject {
     QCOMPARE(back.toJson().dump(), o.toJson().dump());
     QCOMPARE(back.reembed, true);
     QCOMPARE(back.name, std::string("mine"));
+    // A new classic head's widths and start (the CLI's --head-widths and --head-init): only for the head.
+    QVERIFY(!d->headWidthsBox()->isEnabled());  // "last" above
+    QCOMPARE(d->options().headWidths, TrainOptions().headWidths);
+    TrainOptions h;
+    h.trainable = "head";
+    h.headWidths = {96, 96, 48};
+    h.headInit = "identity";
+    d->setOptions(h);
+    QVERIFY(d->headWidthsBox()->isEnabled());
+    QVERIFY(d->headInitBox()->isEnabled());
+    QCOMPARE(d->headWidthsBox()->text(), QStringLiteral("96,96,48"));
+    QCOMPARE(d->options().toJson().dump(), h.toJson().dump());
+    d->headInitBox()->setCurrentIndex(d->headInitBox()->findData(QStringLiteral("random")));
+    QCOMPARE(d->startBox()->itemText(0), QStringLiteral("Default: the classic descriptor (random head)"));
+    d->headInitBox()->setCurrentIndex(d->headInitBox()->findData(QStringLiteral("auto")));
+    QCOMPARE(d->startBox()->itemText(0), QStringLiteral("Default: the classic descriptor (identity head)"));
+    d->headWidthsBox()->setText(QStringLiteral("32"));  // auto: too narrow for the identity, so random
+    QCOMPARE(d->startBox()->itemText(0), QStringLiteral("Default: the classic descriptor (random head)"));
+    QCOMPARE(d->options().headWidths, std::vector<int>({32}));
+    // Bad widths are refused with the field's label, before any job.
+    d->headWidthsBox()->setText(QStringLiteral("128,x"));
+    QCOMPARE(d->validate(), QStringLiteral("Head widths: must be whole numbers separated by commas, such as 128,64; "
+                                           "got '128,x'"));
+    d->headWidthsBox()->setText(QStringLiteral("32"));
+    d->headInitBox()->setCurrentIndex(d->headInitBox()->findData(QStringLiteral("identity")));
+    QVERIFY2(d->validate().startsWith(QStringLiteral("Head start: identity needs head widths that pass the 48 classic "
+                                                     "channels through")),
+             qPrintable(d->validate()));
+    d->headWidthsBox()->setText(QStringLiteral("0,64"));
+    QVERIFY2(d->validate().startsWith(QStringLiteral("Head widths: values must be in [1, 4096], got 0")),
+             qPrintable(d->validate()));
+    // For a ResNet18 trunk the head's fields are off and not checked.
+    d->trainableBox()->setCurrentIndex(d->trainableBox()->findData(QStringLiteral("last")));
+    QVERIFY(!d->headWidthsBox()->isEnabled());
+    QVERIFY(!d->validate().contains(QStringLiteral("Head")));
+    d->setOptions(o);
     // The form's ranges are TrainOptions' table's (bound once in core/util/options.h).
     const auto& table = TrainOptions::table();
     for (const auto& [box, key] : std::vector<std::pair<QSpinBox*, const char*>>{
