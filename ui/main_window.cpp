@@ -608,7 +608,8 @@ void MainWindow::refresh() {
     const std::pair<QString, std::int64_t> rows[] = {
         {tr("Sources"), i.sources},         {tr("Frames read"), i.frames},
         {tr("Sequences"), i.sequences},     {tr("  tracked"), i.trackedSequences},
-        {tr("  random"), i.randomSequences}, {tr("Patches"), i.patches},
+        {tr("  random"), i.randomSequences}, {tr("  imported with labels"), i.importedSequences},
+        {tr("Patches"), i.patches},
         {tr("Embeddings"), i.embeddings},   {tr("Models"), i.models},
         {tr("Clusterings"), i.clusterings}, {tr("Clusters"), i.clusters},
         {tr("Classes"), i.classes},         {tr("Exemplars"), i.exemplars},
@@ -622,9 +623,17 @@ void MainWindow::refresh() {
     for (const SourceRow& s : listSources(*m_session->project())) {
       QList<QStandardItem*> row;
       row << new QStandardItem(QString::fromStdString(s.path));
-      row << new QStandardItem(QString::fromStdString(s.kind));
-      row << new QStandardItem(QStringLiteral("%1x%2").arg(s.width).arg(s.height));
-      row << new QStandardItem(QString::number(s.fps, 'g', 4));
+      // Labelled sequences of File > Import labelled patches: the import's kind; an ImageFolder or
+      // CoralNet import has no frames of its own, so no size or frame rate.
+      const QString kind = s.import == "coralnet"      ? tr("CoralNet points import")
+                           : s.import == "imagefolder" ? tr("ImageFolder import")
+                           : s.import == "viame"       ? tr("VIAME import")
+                           : s.import == "biigle"      ? tr("BIIGLE import")
+                           : !s.import.empty()         ? QString::fromStdString(s.import + " import")
+                                                       : QString::fromStdString(s.kind);
+      row << new QStandardItem(kind);
+      row << new QStandardItem(s.width > 0 ? QStringLiteral("%1x%2").arg(s.width).arg(s.height) : QStringLiteral("-"));
+      row << new QStandardItem(s.fps > 0 ? QString::number(s.fps, 'g', 4) : QStringLiteral("-"));
       row << new QStandardItem(QString::number(s.framesRead));
       row << new QStandardItem(QString::number(s.sequences));
       m_sources->appendRow(row);

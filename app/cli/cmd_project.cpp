@@ -34,8 +34,9 @@ int cmdInfo(int argc, char** argv) {
   std::printf("project      %s (version %d)\n", i.path.c_str(), i.schemaVersion);
   std::printf("sources      %lld\n", static_cast<long long>(i.sources));
   std::printf("frames       %lld\n", static_cast<long long>(i.frames));
-  std::printf("sequences    %lld (%lld tracked, %lld random)\n", static_cast<long long>(i.sequences),
-              static_cast<long long>(i.trackedSequences), static_cast<long long>(i.randomSequences));
+  std::printf("sequences    %lld (%lld tracked, %lld random, %lld imported with labels)\n",
+              static_cast<long long>(i.sequences), static_cast<long long>(i.trackedSequences),
+              static_cast<long long>(i.randomSequences), static_cast<long long>(i.importedSequences));
   std::printf("patches      %lld\n", static_cast<long long>(i.patches));
   std::printf("embeddings   %lld\n", static_cast<long long>(i.embeddings));
   std::printf("models       %lld\n", static_cast<long long>(i.models));

@@ -14,6 +14,7 @@ Json ProjectInfo::toJson() const {
       .set("sequences", sequences)
       .set("tracked_sequences", trackedSequences)
       .set("random_sequences", randomSequences)
+      .set("imported_sequences", importedSequences)
       .set("patches", patches)
       .set("embeddings", embeddings)
       .set("models", models)
@@ -72,8 +73,13 @@ ProjectInfo Project::info() {
   i.sources = d.queryInt("SELECT count(*) FROM sources");
   i.frames = d.queryInt("SELECT coalesce(sum(frames_read), 0) FROM sources");
   i.sequences = d.queryInt("SELECT count(*) FROM sequences");
-  i.trackedSequences = d.queryInt("SELECT count(*) FROM sequences WHERE kind = 'tracked'");
-  i.randomSequences = i.sequences - i.trackedSequences;
+  // An imported labelled sequence is stored as a 'tracked' one of a source whose params name the
+  // import (core/project/label_import.cpp); it is counted as imported, not as tracked.
+  i.importedSequences = d.queryInt(
+      "SELECT count(*) FROM sequences q JOIN sources s ON s.id = q.source_id "
+      "WHERE json_extract(s.params, '$.import') IS NOT NULL");
+  i.trackedSequences = d.queryInt("SELECT count(*) FROM sequences WHERE kind = 'tracked'") - i.importedSequences;
+  i.randomSequences = i.sequences - i.trackedSequences - i.importedSequences;
   i.patches = d.queryInt("SELECT count(*) FROM patches");
   i.embeddings = d.queryInt("SELECT count(*) FROM embeddings");
   i.models = d.queryInt("SELECT count(*) FROM models");

@@ -17,7 +17,10 @@ namespace reef {
 struct ProjectInfo {
   std::string path;
   int schemaVersion = 0;
-  std::int64_t sources = 0, frames = 0, sequences = 0, trackedSequences = 0, randomSequences = 0,
+  // Sequences: tracked by the tracker, random (sand / water), imported with their labels (`reefsearch
+  // import`: a one-patch sequence per ImageFolder image or CoralNet point, a VIAME / BIIGLE track's
+  // boxes; core/project/label_import.h).
+  std::int64_t sources = 0, frames = 0, sequences = 0, trackedSequences = 0, randomSequences = 0, importedSequences = 0,
                patches = 0, embeddings = 0, models = 0, clusterings = 0, clusters = 0, classes = 0,
                exemplars = 0, journal = 0, jobs = 0;
   // The current clustering (0: none): its clusters, how many are reviewed, discarded, labelled, and

@@ -17,11 +17,12 @@ SourceRow sourceRow(Statement& q) {
   r.frameCount = q.int64(6);
   r.framesRead = q.int64(7);
   r.sequences = q.int64(8);
+  r.import = q.isNull(9) ? std::string() : q.text(9);
   return r;
 }
 constexpr const char* kSourceColumns =
     "SELECT s.id, s.path, s.kind, s.width, s.height, s.fps, s.frame_count, s.frames_read, "
-    "(SELECT count(*) FROM sequences q WHERE q.source_id = s.id) FROM sources s ";
+    "(SELECT count(*) FROM sequences q WHERE q.source_id = s.id), json_extract(s.params, '$.import') FROM sources s ";
 
 TrainRunRow trainRunRow(Statement& q) {
   TrainRunRow r;

@@ -21,6 +21,7 @@ struct SourceRow {
   std::int64_t width = 0, height = 0;
   double fps = 0;
   std::int64_t frameCount = 0, framesRead = 0, sequences = 0;
+  std::string import;  // the `reefsearch import` kind of labelled sequences (imagefolder, coralnet, viame, biigle), else ""
 };
 std::vector<SourceRow> listSources(Project& project);  // by id
 bool findSource(Project& project, std::int64_t id, SourceRow* out);

@@ -16,6 +16,7 @@
 #include "core/project/frames.h"
 #include "core/project/label_import.h"
 #include "core/project/project.h"
+#include "core/project/queries.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
 #include "core/util/fileio.h"
@@ -132,6 +133,17 @@ TEST_F(LabelImportTest, ImageFolderRoundTripsCountsClassesGroupsAndPixels) {
       EXPECT_NE(std::string(e.what()).find("has no source frame to show"), std::string::npos) << e.what();
     }
   }
+  // The overview (reefsearch info, the studio's) counts them as imported, not as tracked; the
+  // sources list names the import.
+  const ProjectInfo info = project->info();
+  EXPECT_EQ(info.importedSequences, 12);
+  EXPECT_EQ(info.trackedSequences, 0);
+  EXPECT_EQ(info.randomSequences, 0);
+  EXPECT_EQ(info.toJson()["imported_sequences"].asInt(), 12);
+  SourceRow src;
+  ASSERT_TRUE(findSource(*project, r.sourceId, &src));
+  EXPECT_EQ(src.import, "imagefolder");
+  EXPECT_EQ(src.sequences, 12);
   // Three groups = three distinct frame indices; every patch of a group shares its frame.
   EXPECT_EQ(db.queryInt("SELECT count(DISTINCT first_frame) FROM sequences"), 3);
   // The current clustering: one reviewed cluster per class, with its class, holding its patches.

@@ -77,6 +77,7 @@ TEST_F(QueriesTest, SourcesWithTheirSequenceCounts) {
   SourceRow r;
   ASSERT_TRUE(findSource(*p, 2, &r));
   EXPECT_EQ(r.kind, "video");
+  EXPECT_EQ(r.import, "");  // not labelled patches of an import
   EXPECT_FALSE(findSource(*p, 99, &r));
 }
 
