@@ -25,7 +25,7 @@ Sets (from ../shared/data, skipped when absent):
              groups for eval classify's exclusion at 5 shots). A reef unlike Sea-thru.
 
 Usage: /usr/bin/python3 tests/bench/train/bench_learning.py [--build build] [--data ../shared/data]
-           [--sets seathru,points] [--out DIR] [--seed S]
+           [--sets seathru,points] [--out DIR] [--seed S] [--train-args "--head-widths 512,256 ..."]
 Prints the CPU, a markdown table (mean +- std over repeats) and writes OUT/learning.json.
 """
 import argparse
@@ -101,14 +101,14 @@ def lda_reference(R, train_dir, test_dir, tmp, test_groups=None):
     return {s: fewshot(Ete, yte, g, s) for s in (1, 5, 10)}
 
 
-def train_project(R, tmp, import_args, seed):
+def train_project(R, tmp, import_args, seed, train_args=()):
     proj = os.path.join(tmp, "p.reef")
     if os.path.exists(proj):
         os.remove(proj)
     run([R, "new", proj])
     out, t_import = run([R, "import", proj, *import_args, "--json"])
     imp = json.loads(out)
-    out, t_train = run([R, "train", proj, "--mode", "weak", "--seed", str(seed), "--json"])
+    out, t_train = run([R, "train", proj, "--mode", "weak", "--seed", str(seed), *train_args, "--json"])
     tr = json.loads(out)
     return proj, imp, tr, t_import, t_train
 
@@ -176,6 +176,60 @@ def write_points(rows, path):
             w.writerow([r["Name"], r["Row"], r["Column"], r["Label"]])
 
 
+def make_set(name, data, tmp, seed=1):
+    """One real set: (train_dir, test_dir, import_args, group_by, groups), the patches cut into tmp
+    where needed; None (said on stdout) when its data is absent."""
+    if name == "seathru":
+        base = os.path.join(data, "seathru_d3", "patches")
+        if not os.path.isdir(base):
+            print(f"{name}: {base} absent, skipped")
+            return None
+        train_dir, test_dir = os.path.join(base, "train"), os.path.join(base, "test")
+        import_args = ["--imagefolder", train_dir]
+        group_by, groups = None, None
+    elif name == "points":
+        seq = os.path.join(data, "seathru_d3", "sequence")
+        csv_path = os.path.join(data, "seathru_d3", "sequence_annotations_coralnet.csv")
+        if not os.path.isfile(csv_path):
+            print(f"{name}: {csv_path} absent, skipped")
+            return None
+        rows = list(csv.DictReader(open(csv_path)))
+        images = sorted(set(r["Name"] for r in rows))
+        first = set(images[: len(images) // 2])
+        train_csv = os.path.join(tmp, "train_points.csv")
+        write_points([r for r in rows if r["Name"] in first], train_csv)
+        train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
+        if not os.path.isdir(test_dir):
+            cut_points([r for r in rows if r["Name"] in first], seq, train_dir)
+            cut_points([r for r in rows if r["Name"] not in first], seq, test_dir)
+        import_args = ["--coralnet", train_csv, "--images", seq]
+        group_by = r"^[^/]+/(.+)__"
+        groups = lambda p: os.path.basename(p).split("__")[0]
+    elif name == "suim":
+        sdir = os.path.join(data, "suim", "images")
+        if not os.path.isdir(sdir):
+            print(f"{name}: {sdir} absent, skipped")
+            return None
+        rows = suim_points(data, seed)
+        images = sorted(set(r["Name"] for r in rows))
+        first = set(images[0::2])
+        train_rows = [r for r in rows if r["Name"] in first]
+        kept = set(r["Label"] for r in train_rows)
+        test_rows = [r for r in rows if r["Name"] not in first and r["Label"] in kept]
+        train_csv = os.path.join(tmp, "train_points.csv")
+        write_points(train_rows, train_csv)
+        train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
+        if not os.path.isdir(test_dir):
+            cut_points(train_rows, sdir, train_dir, tile=160)
+            cut_points(test_rows, sdir, test_dir, tile=160)
+        import_args = ["--coralnet", train_csv, "--images", sdir]
+        group_by = r"^[^/]+/(.+)__"
+        groups = lambda p: os.path.basename(p).split("__")[0]
+    else:
+        sys.exit(f"unknown set {name}")
+    return train_dir, test_dir, import_args, group_by, groups
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default="build")
@@ -183,69 +237,26 @@ def main():
     ap.add_argument("--sets", default="seathru,points")
     ap.add_argument("--out", default="")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--train-args", default="", help="more `reefsearch train` options, e.g. \"--head-widths 512,256\"")
     a = ap.parse_args()
     R = os.path.abspath(os.path.join(a.build, "app", "reefsearch"))
     data = os.path.abspath(a.data)
     model, flags, ncpu = cpu()
     print(f"CPU: {model}, {ncpu} cores; flags: {flags}")
-    results = {"cpu": model, "flags": flags, "cores": ncpu, "sets": {}}
+    results = {"cpu": model, "flags": flags, "cores": ncpu, "train_args": a.train_args, "sets": {}}
     tmp_root = a.out or tempfile.mkdtemp(prefix="bench_learning_")
     os.makedirs(tmp_root, exist_ok=True)
     for name in a.sets.split(","):
         tmp = os.path.join(tmp_root, name)
         os.makedirs(tmp, exist_ok=True)
-        if name == "seathru":
-            base = os.path.join(data, "seathru_d3", "patches")
-            if not os.path.isdir(base):
-                print(f"{name}: {base} absent, skipped")
-                continue
-            train_dir, test_dir = os.path.join(base, "train"), os.path.join(base, "test")
-            import_args = ["--imagefolder", train_dir]
-            group_by, groups = None, None
-        elif name == "points":
-            seq = os.path.join(data, "seathru_d3", "sequence")
-            csv_path = os.path.join(data, "seathru_d3", "sequence_annotations_coralnet.csv")
-            if not os.path.isfile(csv_path):
-                print(f"{name}: {csv_path} absent, skipped")
-                continue
-            rows = list(csv.DictReader(open(csv_path)))
-            images = sorted(set(r["Name"] for r in rows))
-            first = set(images[: len(images) // 2])
-            train_csv = os.path.join(tmp, "train_points.csv")
-            write_points([r for r in rows if r["Name"] in first], train_csv)
-            train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
-            if not os.path.isdir(test_dir):
-                cut_points([r for r in rows if r["Name"] in first], seq, train_dir)
-                cut_points([r for r in rows if r["Name"] not in first], seq, test_dir)
-            import_args = ["--coralnet", train_csv, "--images", seq]
-            group_by = r"^[^/]+/(.+)__"
-            groups = lambda p: os.path.basename(p).split("__")[0]
-        elif name == "suim":
-            sdir = os.path.join(data, "suim", "images")
-            if not os.path.isdir(sdir):
-                print(f"{name}: {sdir} absent, skipped")
-                continue
-            rows = suim_points(data, a.seed)
-            images = sorted(set(r["Name"] for r in rows))
-            first = set(images[0::2])
-            train_rows = [r for r in rows if r["Name"] in first]
-            kept = set(r["Label"] for r in train_rows)
-            test_rows = [r for r in rows if r["Name"] not in first and r["Label"] in kept]
-            train_csv = os.path.join(tmp, "train_points.csv")
-            write_points(train_rows, train_csv)
-            train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
-            if not os.path.isdir(test_dir):
-                cut_points(train_rows, sdir, train_dir, tile=160)
-                cut_points(test_rows, sdir, test_dir, tile=160)
-            import_args = ["--coralnet", train_csv, "--images", sdir]
-            group_by = r"^[^/]+/(.+)__"
-            groups = lambda p: os.path.basename(p).split("__")[0]
-        else:
-            sys.exit(f"unknown set {name}")
+        made = make_set(name, data, tmp, a.seed)
+        if made is None:
+            continue
+        train_dir, test_dir, import_args, group_by, groups = made
         t0 = time.time()
         untrained = eval_classify(R, test_dir, [], group_by)
         lda = lda_reference(R, train_dir, test_dir, tmp, groups)
-        proj, imp, tr, t_import, t_train = train_project(R, tmp, import_args, a.seed)
+        proj, imp, tr, t_import, t_train = train_project(R, tmp, import_args, a.seed, a.train_args.split())
         trained = eval_classify(R, test_dir, ["--model", proj + ":" + tr["model"]], group_by)
         results["sets"][name] = {
             "untrained": untrained, "lda": lda, "trained": trained,
