@@ -623,8 +623,8 @@ void MainWindow::refresh() {
     for (const SourceRow& s : listSources(*m_session->project())) {
       QList<QStandardItem*> row;
       row << new QStandardItem(QString::fromStdString(s.path));
-      // Labelled sequences of File > Import labelled patches: the import's kind; an ImageFolder or
-      // CoralNet import has no frames of its own, so no size or frame rate.
+      // Labelled sequences of File > Import labelled patches: the import's kind (its size is the
+      // largest patch's); a source without a frame rate (an image folder, an import) shows "-".
       const QString kind = s.import == "coralnet"      ? tr("CoralNet points import")
                            : s.import == "imagefolder" ? tr("ImageFolder import")
                            : s.import == "viame"       ? tr("VIAME import")

@@ -74,6 +74,7 @@ const char* kStartModel = "model";
 constexpr int kKindRole = Qt::UserRole;
 constexpr int kValueRole = Qt::UserRole + 1;
 constexpr int kBackendRole = Qt::UserRole + 2;
+constexpr int kTrainedRole = Qt::UserRole + 3;  // a model of the project that training made
 
 QString fewShotCell(const Json& fs, const char* where, const char* shots) {
   const Json* w = fs.find(where);
@@ -352,6 +353,7 @@ void TrainDialog::reload() {
       const int i = m_start->count() - 1;
       m_start->setItemData(i, name, kValueRole);
       m_start->setItemData(i, backend, kBackendRole);
+      m_start->setItemData(i, m.parentId != 0, kTrainedRole);
     }
     const std::vector<TrainRunRow> runs = unfinishedTrainRuns(*project);
     m_unfinished = static_cast<int>(runs.size());
@@ -386,14 +388,9 @@ void TrainDialog::updateStartChoices() {
   const bool identity = parseHeadWidths(m_headWidths->text(), &widths) &&
                         (m_headInit->currentData().toString() == QLatin1String("identity") ||
                          (m_headInit->currentData().toString() == QLatin1String("auto") && headCanStartAsIdentity(widths)));
-  m_backend->setText(!head      ? tr("resnet18 (conv5 descriptor)")
-                     : identity ? tr("classic (colour and texture cells; a new head starts as the identity)")
-                                : tr("classic (colour and texture cells; a new head starts from random weights)"));
   m_start->setItemText(0, !head      ? tr("Default: ImageNet weights if fetched, else random init")
                           : identity ? tr("Default: the classic descriptor (identity head)")
                                      : tr("Default: the classic descriptor (random head)"));
-  m_headWidths->setEnabled(head && !m_running);
-  m_headInit->setEnabled(head && !m_running);
   // A start of the other backend is refused by the training code: offer only matching ones.
   auto* model = qobject_cast<QStandardItemModel*>(m_start->model());
   int firstEnabled = -1;
@@ -413,6 +410,21 @@ void TrainDialog::updateStartChoices() {
   const bool file = m_start->currentData(kKindRole).toString() == QLatin1String(kStartFile);
   m_weightsPath->setEnabled(file && !m_running);
   m_browse->setEnabled(file && !m_running);
+  // A trained head keeps its own layers: the new head's fields are off for it.
+  const bool newHead = startsNewHead();
+  m_backend->setText(!head      ? tr("resnet18 (conv5 descriptor)")
+                     : !newHead ? tr("classic (colour and texture cells; the trained head continues)")
+                     : identity ? tr("classic (colour and texture cells; a new head starts as the identity)")
+                                : tr("classic (colour and texture cells; a new head starts from random weights)"));
+  m_headWidths->setEnabled(newHead && !m_running);
+  m_headInit->setEnabled(newHead && !m_running);
+}
+
+bool TrainDialog::startsNewHead() const {
+  if (m_trainable->currentData().toString() != QLatin1String("head")) return false;
+  const QString kind = m_start->currentData(kKindRole).toString();
+  return kind == QLatin1String(kStartDefault) ||
+         (kind == QLatin1String(kStartModel) && !m_start->currentData(kTrainedRole).toBool());
 }
 
 TrainOptions TrainDialog::options() const {
@@ -439,7 +451,7 @@ TrainOptions TrainDialog::options() const {
   o.reembed = m_reembed->isChecked();
   o.evalFolder = m_evalFolder->text().trimmed().toStdString();
   o.name = m_name->text().trimmed().toStdString();
-  if (o.trainable == "head") {  // else the defaults: the fields are off and their text is not checked
+  if (startsNewHead()) {  // else the defaults: the fields are off and their text is not checked
     parseHeadWidths(m_headWidths->text(), &o.headWidths);  // check() refuses what does not parse
     o.headInit = m_headInit->currentData().toString().toStdString();
   }
@@ -495,7 +507,7 @@ QString TrainDialog::check(const TrainOptions& o) {
   try {
     if (m_start->currentData(kKindRole).toString() == QLatin1String(kStartFile) && o.weights.empty())
       throw Error("choose the ResNet18 weights file to start from (or another starting point)");
-    if (o.trainable == "head" && !parseHeadWidths(m_headWidths->text(), nullptr))
+    if (startsNewHead() && !parseHeadWidths(m_headWidths->text(), nullptr))
       throw OptionError("head_widths", "head_widths must be whole numbers separated by commas, such as 128,64; got '" +
                                            m_headWidths->text().trimmed().toStdString() + "'");
     o.check();
@@ -626,6 +638,7 @@ bool TrainDialog::resumeUnfinished() {
     // The options that identify the run (the stored record, read through TrainOptions' table); the
     // fields it does not store keep the form's values.
     o = TrainOptions::fromJson(params["options"], o);
+    if (o.trainable != "head") o.headInit = TrainOptions().headInit;  // not a head run's: not the form's
     o.restart = false;
     setOptions(o);  // shown; the exact values (beyond the boxes' precision) start the run
   } catch (const std::exception& e) {

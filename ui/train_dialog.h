@@ -107,6 +107,8 @@ class TrainDialog : public QDialog {
   QString check(const TrainOptions& o);
   bool startWith(const TrainOptions& o);
   void updateStartChoices();
+  // The head trains and starts new (the classic descriptor, not a trained head): the head's fields apply.
+  bool startsNewHead() const;
   void updateButtons();
   void setStatus(const QString& text, bool error = false);
   void onProgress(qint64 done, qint64 total, const QString& text);

@@ -1,6 +1,12 @@
 #include "core/project/train_service.h"
 
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <ctime>
+#include <filesystem>
 
 #include "core/embed/descriptor.h"
 #include "core/embed/model_blob.h"
@@ -19,6 +25,88 @@
 namespace reef {
 
 namespace {
+
+// One training at a time per project: while a run trains, meta 'training' holds its process's
+// pid, host, project path and start time. A lease of this process, of a process that is gone
+// (killed, crashed), of another host or of another path (a copy of the project) does not hold.
+std::string hostName() {
+  char h[256] = {0};
+  return ::gethostname(h, sizeof h - 1) == 0 ? std::string(h) : std::string();
+}
+
+// The project file's absolute path without links: one file, however each process named it.
+std::string leasePath(Database& db) {
+  std::error_code ec;
+  const std::filesystem::path c = std::filesystem::weakly_canonical(std::filesystem::absolute(db.path(), ec), ec);
+  return ec ? db.path() : c.string();
+}
+
+Json readLease(Database& db) {
+  auto& q = db.prepare("SELECT value FROM meta WHERE key = 'training'");
+  const std::string v = q.step() ? q.text(0) : std::string();
+  q.reset();
+  if (v.empty()) return Json();
+  try {
+    return Json::parse(v, "meta.training");
+  } catch (const Error&) {
+    return Json();  // unreadable: it holds nothing
+  }
+}
+
+// The refusal while another live process trains this project ("" when none does).
+std::string heldElsewhere(Database& db) {
+  const Json j = readLease(db);
+  const Json* pid = j.find("pid");
+  const Json* host = j.find("host");
+  const Json* path = j.find("path");
+  const Json* since = j.find("since");
+  if (!pid || !pid->isIntegral() || !host || !host->isString() || !path || !path->isString()) return std::string();
+  const auto p = static_cast<pid_t>(pid->asInt());
+  if (p <= 0 || p == ::getpid() || host->asString() != hostName() || path->asString() != leasePath(db))
+    return std::string();
+  if (::kill(p, 0) != 0 && errno == ESRCH) return std::string();  // gone
+  return db.path() + ": another process (pid " + std::to_string(p) + ") is training this project" +
+         (since && since->isString() ? " since " + since->asString() : std::string()) +
+         "; wait for it to finish or stop it (its last checkpoint stays in the project, and the same "
+         "options resume it)";
+}
+
+class TrainingLease {
+ public:
+  explicit TrainingLease(Database& db) : m_db(db) {
+    Transaction tx(m_db);  // BEGIN IMMEDIATE: the check and the claim are one step
+    const std::string held = heldElsewhere(m_db);
+    REEF_CHECK(held.empty(), held);
+    char since[32] = {0};
+    const std::time_t now = std::time(nullptr);
+    std::tm utc{};
+    gmtime_r(&now, &utc);
+    std::strftime(since, sizeof since, "%Y-%m-%dT%H:%M:%SZ", &utc);
+    m_value = Json::object()
+                  .set("pid", static_cast<std::int64_t>(::getpid()))
+                  .set("host", hostName())
+                  .set("path", leasePath(m_db))
+                  .set("since", std::string(since))
+                  .dump();
+    m_db.prepare("INSERT INTO meta(key, value) VALUES ('training', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value")
+        .bind(1, m_value)
+        .run();
+    tx.commit();
+  }
+  ~TrainingLease() {
+    try {
+      m_db.prepare("DELETE FROM meta WHERE key = 'training' AND value = ?").bind(1, m_value).run();
+    } catch (...) {
+      // A lease left behind holds nothing once this process is gone.
+    }
+  }
+  TrainingLease(const TrainingLease&) = delete;
+  TrainingLease& operator=(const TrainingLease&) = delete;
+
+ private:
+  Database& m_db;
+  std::string m_value;
+};
 
 // The project's train_runs and models tables as the run's store; every call is one transaction.
 class ProjectTrainStore final : public TrainStore {
@@ -136,6 +224,8 @@ TrainOptions preflightTraining(Project& project, const TrainOptions& options) {
   TrainOptions o = options;
   o.trainable = resolveTrainable(project.db(), options);
   o = withTrainDefaults(o);
+  const std::string held = heldElsewhere(project.db());
+  REEF_CHECK(held.empty(), held);
   if (!o.name.empty() && findModel(project.db(), o.name) != 0)
     throw OptionError::relation(
         {project.db().path() + ": a model named '" + o.name + "' exists already; choose another ", "name"});
@@ -149,6 +239,7 @@ TrainReport trainModel(Project& project, const TrainOptions& options, JobContext
   // Everything that can be refused is checked before any work.
   const TrainStart start = resolveStart(db, o);
   const TrainData data = loadTrainData(db, o.mode, o.valFraction);
+  const TrainingLease lease(db);  // refuses while another process trains this project
   ProjectTrainStore store(db);
   TrainReport r = runTraining(o, start, data, store, ctx);
   if (o.reembed) {

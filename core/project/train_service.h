@@ -28,11 +28,16 @@ std::string resolveTrainable(Database& db, const TrainOptions& o);
 
 // What a run would do, checked before any work (the CLI and the GUI call it before starting): the
 // options with the trainable part and its defaults resolved. Refuses (reef::Error) a build without
-// LibTorch, bad options, a start that does not exist or does not fit, and a --name already taken.
+// LibTorch, bad options, a start that does not exist or does not fit, a --name already taken, and
+// a project that another live process is training (see trainModel).
 TrainOptions preflightTraining(Project& project, const TrainOptions& options);
 
 // Runs (or resumes) a training run; see the file comment. Bad input is refused with reef::Error
-// before any work; cancel (ctx) keeps the last checkpoint and throws reef::Cancelled.
+// before any work; cancel (ctx) keeps the last checkpoint and throws reef::Cancelled. One training
+// at a time per project: while it runs, meta 'training' names its process (pid, host, path, start
+// time), and another process's trainModel is refused with that pid ("another process (pid N) is
+// training this project since T; ..."). A lease whose process is gone, or of another host or path
+// (a copy), holds nothing, so a killed run resumes.
 TrainReport trainModel(Project& project, const TrainOptions& options, JobContext& ctx);
 
 }  // namespace reef

@@ -161,6 +161,7 @@ class TrainDialogTest : public QObject {
     // For a ResNet18 trunk the head's fields are off and not checked.
     d->trainableBox()->setCurrentIndex(d->trainableBox()->findData(QStringLiteral("last")));
     QVERIFY(!d->headWidthsBox()->isEnabled());
+    QCOMPARE(d->options().headWidths, TrainOptions().headWidths);  // not the "0,64" typed above
     QVERIFY(!d->validate().contains(QStringLiteral("Head")));
     d->setOptions(o);
     // The form's ranges are TrainOptions' table's (bound once in core/util/options.h).
@@ -387,6 +388,22 @@ class TrainDialogTest : public QObject {
     QVERIFY(!d.cancelButton()->isEnabled());
     QVERIFY(d.startButton()->isEnabled());
     QVERIFY(d.grab().save(QStringLiteral(REEF_SCREENSHOT_DIR "/train_dialog.png")));
+    // Continuing the trained head: it keeps its own layers, so the new head's fields are off and
+    // their text takes no part (nor in the run's key); classic-v1 starts a new head again.
+    d.reload();
+    const int trained = d.startBox()->findText(QStringLiteral("Model %1").arg(QString::fromStdString(r->modelName)),
+                                               Qt::MatchStartsWith);
+    QVERIFY(trained >= 0);
+    d.startBox()->setCurrentIndex(trained);
+    QVERIFY(!d.headWidthsBox()->isEnabled());
+    QVERIFY(!d.headInitBox()->isEnabled());
+    d.headWidthsBox()->setText(QStringLiteral("x"));
+    QCOMPARE(d.options().headWidths, TrainOptions().headWidths);
+    QCOMPARE(d.options().headInit, TrainOptions().headInit);
+    QVERIFY2(!d.validate().contains(QStringLiteral("Head")), qPrintable(d.validate()));
+    d.startBox()->setCurrentIndex(d.startBox()->findText(QStringLiteral("Model classic-v1"), Qt::MatchStartsWith));
+    QVERIFY(d.headWidthsBox()->isEnabled());
+    QVERIFY(d.validate().startsWith(QStringLiteral("Head widths: must be whole numbers")));
   }
 
   void cancelKeepsTheProjectConsistentAndResumeFinishes() {

@@ -25,13 +25,14 @@ Sets (from ../shared/data, skipped when absent):
              groups for eval classify's exclusion at 5 shots). A reef unlike Sea-thru.
 
 Usage: /usr/bin/python3 tests/bench/train/bench_learning.py [--build build] [--data ../shared/data]
-           [--sets seathru,points] [--out DIR] [--seed S] [--train-args "--head-widths 512,256 ..."]
+           [--sets seathru,points] [--out DIR] [--seed S] [--train-args="--head-widths 512,256 ..."]
 Prints the CPU, a markdown table (mean +- std over repeats) and writes OUT/learning.json.
 """
 import argparse
 import csv
 import json
 import os
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -237,7 +238,7 @@ def main():
     ap.add_argument("--sets", default="seathru,points")
     ap.add_argument("--out", default="")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--train-args", default="", help="more `reefsearch train` options, e.g. \"--head-widths 512,256\"")
+    ap.add_argument("--train-args", default="", help="more `reefsearch train` options, shell-quoted; write --train-args=\"--augment\" when they start with a dash")
     a = ap.parse_args()
     R = os.path.abspath(os.path.join(a.build, "app", "reefsearch"))
     data = os.path.abspath(a.data)
@@ -256,7 +257,7 @@ def main():
         t0 = time.time()
         untrained = eval_classify(R, test_dir, [], group_by)
         lda = lda_reference(R, train_dir, test_dir, tmp, groups)
-        proj, imp, tr, t_import, t_train = train_project(R, tmp, import_args, a.seed, a.train_args.split())
+        proj, imp, tr, t_import, t_train = train_project(R, tmp, import_args, a.seed, shlex.split(a.train_args))
         trained = eval_classify(R, test_dir, ["--model", proj + ":" + tr["model"]], group_by)
         results["sets"][name] = {
             "untrained": untrained, "lda": lda, "trained": trained,

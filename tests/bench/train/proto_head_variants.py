@@ -2,8 +2,10 @@
 """A PyTorch prototype of the classic head's training, to measure candidate changes before building
 them (core/train/README.md, "Candidates measured"). Not the product: `reefsearch train` is.
 
-On the sets of bench_learning.py (the classic descriptors of `reefsearch describe`), a per-cell MLP
-48 -> W0 -> ReLU -> W1 that starts as the identity (as core/train's head) is trained on the training
+On the sets of bench_learning.py (the classic descriptors of `reefsearch describe`, its default
+seed 1 for SUIM's points), a per-cell MLP 48 -> W0 -> ReLU -> W1 that starts as the identity as
+core/train's head does (x and -x passed through, their biases 0, every other weight and bias the
+default initialisation x 0.1) is trained on the training
 side, split by import group (an image for the point sets, a patch for Sea-thru) 80/20, the best
 epoch chosen by validation few-shot accuracy (5 shots, else 1); the test side is scored with the
 paper's rule (bench_common.fewshot: 10 repeats, no query shares a group with an exemplar).
@@ -63,14 +65,14 @@ def train_head(Str, ytr, gtr, vgroups, Ste, variant, seed, epochs=20, steps=60):
     w0, w1 = (512, 256) if variant == "wide" else (2 * D + 32, max(64, D))
     torch.manual_seed(seed)
     l0, l1 = torch.nn.Linear(D, w0), torch.nn.Linear(w0, w1)
-    with torch.no_grad():  # the identity start of core/train's head
+    with torch.no_grad():  # the identity start of core/train's head (triplet_net_torch.cpp)
         for t in (l0.weight, l0.bias, l1.weight, l1.bias):
             t *= 0.1
-        l0.weight[:D] = torch.eye(D)
-        l0.weight[D:2 * D] = -torch.eye(D)
+        for k in range(D):
+            l0.weight[k, k], l0.weight[D + k, k] = 1.0, -1.0
+            l1.weight[k, k], l1.weight[k, D + k] = 1.0, -1.0
         l0.bias[:2 * D] = 0
-        l1.weight[:D, :D] = torch.eye(D)
-        l1.weight[:D, D:2 * D] = -torch.eye(D)
+        l1.bias[:D] = 0
 
     def embed(x):
         return F.normalize(l1(torch.relu(l0(x))).reshape(len(x), -1), dim=1)
@@ -101,6 +103,8 @@ def train_head(Str, ytr, gtr, vgroups, Ste, variant, seed, epochs=20, steps=60):
     opt = torch.optim.Adam(params, lr=6e-4)
     byc = [np.where(yf == c)[0] for c in np.unique(yf)]
     byc = [b for b in byc if len(b) >= 2]
+    if len(byc) < 2:
+        sys.exit("the training side needs two classes with two patches each")
     best = (score(), 0, [p.detach().clone() for p in params])
     for ep in range(1, epochs + 1):
         for _ in range(steps):

@@ -182,6 +182,16 @@ TEST_F(LabelImportTest, ImageFolderRoundTripsCountsClassesGroupsAndPixels) {
   EXPECT_NE(errorOf([&] { importLabelledPatches(*project, o, ctx); }).find("imported into this project already"),
             std::string::npos);
   EXPECT_EQ(snapshot(), before);
+  // Beside a video's tracked and random sequences, each kind is counted once.
+  db.exec("INSERT INTO sources(path, kind, width, height, fps, frame_count) VALUES ('/data/v.mp4', 'video', 64, 48, 25, 10)");
+  const std::string video = std::to_string(db.queryInt("SELECT id FROM sources WHERE path = '/data/v.mp4'"));
+  db.exec("INSERT INTO sequences(source_id, kind, first_frame, last_frame, length) VALUES (" + video +
+          ", 'tracked', 0, 3, 4), (" + video + ", 'tracked', 1, 2, 2), (" + video + ", 'random', 5, 5, 1)");
+  const ProjectInfo mixed = project->info();
+  EXPECT_EQ(mixed.sequences, 15);
+  EXPECT_EQ(mixed.importedSequences, 12);
+  EXPECT_EQ(mixed.trackedSequences, 2);
+  EXPECT_EQ(mixed.randomSequences, 1);
 }
 
 TEST_F(LabelImportTest, ImageFolderCarriesThePreviousClusteringOver) {

@@ -1,7 +1,10 @@
 // core/train without training: data, split, sampling, mining, few-shot, bad input.
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <filesystem>
 #include <functional>
 #include <tuple>
 #include <vector>
@@ -255,6 +258,54 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
       EXPECT_EQ(r.patience, 5);
       EXPECT_EQ(r.augment, 0);
     }
+  }
+  // Another live process training this project: refused, naming its pid, before any work and with
+  // nothing stored (the CLI and the studio share the check). A lease whose process is gone holds
+  // nothing, and a run leaves none behind.
+  if (trainingAvailable()) {
+    auto p = Project::open(testing::labelledReefCopy(dir));
+    char host[256] = {0};
+    ::gethostname(host, sizeof host - 1);
+    auto lease = [&](pid_t pid) {
+      p->db()
+          .prepare("INSERT INTO meta(key, value) VALUES ('training', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value")
+          .bind(1, Json::object()
+                       .set("pid", static_cast<std::int64_t>(pid))
+                       .set("host", std::string(host))
+                       .set("path", std::filesystem::canonical(p->db().path()).string())
+                       .set("since", std::string("2026-12-25T07:44:24Z"))
+                       .dump())
+          .run();
+    };
+    lease(::getppid());  // alive: the process that started this test
+    TrainOptions o;
+    o.trainable = "head";
+    o.epochs = 1;
+    o.tripletsPerEpoch = 48;
+    o.batch = 24;
+    o.threads = 2;
+    o.fewShotEpisodes = 2;
+    SilentJobContext ctx;
+    const std::int64_t runsBefore = p->db().queryInt("SELECT count(*) FROM train_runs");
+    const std::int64_t modelsBefore = p->db().queryInt("SELECT count(*) FROM models");
+    const std::string pre = errorOf([&] { preflightTraining(*p, o); });
+    EXPECT_NE(pre.find("another process (pid " + std::to_string(::getppid()) +
+                       ") is training this project since 2026-12-25T07:44:24Z; wait for it to finish or stop it"),
+              std::string::npos)
+        << pre;
+    EXPECT_EQ(errorOf([&] { trainModel(*p, o, ctx); }), pre);
+    EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM train_runs"), runsBefore) << "nothing may be stored";
+    EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM models"), modelsBefore);
+    // A process that is gone (a killed training): its lease holds nothing.
+    const pid_t gone = ::fork();
+    if (gone == 0) ::_exit(0);
+    ASSERT_GT(gone, 0);
+    ::waitpid(gone, nullptr, 0);
+    lease(gone);
+    EXPECT_EQ(errorOf([&] { preflightTraining(*p, o); }), "(no error)");
+    const TrainReport r = trainModel(*p, o, ctx);
+    EXPECT_GT(r.modelId, 0);
+    EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM meta WHERE key = 'training'"), 0) << "the run leaves no lease";
   }
   // Options.
   TrainOptions o;
