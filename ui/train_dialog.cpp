@@ -348,12 +348,12 @@ void TrainDialog::reload() {
     for (const ModelRow& m : listModels(*project)) {
       const QString name = QString::fromStdString(m.name);
       const QString backend = QString::fromStdString(m.backend);
-      m_start->addItem(tr("Model %1 (%2%3)").arg(name, backend, m.parentId == 0 ? QString() : tr(", trained")),
+      m_start->addItem(tr("Model %1 (%2%3)").arg(name, backend, m.trained ? tr(", trained") : QString()),
                        QLatin1String(kStartModel));
       const int i = m_start->count() - 1;
       m_start->setItemData(i, name, kValueRole);
       m_start->setItemData(i, backend, kBackendRole);
-      m_start->setItemData(i, m.parentId != 0, kTrainedRole);
+      m_start->setItemData(i, m.trained, kTrainedRole);
     }
     const std::vector<TrainRunRow> runs = unfinishedTrainRuns(*project);
     m_unfinished = static_cast<int>(runs.size());

@@ -140,13 +140,14 @@ std::vector<SequenceTile> sequenceTiles(Project& project, const std::vector<std:
 
 std::vector<ModelRow> listModels(Project& project) {
   std::vector<ModelRow> out;
-  auto& q = project.db().prepare("SELECT id, name, backend, coalesce(parent_id, 0) FROM models ORDER BY id");
+  auto& q = project.db().prepare("SELECT id, name, backend, coalesce(parent_id, 0), json_extract(params, '$.training') IS NOT NULL FROM models ORDER BY id");
   while (q.step()) {
     ModelRow m;
     m.id = q.int64(0);
     m.name = q.text(1);
     m.backend = q.text(2);
     m.parentId = q.int64(3);
+    m.trained = q.int64(4) != 0;
     out.push_back(std::move(m));
   }
   q.reset();

@@ -57,8 +57,9 @@ struct SequenceTile {
 std::vector<SequenceTile> sequenceTiles(Project& project, const std::vector<std::int64_t>& clusters);
 
 struct ModelRow {
-  std::int64_t id = 0, parentId = 0;  // parentId 0: not trained here
+  std::int64_t id = 0, parentId = 0;  // parentId 0: no parent row (a reference, or trained from one not stored)
   std::string name, backend;
+  bool trained = false;  // made by `train` (its params hold the run), e.g. a classic head
 };
 std::vector<ModelRow> listModels(Project& project);  // by id
 

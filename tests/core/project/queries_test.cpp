@@ -41,7 +41,7 @@ class QueriesTest : public ::testing::Test {
         patchOf[{seq, ord}] = db.lastInsertId();
       }
     db.exec("INSERT INTO models(id, name, backend) VALUES (1, 'classic-v1', 'classic'), (2, 'weak-1', 'classic')");
-    db.exec("UPDATE models SET parent_id = 1 WHERE id = 2");
+    db.exec("UPDATE models SET parent_id = 1, params = '{\"training\":{\"best_epoch\":3}}' WHERE id = 2");
     auto& e = db.prepare("INSERT INTO embeddings(sequence_id, model_id, rows, cols, data) VALUES (?, ?, 1, 1, x'00000000')");
     for (std::int64_t seq = 1; seq <= 9; ++seq) e.bind(1, seq).bind(2, 1).run();   // the old model: 9
     for (std::int64_t seq = 1; seq <= 4; ++seq) e.bind(1, seq).bind(2, 2).run();   // the newest: 4
@@ -141,6 +141,8 @@ TEST_F(QueriesTest, ModelsAndTrainRuns) {
   EXPECT_EQ(models[0].parentId, 0);
   EXPECT_EQ(models[1].parentId, 1);
   EXPECT_EQ(models[1].name, "weak-1");
+  EXPECT_FALSE(models[0].trained);
+  EXPECT_TRUE(models[1].trained);  // its params hold the run
   const auto runs = unfinishedTrainRuns(*p);
   ASSERT_EQ(runs.size(), 2u);  // the done one is left out, newest first
   EXPECT_EQ(runs[0].id, 3);
