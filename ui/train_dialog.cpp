@@ -513,11 +513,12 @@ QString TrainDialog::check(const TrainOptions& o) {
     o.check();
     Project* project = &this->project();  // the session's connection
     Database& db = project->db();
-    // What trainModel refuses before any work: LibTorch missing, bad options, the start, a taken name.
+    // What trainModel refuses before any work: LibTorch missing, bad options, the start, a taken
+    // name, another process training the project.
     preflightTraining(*project, o);
     if (!o.evalFolder.empty()) listImageFolder(o.evalFolder, o.evalPerClass);
-    // The training code's own data checks (no clustering, no classes, one class, a class with one
-    // sequence, too few sequences for the split): what trainModel refuses before any work.
+    // The training code's own data checks (no clustering, no classes, one class, too few sequences
+    // for the split): what trainModel refuses before any work.
     const TrainData data = loadTrainData(db, o.mode, o.valFraction);
     const Json s = data.summary();
     const QString unit = o.mode == "weak" ? tr("classes") : o.mode == "clusters" ? tr("clusters") : tr("sequences");

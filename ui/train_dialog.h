@@ -5,8 +5,8 @@
 // classic head's widths and start, epochs,
 // triplets per epoch, seed, re-embed and re-cluster afterwards, advanced hyperparameters), checked
 // with the training code's own checks before any work (preflightTraining and loadTrainData:
-// no clustering, no classes in weak mode, a single class, a class with one sequence, too few
-// sequences for the split), then trainModel as a recorded job on the shared JobRunner.
+// no clustering, no classes in weak mode, a single class, too few sequences for the split, another
+// process training the project), then trainModel as a recorded job on the shared JobRunner.
 // While it runs: the progress bar, the running loss, and the loss and validation triplet accuracy
 // curves drawn live (TrainCurveView, QPainter) from the job's documented progress and checkpoint
 // notes ("epoch E/N: loss L so far; val triplet accuracy A after epoch E-1", "epoch E: loss L, val triplet accuracy A ...;

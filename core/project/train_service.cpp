@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <chrono>
 #include <ctime>
+#include <vector>
 #include <filesystem>
 
 #include "core/embed/descriptor.h"
@@ -27,8 +28,10 @@ namespace reef {
 namespace {
 
 // One training at a time per project: while a run trains, meta 'training' holds its process's
-// pid, host, project path and start time. A lease of this process, of a process that is gone
-// (killed, crashed), of another host or of another path (a copy of the project) does not hold.
+// pid, host, project path and start time, with the boot id and the process's start in clock ticks
+// (so a pid the kernel gave to another process since is not taken for the holder). A lease of this
+// process, of a process that is gone (killed, crashed, a zombie, before a reboot), of another host or
+// of another path (a copy of the project) does not hold.
 std::string hostName() {
   char h[256] = {0};
   return ::gethostname(h, sizeof h - 1) == 0 ? std::string(h) : std::string();
@@ -39,6 +42,48 @@ std::string leasePath(Database& db) {
   std::error_code ec;
   const std::filesystem::path c = std::filesystem::weakly_canonical(std::filesystem::absolute(db.path(), ec), ec);
   return ec ? db.path() : c.string();
+}
+
+// A process's identity beyond its pid, which the kernel reuses: its state and start time (fields 3
+// and 22 of /proc/PID/stat, after the parenthesised name) and this boot's id. "" where unreadable.
+struct ProcessStart {
+  char state = 0;
+  std::string start;
+};
+ProcessStart processStart(pid_t pid) {
+  ProcessStart r;
+  std::string stat;
+  try {
+    stat = readFile("/proc/" + std::to_string(pid) + "/stat");
+  } catch (const Error&) {
+    return r;
+  }
+  const std::size_t close = stat.rfind(')');
+  if (close == std::string::npos) return r;
+  std::vector<std::string> fields;
+  std::string f;
+  for (std::size_t i = close + 2; i <= stat.size(); ++i) {
+    if (i == stat.size() || stat[i] == ' ') {
+      fields.push_back(f);
+      f.clear();
+    } else {
+      f += stat[i];
+    }
+  }
+  if (fields.size() > 19 && !fields[0].empty()) {  // fields[0] is field 3, fields[19] field 22
+    r.state = fields[0][0];
+    r.start = fields[19];
+  }
+  return r;
+}
+std::string bootId() {
+  try {
+    std::string b = readFile("/proc/sys/kernel/random/boot_id");
+    while (!b.empty() && (b.back() == '\n' || b.back() == ' ')) b.pop_back();
+    return b;
+  } catch (const Error&) {
+    return std::string();
+  }
 }
 
 Json readLease(Database& db) {
@@ -65,6 +110,14 @@ std::string heldElsewhere(Database& db) {
   if (p <= 0 || p == ::getpid() || host->asString() != hostName() || path->asString() != leasePath(db))
     return std::string();
   if (::kill(p, 0) != 0 && errno == ESRCH) return std::string();  // gone
+  // Alive, but is it the holder? Not after a reboot, not a zombie, not another process that got its pid.
+  const Json* boot = j.find("boot");
+  const Json* start = j.find("start");
+  const std::string thisBoot = bootId();
+  if (boot && boot->isString() && !thisBoot.empty() && boot->asString() != thisBoot) return std::string();
+  const ProcessStart now = processStart(p);
+  if (now.state == 'Z' || now.state == 'X') return std::string();
+  if (start && start->isString() && !now.start.empty() && start->asString() != now.start) return std::string();
   return db.path() + ": another process (pid " + std::to_string(p) + ") is training this project" +
          (since && since->isString() ? " since " + since->asString() : std::string()) +
          "; wait for it to finish or stop it (its last checkpoint stays in the project, and the same "
@@ -87,6 +140,8 @@ class TrainingLease {
                   .set("host", hostName())
                   .set("path", leasePath(m_db))
                   .set("since", std::string(since))
+                  .set("boot", bootId())
+                  .set("start", processStart(::getpid()).start)
                   .dump();
     m_db.prepare("INSERT INTO meta(key, value) VALUES ('training', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value")
         .bind(1, m_value)
@@ -94,10 +149,14 @@ class TrainingLease {
     tx.commit();
   }
   ~TrainingLease() {
-    try {
-      m_db.prepare("DELETE FROM meta WHERE key = 'training' AND value = ?").bind(1, m_value).run();
-    } catch (...) {
-      // A lease left behind holds nothing once this process is gone.
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      try {
+        m_db.prepare("DELETE FROM meta WHERE key = 'training' AND value = ?").bind(1, m_value).run();
+        return;
+      } catch (...) {
+        // Busy or failing: try again; a lease left behind holds nothing once this process is gone,
+        // and this process's next training takes it over.
+      }
     }
   }
   TrainingLease(const TrainingLease&) = delete;

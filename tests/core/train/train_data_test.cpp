@@ -1,6 +1,7 @@
 // core/train without training: data, split, sampling, mining, few-shot, bad input.
 
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -266,18 +267,33 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
     auto p = Project::open(testing::labelledReefCopy(dir));
     char host[256] = {0};
     ::gethostname(host, sizeof host - 1);
-    auto lease = [&](pid_t pid) {
+    auto lease = [&](pid_t pid, const std::string& start) {
+      Json v = Json::object()
+                   .set("pid", static_cast<std::int64_t>(pid))
+                   .set("host", std::string(host))
+                   .set("path", std::filesystem::canonical(p->db().path()).string())
+                   .set("since", std::string("2026-12-25T07:44:24Z"));
+      if (!start.empty()) v.set("start", start);
       p->db()
           .prepare("INSERT INTO meta(key, value) VALUES ('training', ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value")
-          .bind(1, Json::object()
-                       .set("pid", static_cast<std::int64_t>(pid))
-                       .set("host", std::string(host))
-                       .set("path", std::filesystem::canonical(p->db().path()).string())
-                       .set("since", std::string("2026-12-25T07:44:24Z"))
-                       .dump())
+          .bind(1, v.dump())
           .run();
     };
-    lease(::getppid());  // alive: the process that started this test
+    // A live holder: a child that sleeps until it is killed.
+    const pid_t holder = ::fork();
+    if (holder == 0) {
+      ::sleep(60);
+      ::_exit(0);
+    }
+    ASSERT_GT(holder, 0);
+    struct Reap {
+      pid_t pid;
+      ~Reap() {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, nullptr, 0);
+      }
+    } reap{holder};
+    lease(holder, "");
     TrainOptions o;
     o.trainable = "head";
     o.epochs = 1;
@@ -289,21 +305,35 @@ TEST_F(TrainDataTest, BadInputIsRefusedBeforeAnyWork) {
     const std::int64_t runsBefore = p->db().queryInt("SELECT count(*) FROM train_runs");
     const std::int64_t modelsBefore = p->db().queryInt("SELECT count(*) FROM models");
     const std::string pre = errorOf([&] { preflightTraining(*p, o); });
-    EXPECT_NE(pre.find("another process (pid " + std::to_string(::getppid()) +
+    EXPECT_NE(pre.find("another process (pid " + std::to_string(holder) +
                        ") is training this project since 2026-12-25T07:44:24Z; wait for it to finish or stop it"),
               std::string::npos)
         << pre;
     EXPECT_EQ(errorOf([&] { trainModel(*p, o, ctx); }), pre);
     EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM train_runs"), runsBefore) << "nothing may be stored";
     EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM models"), modelsBefore);
+    // The same pid with another start time is another process that got the pid: it holds nothing.
+    lease(holder, "1");
+    EXPECT_EQ(errorOf([&] { preflightTraining(*p, o); }), "(no error)");
     // A process that is gone (a killed training): its lease holds nothing.
     const pid_t gone = ::fork();
     if (gone == 0) ::_exit(0);
     ASSERT_GT(gone, 0);
     ::waitpid(gone, nullptr, 0);
-    lease(gone);
+    lease(gone, "");
     EXPECT_EQ(errorOf([&] { preflightTraining(*p, o); }), "(no error)");
-    const TrainReport r = trainModel(*p, o, ctx);
+    // While the run trains, the lease names this process (read on another connection).
+    std::string during;
+    CallbackJobContext watch([&](std::int64_t, std::int64_t, const std::string&) {
+      if (!during.empty()) return;
+      auto other = Project::open(p->db().path(), OpenMode::ReadOnly);
+      auto& q = other->db().prepare("SELECT value FROM meta WHERE key = 'training'");
+      during = q.step() ? q.text(0) : std::string("(none)");
+      q.reset();
+    });
+    const TrainReport r = trainModel(*p, o, watch);
+    EXPECT_NE(during.find("\"pid\":" + std::to_string(::getpid()) + ","), std::string::npos) << during;
+    EXPECT_NE(during.find("\"start\":"), std::string::npos) << during;
     EXPECT_GT(r.modelId, 0);
     EXPECT_EQ(p->db().queryInt("SELECT count(*) FROM meta WHERE key = 'training'"), 0) << "the run leaves no lease";
   }
