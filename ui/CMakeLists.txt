@@ -14,7 +14,7 @@ add_library(reef_ui STATIC
   search_tab.cpp search_tab.h
   eval_report.cpp eval_report.h
   project_session.cpp project_session.h
-  train_dialog.cpp train_dialog.h train_curve_view.cpp train_curve_view.h
+  train_dialog.cpp train_dialog_run.cpp train_dialog.h train_curve_view.cpp train_curve_view.h
   import_labels_dialog.cpp import_labels_dialog.h
   main_window.cpp main_window.h
   widget_actions.h compute_settings.h)
