@@ -7,12 +7,12 @@
 #include <chrono>
 #include <ctime>
 #include <vector>
-#include <filesystem>
 
 #include "core/embed/descriptor.h"
 #include "core/embed/model_blob.h"
 #include "core/project/cluster_service.h"
 #include "core/project/embed_service.h"
+#include "core/project/import.h"  // canonicalSourcePath: one name for the project file in the lease
 #include "core/project/model_service.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
@@ -35,13 +35,6 @@ namespace {
 std::string hostName() {
   char h[256] = {0};
   return ::gethostname(h, sizeof h - 1) == 0 ? std::string(h) : std::string();
-}
-
-// The project file's absolute path without links: one file, however each process named it.
-std::string leasePath(Database& db) {
-  std::error_code ec;
-  const std::filesystem::path c = std::filesystem::weakly_canonical(std::filesystem::absolute(db.path(), ec), ec);
-  return ec ? db.path() : c.string();
 }
 
 // A process's identity beyond its pid, which the kernel reuses: its state and start time (fields 3
@@ -107,7 +100,7 @@ std::string heldElsewhere(Database& db) {
   const Json* since = j.find("since");
   if (!pid || !pid->isIntegral() || !host || !host->isString() || !path || !path->isString()) return std::string();
   const auto p = static_cast<pid_t>(pid->asInt());
-  if (p <= 0 || p == ::getpid() || host->asString() != hostName() || path->asString() != leasePath(db))
+  if (p <= 0 || p == ::getpid() || host->asString() != hostName() || path->asString() != canonicalSourcePath(db.path()))
     return std::string();
   if (::kill(p, 0) != 0 && errno == ESRCH) return std::string();  // gone
   // Alive, but is it the holder? Not after a reboot, not a zombie, not another process that got its pid.
@@ -138,7 +131,7 @@ class TrainingLease {
     m_value = Json::object()
                   .set("pid", static_cast<std::int64_t>(::getpid()))
                   .set("host", hostName())
-                  .set("path", leasePath(m_db))
+                  .set("path", canonicalSourcePath(m_db.path()))
                   .set("since", std::string(since))
                   .set("boot", bootId())
                   .set("start", processStart(::getpid()).start)
