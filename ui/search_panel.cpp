@@ -337,6 +337,13 @@ SearchPanel::SearchPanel(ProjectSession* session, QWidget* parent) : QWidget(par
   m_hold->setRange(0.1, 600.0);
   m_hold->setSuffix(tr(" s"));
   m_hold->setToolTip(tr("How long a roll is held before the next decision (the paper: 10 s)"));
+  m_modelChoice = new QComboBox(this);
+  m_modelChoice->setObjectName(QStringLiteral("searchModel"));
+  m_modelChoice->setSizeAdjustPolicy(QComboBox::AdjustToMinimumContentsLengthWithIcon);
+  m_modelChoice->setMinimumContentsLength(16);
+  m_modelChoice->setToolTip(tr("The operator this search describes frames and exemplars with, in the preview and in "
+                               "its dive pack: the model of the project's current clustering, or any model of the "
+                               "project, such as one that Pipeline > Train... taught"));
   m_modelLabel = new QLabel(this);
   m_modelLabel->setWordWrap(true);
 
@@ -356,6 +363,7 @@ SearchPanel::SearchPanel(ProjectSession* session, QWidget* parent) : QWidget(par
   form->addRow(tr("Frame fit:"), m_fit);
   form->addRow(tr("Similarity:"), m_centre);
   form->addRow(tr("Roll hold:"), m_hold);
+  form->addRow(tr("Model:"), m_modelChoice);
   form->addRow(m_modelLabel);
   auto* layout = new QVBoxLayout(this);
   layout->setContentsMargins(4, 4, 4, 4);
@@ -392,6 +400,7 @@ SearchPanel::SearchPanel(ProjectSession* session, QWidget* parent) : QWidget(par
   connect(m_fit, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { saveSettings(); });
   connect(m_hold, qOverload<double>(&QDoubleSpinBox::valueChanged), this, [this] { saveSettings(); });
   connect(m_centre, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { saveSettings(); });
+  connect(m_modelChoice, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { saveSettings(); });
   setProject(nullptr);
 }
 
@@ -545,24 +554,23 @@ void SearchPanel::reload() {
 void SearchPanel::showSettings() {
   const bool was = m_filling;
   m_filling = true;
-  QSignalBlocker b1(m_rankRule), b2(m_gain), b3(m_fit), b4(m_hold), b5(m_centre);
+  QSignalBlocker b1(m_rankRule), b2(m_gain), b3(m_fit), b4(m_hold), b5(m_centre), b6(m_modelChoice);
   m_centre->setCurrentIndex(std::max(0, m_centre->findData(QString::fromLatin1(centreName(m_settings.centre)))));
   m_rankRule->setCurrentIndex(std::max(0, m_rankRule->findData(QString::fromStdString(m_settings.rankRule))));
   m_gain->setValue(m_settings.negativeGain);
   m_fit->setCurrentIndex(std::max(0, m_fit->findData(QString::fromLatin1(fitModeName(m_settings.fit)))));
   m_hold->setValue(m_settings.holdSeconds);
-  QString model;
+  fillModels();
+  QString problem;
   if (m_project) {
     try {
-      SearchModel m = resolveSearchModel(*m_project, m_search.toStdString());
-      model = tr("Model: <b>%1</b> (%2)")
-                  .arg(QString::fromStdString(m.name).toHtmlEscaped(), QString::fromStdString(m.backend));
-      m_modelLabel->setToolTip(m_settings.model.empty() ? tr("The model of the project's current clustering") : QString());
+      resolveSearchModel(*m_project, m_search.toStdString());
     } catch (const std::exception& e) {
-      model = tr("Model: %1").arg(QString::fromUtf8(e.what()).toHtmlEscaped());
+      problem = tr("This model cannot be used: %1").arg(QString::fromUtf8(e.what()).toHtmlEscaped());
     }
   }
-  m_modelLabel->setText(model);
+  m_modelLabel->setText(problem);
+  m_modelLabel->setVisible(!problem.isEmpty());
   m_filling = was;
 }
 
@@ -576,8 +584,49 @@ void SearchPanel::saveSettings() {
   s.centre = parseCentre(m_centre->currentData().toString().toStdString());
   const bool holdChanged = s.holdSeconds != m_hold->value();
   s.holdSeconds = m_hold->value();
+  s.model = m_modelChoice->currentData().toString().toStdString();
   if (run(tr("Save the search settings"), [&] { setSearchSettings(*m_project, s); }, true) && holdChanged)
     Q_EMIT searchChanged(m_search, m_settings.holdSeconds);
+}
+
+// The models a search can use: the clustering's (shown by name), then every classic and resnet18
+// model of the project by id (a trained one says so); a stored choice that is no longer there stays
+// listed as missing, so the combo shows what the search has.
+void SearchPanel::fillModels() {
+  QSignalBlocker block(m_modelChoice);
+  m_modelChoice->clear();
+  if (!m_project) return;
+  QString clustering = QStringLiteral("?");
+  try {
+    clustering = QString::fromStdString(searchModelNamed(*m_project, "").name);
+  } catch (const std::exception&) {
+  }
+  m_modelChoice->addItem(tr("the clustering's (%1)").arg(clustering), QString());
+  for (const ModelRow& m : listModels(*m_project)) {
+    if (m.backend != "classic" && m.backend != "resnet18") continue;  // stored embeddings only
+    const QString name = QString::fromStdString(m.name);
+    m_modelChoice->addItem(m.trained ? tr("%1 (%2, trained)").arg(name, QString::fromStdString(m.backend))
+                                     : tr("%1 (%2)").arg(name, QString::fromStdString(m.backend)),
+                           name);
+  }
+  const QString chosen = QString::fromStdString(m_settings.model);
+  int at = m_modelChoice->findData(chosen);
+  if (at < 0) {
+    m_modelChoice->addItem(tr("%1 (not in the project)").arg(chosen), chosen);
+    at = m_modelChoice->count() - 1;
+  }
+  m_modelChoice->setCurrentIndex(at);
+}
+
+bool SearchPanel::setModelName(const QString& name) {
+  const int i = m_modelChoice->findData(name);
+  if (i < 0) {
+    m_lastError = tr("no model '%1' to search with").arg(name);
+    return false;
+  }
+  m_lastError.clear();
+  m_modelChoice->setCurrentIndex(i);
+  return m_lastError.isEmpty();
 }
 
 bool SearchPanel::setSearch(const QString& name) {

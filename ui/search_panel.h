@@ -112,6 +112,11 @@ class SearchPanel : public QWidget {
   bool removeRow(int row);
   bool setRankRule(const QString& rule);
   bool setNegativeGain(double gain);
+  // The model the search describes frames and exemplars with (its settings' model): a model's
+  // name, or "" for the model of the project's current clustering. False when no such model is
+  // offered (the combo lists the project's classic and resnet18 models).
+  bool setModelName(const QString& name);
+  QComboBox* modelChoice() const { return m_modelChoice; }
 
   // Every exemplar edit (add, remove, move, reorder, weight, negative, the search's settings) is
   // one command here: undo puts the search back as it was (core snapshotSearch / restoreSearch), for
@@ -139,6 +144,7 @@ class SearchPanel : public QWidget {
   bool restoreSnapshot(const SearchSnapshot& snapshot, const QString& what, bool undo);
   void fillSearches();
   void showSettings();
+  void fillModels();
   void saveSettings();
   int currentRow() const;
 
@@ -155,7 +161,8 @@ class SearchPanel : public QWidget {
   QComboBox* m_fit;
   QComboBox* m_centre;
   QDoubleSpinBox* m_hold;
-  QLabel* m_modelLabel;
+  QComboBox* m_modelChoice;  // "" = the clustering's model, else a model's name
+  QLabel* m_modelLabel;      // what the choice resolves to, or why it cannot be used
   QLabel* m_summary;
   QPushButton* m_up;
   QPushButton* m_down;

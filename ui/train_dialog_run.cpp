@@ -152,12 +152,30 @@ void TrainDialog::showReport() {
                      .arg(QLatin1String(shots))
                      .arg(fewShotCell(r.fewShotBefore, where, shots), fewShotCell(r.fewShotAfter, where, shots));
   }
+  // Where the model goes from here: a re-clustering makes it the clustering's model, which searches
+  // use by default; otherwise a search uses it once it is chosen in its Model box.
   QString reembed;
-  if (!r.reembed.isNull())
-    reembed = tr("<br>Re-embedded %1 sequences and re-clustered them into %2 clusters (a new clustering, no classes "
-                 "yet).")
+  const QString name = QString::fromStdString(r.modelName).toHtmlEscaped();
+  if (!r.reembed.isNull()) {
+    reembed = tr("<br>Re-embedded %1 sequences and re-clustered them into %2 clusters with it.")
                   .arg(r.reembed["embed"]["embedded"].asInt())
                   .arg(r.reembed["cluster"]["clusters"].asInt());
+    const Json* inherited = r.reembed["cluster"].find("inherited");
+    if (inherited && inherited->isObject() && (*inherited)["labelled_sequences"].asInt() > 0)
+      reembed += tr(" The new clustering kept the class of all %1 labelled sequences: %2 clusters took their members' "
+                    "class (%3 of them to review), %4 labelled sequences were split off a cluster of another class.")
+                     .arg((*inherited)["kept"].asInt())
+                     .arg((*inherited)["clusters_assigned"].asInt())
+                     .arg((*inherited)["clusters_to_review"].asInt())
+                     .arg((*inherited)["conflicts_split_off"].asInt());
+    else
+      reembed += tr(" No sequence had a class yet.");
+    reembed += tr(" Searches that use the clustering's model now search with %1.").arg(name);
+  } else {
+    reembed = tr("<br>Searches keep their model: choose %1 in the Model box of the Search preview tab to search with "
+                 "it (<tt>reefsearch exemplar settings PROJECT --model %1</tt>).")
+                  .arg(name);
+  }
   m_result->setHtml(
       tr("<b>Model %1</b> (id %2) from %3, on %4. Best epoch %5 of %6%7. %8 trainable parameters, %9 triplets/s."
          "<table cellspacing='0' cellpadding='2'><tr><th align='left'></th><th align='right'>before</th>"

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,7 @@
 #include "core/embed/sequence_embedding.h"
 #include "core/embed/weights.h"
 #include "core/project/embed_service.h"
+#include "core/project/eval_service.h"
 #include "core/project/project.h"
 #include "core/util/error.h"
 #include "core/util/npy.h"
@@ -65,20 +67,37 @@ cv::Size descriptorSize(const Args& args) {
 }  // namespace
 
 int cmdDescribe(int argc, char** argv) {
-  Args args("describe", "IMAGE... --out OUT.npy [--backend resnet18|classic] [--weights FILE] [--size N] [--json]",
+  Args args("describe",
+            "IMAGE... --out OUT.npy [--backend resnet18|classic] [--weights FILE] [--model PROJECT.reef[:NAME]] "
+            "[--size N] [--json]",
             "Writes the dense descriptors of each image as float32 N x C x H x W in .npy format, one cell\n"
             "per 32x32 pixels (a 128x128 patch gives 4x4, a 512x512 frame 16x16; resnet18 C = 512,\n"
-            "classic C = 48). Without --size the images are used as they are: they must share one size\n"
-            "whose sides are multiples of 32. Nothing is written when any image fails.");
+            "classic C = 48, a trained classic head its output width). Without --size the images are used\n"
+            "as they are: they must share one size whose sides are multiples of 32. With --model the\n"
+            "descriptor is a model of a project (a trained one too), as eval classify --model computes it.\n"
+            "Nothing is written when any image fails.");
   args.positionals("IMAGE...", 1, -1, "image files (anything OpenCV decodes)");
   args.option("out", "OUT.npy", "output file");
   args.option("size", "N|WxH", "resize every image to NxN (or WxH) first; multiples of 32");
   declareBackendOptions(args);
+  args.option("model", "PROJECT.reef[:NAME]",
+              "a model of a project instead of --backend (NAME: a model's name; default: the model of the "
+              "current clustering); the project is only read");
   args.option("json", "", "print the result as JSON");
   args.required("out");
   if (!args.parse(argc, argv)) return 0;
   const std::string out = args.get("out");
   BackendOptions bo = backendOptionsFrom(args);
+  std::optional<EvalModelSpec> model;
+  if (args.has("model")) {
+    if (args.has("backend") || args.has("weights"))
+      throw UsageError("--model takes the model's own backend and weights: drop --backend/--weights");
+    try {
+      model = EvalModelSpec::fromModelArgument(args.get("model"), bo);
+    } catch (const Error& e) {
+      throw UsageError(e.what());
+    }
+  }
   cv::Size size;
   const bool resize = args.has("size");
   if (resize) size = descriptorSize(args);
@@ -106,7 +125,8 @@ int cmdDescribe(int argc, char** argv) {
   double seconds = 0;
   {
     TerminalProgress progress;
-    backend = createBackend(bo, &progress);  // notes (weights used, random-weights warning) go to stderr
+    // Notes (weights used, random-weights warning) go to stderr.
+    backend = model ? openEvalBackend(*model, &progress) : createBackend(bo, &progress);
     const auto t0 = std::chrono::steady_clock::now();
     const std::size_t step = static_cast<std::size_t>(bo.batchSize);
     for (std::size_t b = 0; b < images.size(); b += step) {

@@ -229,6 +229,13 @@ void setSearchSettings(Project& project, const SearchSettings& s) {
   s.check();
   Database& db = project.db();
   Transaction tx(db);
+  if (!s.model.empty() && s.model != searchSettings(project, s.name).model) {
+    // A new model must be one the search can describe with, so a typo is refused here and not at the
+    // next heatmap or pack.
+    const SearchModel m = searchModelNamed(project, s.model);
+    REEF_CHECK(m.backend == "classic" || m.backend == "resnet18", "model '", m.name, "' (", m.backend,
+               ") holds stored embeddings only; a search needs a classic or resnet18 model");
+  }
   auto& u = db.prepare(
       "INSERT INTO searches(name, rank_rule, negative_gain, fit, size, exemplar_size, model, hold_seconds, params) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(name) DO UPDATE SET rank_rule = excluded.rank_rule, "
@@ -508,12 +515,16 @@ cv::Mat loadExemplarImage(Project& project, const Exemplar& e) {
 }
 
 SearchModel resolveSearchModel(Project& project, const std::string& search, const std::string& modelOverride) {
+  return searchModelNamed(project, modelOverride.empty() ? searchSettings(project, search).model : modelOverride);
+}
+
+SearchModel searchModelNamed(Project& project, const std::string& name) {
   Database& db = project.db();
-  std::string name = modelOverride.empty() ? searchSettings(project, search).model : modelOverride;
   SearchModel m;
   if (name.empty() &&
       db.queryInt("SELECT count(*) FROM clusterings WHERE is_current = 1 AND model_id IS NOT NULL") == 0) {
-    // Nothing clustered yet: the plain classic descriptors (no download, no weights).
+    // Nothing clustered yet (or only imported labels): the plain classic descriptors (no download,
+    // no weights).
     m.name = kClassicVersion;
     m.backend = "classic";
     return m;

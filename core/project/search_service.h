@@ -31,7 +31,8 @@ class Project;
 std::vector<std::string> listSearches(Project& project);
 // The settings of a search (defaults, with the name, when it has no row).
 SearchSettings searchSettings(Project& project, const std::string& search);
-// Stores the settings (insert or replace; settings.check() first). One transaction.
+// Stores the settings (insert or replace; settings.check() first). One transaction. A model other
+// than the stored one must be in the project (classic or resnet18): reef::Error naming the models.
 void setSearchSettings(Project& project, const SearchSettings& settings);
 // Deletes a search's settings and exemplars. One transaction; reef::Error when it does not exist.
 void deleteSearch(Project& project, const std::string& search);
@@ -117,6 +118,9 @@ struct SearchModel {
   std::string backend;        // "classic" or "resnet18"
 };
 SearchModel resolveSearchModel(Project& project, const std::string& search, const std::string& modelOverride = "");
+// The same for a model's name ("" = the model of the current clustering, or classic without one).
+// reef::Error naming the project's models when there is no such model.
+SearchModel searchModelNamed(Project& project, const std::string& name);
 // A backend for that model. `runtime` supplies threads / batch / mode (its backend and weights
 // fields are ignored unless the model is absent from the project).
 std::unique_ptr<DescriptorBackend> openSearchBackend(Project& project, const SearchModel& model,

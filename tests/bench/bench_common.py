@@ -48,6 +48,14 @@ def remove_project(path):
 def fewshot(E, y, groups, shots, repeats=10, seed=0):
     """The paper's rule: mean cosine to `shots` random exemplars per class; queries never share a
     group with an exemplar; classes with too few members or one group are left out. (mean, std)."""
+    accs = fewshot_runs(E, y, groups, shots, repeats, seed)
+    return float(np.mean(accs)), float(np.std(accs))
+
+
+def fewshot_runs(E, y, groups, shots, repeats=10, seed=0):
+    """fewshot's accuracy of every repeat. The draws depend only on (y, groups, shots, repeats,
+    seed), not on E: two descriptors scored with the same arguments meet the same exemplars and
+    queries, so their per-repeat differences are paired."""
     n = np.linalg.norm(E, axis=1, keepdims=True)
     n[n == 0] = 1
     E = E / n
@@ -66,7 +74,7 @@ def fewshot(E, y, groups, shots, repeats=10, seed=0):
         P = np.stack([E[s].mean(0) for s in ex])
         pred = np.array(kept)[np.argmax(E[q] @ P.T, 1)]
         accs.append((pred == y[q]).mean())
-    return float(np.mean(accs)), float(np.std(accs))
+    return np.array(accs)
 
 
 def timed(cmd):

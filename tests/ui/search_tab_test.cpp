@@ -5,6 +5,7 @@
 // show a message instead of a frame. Screenshots of the panel and the preview are saved.
 
 #include <QAction>
+#include <QComboBox>
 #include <QApplication>
 #include <QDir>
 #include <QDoubleSpinBox>
@@ -37,6 +38,7 @@
 #include "core/store/database.h"
 #include "core/synth/synth.h"
 #include "core/util/job.h"
+#include "tests/common/model_fixture.h"
 #include "tests/common/ui_fixture.h"
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
@@ -107,6 +109,15 @@ class SearchTabTest : public QObject {
   }
 
   static void show(QWidget& w) { test::showActive(w); }
+
+  // The window at the tests' size on `path`, showing the search tab.
+  static bool openOnSearch(MainWindow& w, const QString& path) {
+    w.resize(1280, 820);
+    show(w);
+    if (!w.openProject(path)) return false;
+    w.showSearch();
+    return true;
+  }
 
   // Selects sequences (rows of the sequence view) of the first cluster.
   static QVector<qint64> selectSequences(Workbench& wb, const QVector<int>& rows) {
@@ -376,10 +387,7 @@ class SearchTabTest : public QObject {
   void previewPeakFollowsTheDrawnExemplars() {
     QString path = freshProject();
     MainWindow w;
-    w.resize(1280, 820);
-    show(w);
-    QVERIFY(w.openProject(path));
-    w.showSearch();
+    QVERIFY(openOnSearch(w, path));
     PreviewPanel* preview = w.searchTab()->preview();
     SearchPanel* panel = w.searchTab()->panel();
     // A still image with two pasted textures; no exemplar yet: a frame and a message, no heatmap.
@@ -489,6 +497,61 @@ class SearchTabTest : public QObject {
     QVERIFY(!preview->lastResult().map.empty());
   }
 
+  // The search's model is chosen in the panel: the clustering's by default, any model of the
+  // project (a trained classic head here) on request; the preview and the stored settings follow, and
+  // undo puts the clustering's back.
+  void previewUsesTheChosenModel() {
+    QString path = freshProject();
+    {
+      auto p = Project::open(path.toStdString());
+      test::insertClassicHeadModel(p->db(), "taught", test::randomClassicHead(5));
+    }
+    MainWindow w;
+    QVERIFY(openOnSearch(w, path));
+    PreviewPanel* preview = w.searchTab()->preview();
+    SearchPanel* panel = w.searchTab()->panel();
+    QComboBox* choice = panel->modelChoice();
+    QCOMPARE(choice->currentData().toString(), QString());
+    QVERIFY2(choice->currentText().contains(QStringLiteral("classic-v1")), qPrintable(choice->currentText()));
+    const int taught = choice->findData(QStringLiteral("taught"));
+    QVERIFY(taught > 0);
+    QVERIFY2(choice->itemText(taught).contains(QStringLiteral("classic")), qPrintable(choice->itemText(taught)));
+    quint64 n = preview->resultsReceived();
+    preview->openFile(m_dir.path() + "/pasted.png");
+    QVERIFY(waitResult(preview, n, 0));
+    n = preview->resultsReceived();
+    preview->view()->setSelection(kRegionA);
+    QVERIFY(preview->requestBoxExemplar(false));
+    QVERIFY(waitResult(preview, n, 0));
+    QCOMPARE(preview->lastResult().model, QStringLiteral("classic-v1"));
+    const cv::Mat before = preview->lastResult().map.clone();
+    QVERIFY(!before.empty());
+
+    n = preview->resultsReceived();
+    QVERIFY(panel->setModelName(QStringLiteral("taught")));
+    QVERIFY(waitResult(preview, n, 0));
+    QCOMPARE(preview->lastResult().model, QStringLiteral("taught"));
+    QVERIFY2(!preview->lastResult().map.empty(), qPrintable(preview->lastResult().searchMessage));
+    QVERIFY(cv::norm(preview->lastResult().map, before, cv::NORM_INF) > 1e-3);  // another operator, another map
+    {
+      auto p = Project::open(path.toStdString(), OpenMode::ReadOnly);
+      QCOMPARE(QString::fromStdString(searchSettings(*p, "default").model), QStringLiteral("taught"));
+      QCOMPARE(QString::fromStdString(resolveSearchModel(*p, "default").name), QStringLiteral("taught"));
+    }
+    QVERIFY(!panel->setModelName(QStringLiteral("nope")));
+    QCOMPARE(choice->currentData().toString(), QStringLiteral("taught"));
+
+    n = preview->resultsReceived();
+    panel->undoStack()->undo();
+    QCOMPARE(choice->currentData().toString(), QString());
+    QVERIFY(waitResult(preview, n, 0));
+    QCOMPARE(preview->lastResult().model, QStringLiteral("classic-v1"));
+    {
+      auto p = Project::open(path.toStdString(), OpenMode::ReadOnly);
+      QCOMPARE(QString::fromStdString(searchSettings(*p, "default").model), QString());
+    }
+  }
+
   void previewPlaysASourceAndReportsFps() {
     QString path = freshProject();
     {
@@ -506,10 +569,7 @@ class SearchTabTest : public QObject {
       addSequenceExemplars(*p, "default", random, false, negative);
     }
     MainWindow w;
-    w.resize(1280, 820);
-    show(w);
-    QVERIFY(w.openProject(path));
-    w.showSearch();
+    QVERIFY(openOnSearch(w, path));
     PreviewPanel* preview = w.searchTab()->preview();
     // The project's source opens on frame 0.
     QVERIFY(waitResult(preview, 0, 0));

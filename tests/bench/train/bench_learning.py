@@ -10,6 +10,12 @@ For each real reef set, in one run:
   trained    `reefsearch import` of the training side, `reefsearch train --mode weak` (defaults:
              the classic head), `reefsearch eval classify --model` on the test side.
 
+eval classify draws its exemplars with its own generator and the LDA rows use numpy's, so the
+first table compares untrained and trained on the same draws but LDA on others. A second table
+scores all three on the same draws: the test side described by the classic backend, the LDA and
+`reefsearch describe --model PROJECT:MODEL` (the trained operator as eval classify computes it),
+each through bench_common's rule with one seed, and the differences taken per repeat.
+
 Sets (from ../shared/data, skipped when absent):
   seathru    seathru_d3/patches/train -> patches/test (ImageFolders).
   points     the 68 Sea-thru survey stills with their CoralNet point export: the CSV rows of the
@@ -25,7 +31,8 @@ Sets (from ../shared/data, skipped when absent):
              groups for eval classify's exclusion at 5 shots). A reef unlike Sea-thru.
 
 Usage: /usr/bin/python3 tests/bench/train/bench_learning.py [--build build] [--data ../shared/data]
-           [--sets seathru,points] [--out DIR] [--seed S] [--train-args="--head-widths 512,256 ..."]
+           [--sets seathru,points] [--out DIR] [--seed S] [--paired-repeats N]
+           [--train-args="--head-widths 512,256 ..."]
 Prints the CPU, a markdown table (mean +- std over repeats) and writes OUT/learning.json.
 """
 import argparse
@@ -41,7 +48,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from bench_common import cpu, fewshot  # noqa: E402
+from bench_common import cpu, fewshot, fewshot_runs  # noqa: E402
 
 
 
@@ -77,17 +84,20 @@ def list_folder(root):
     return paths, np.array(labels), classes
 
 
-def describe(R, paths, tmp):
+def describe(R, paths, tmp, descriptor=("--backend", "classic")):
+    """The 128 px descriptors of paths, flattened; descriptor: the backend, or --model PROJECT:NAME."""
     arrs = []
     for i in range(0, len(paths), 500):
         out = os.path.join(tmp, "d.npy")
-        run([R, "describe", *paths[i:i + 500], "--out", out, "--size", "128", "--backend", "classic"])
+        run([R, "describe", *paths[i:i + 500], "--out", out, "--size", "128", *descriptor])
         arrs.append(np.load(out))
     X = np.concatenate(arrs)
     return X.reshape(len(X), -1)
 
 
 def lda_reference(R, train_dir, test_dir, tmp, test_groups=None):
+    """The LDA bar: ({shots: (mean, std)}, the test side (paths, labels, groups, classic and LDA
+    descriptors)) for the paired scores."""
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
     from sklearn.preprocessing import StandardScaler
     ptr, ytr, ctr = list_folder(train_dir)
@@ -99,7 +109,20 @@ def lda_reference(R, train_dir, test_dir, tmp, test_groups=None):
     lda = LinearDiscriminantAnalysis(solver="eigen", shrinkage="auto").fit(sc.transform(Xtr), ytr)
     Ete = lda.transform(sc.transform(Xte))
     g = np.arange(len(yte)) if test_groups is None else np.array([test_groups(p) for p in pte])
-    return {s: fewshot(Ete, yte, g, s) for s in (1, 5, 10)}
+    test = {"paths": pte, "y": yte, "groups": g, "classic": Xte, "lda": Ete}
+    return {s: fewshot(Ete, yte, g, s) for s in (1, 5, 10)}, test
+
+
+def paired(test, trained, shots=(1, 5, 10), repeats=10):
+    """The classic, LDA and trained descriptors of the test side scored by bench_common's rule on the
+    same exemplar draws: {shots: {what: (mean, std)}} with the per-repeat differences."""
+    out = {}
+    for s in shots:
+        u, l, t = (fewshot_runs(E, test["y"], test["groups"], s, repeats) for E in (test["classic"], test["lda"], trained))
+        out[s] = {"untrained": (u.mean(), u.std()), "lda": (l.mean(), l.std()), "trained": (t.mean(), t.std()),
+                  "trained-untrained": ((t - u).mean(), (t - u).std()), "trained-lda": ((t - l).mean(), (t - l).std()),
+                  "repeats_trained_below_lda": int((t < l).sum())}
+    return out
 
 
 def train_project(R, tmp, import_args, seed, train_args=()):
@@ -238,6 +261,8 @@ def main():
     ap.add_argument("--sets", default="seathru,points")
     ap.add_argument("--out", default="")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--paired-repeats", type=int, default=100,
+                    help="exemplar draws of the same-draws table (the first table keeps eval classify's 10)")
     ap.add_argument("--train-args", default="", help="more `reefsearch train` options, shell-quoted; write --train-args=\"--augment\" when they start with a dash")
     a = ap.parse_args()
     R = os.path.abspath(os.path.join(a.build, "app", "reefsearch"))
@@ -256,11 +281,13 @@ def main():
         train_dir, test_dir, import_args, group_by, groups = made
         t0 = time.time()
         untrained = eval_classify(R, test_dir, [], group_by)
-        lda = lda_reference(R, train_dir, test_dir, tmp, groups)
+        lda, test = lda_reference(R, train_dir, test_dir, tmp, groups)
         proj, imp, tr, t_import, t_train = train_project(R, tmp, import_args, a.seed, shlex.split(a.train_args))
         trained = eval_classify(R, test_dir, ["--model", proj + ":" + tr["model"]], group_by)
+        same = paired(test, describe(R, test["paths"], tmp, ("--model", proj + ":" + tr["model"])),
+                      repeats=a.paired_repeats)
         results["sets"][name] = {
-            "untrained": untrained, "lda": lda, "trained": trained,
+            "untrained": untrained, "lda": lda, "trained": trained, "same_draws": same,
             "import": {"patches": imp["patches"], "groups": imp["groups"], "per_class": imp["per_class"],
                        "skipped_border": imp["skipped_border"], "seconds": t_import},
             "train": {"model": tr["model"], "trainable": tr.get("trainable"), "best_epoch": tr["best_epoch"],
@@ -277,6 +304,15 @@ def main():
             u, l, t = untrained[s], lda[s], trained[s]
             print(f"| {s} | {u[0]:.3f} ± {u[1]:.3f} | {l[0]:.3f} ± {l[1]:.3f} | {t[0]:.3f} ± {t[1]:.3f} | "
                   f"{t[0] - u[0]:+.3f} | {t[0] - l[0]:+.3f} |")
+        print(f"\nThe same three on the same {a.paired_repeats} exemplar draws (bench_common's rule; "
+              "differences per repeat, mean ± std):")
+        print("| shots | untrained classic | LDA reference | trained | trained - untrained | trained - LDA | repeats below LDA |")
+        print("|---|---|---|---|---|---|---|")
+        for s in (1, 5, 10):
+            p = same[s]
+            print(f"| {s} | " + " | ".join(f"{p[k][0]:+.3f} ± {p[k][1]:.3f}" if "-" in k else f"{p[k][0]:.3f} ± {p[k][1]:.3f}"
+                                           for k in ("untrained", "lda", "trained", "trained-untrained", "trained-lda"))
+                  + f" | {p['repeats_trained_below_lda']} of {a.paired_repeats} |")
         sys.stdout.flush()
     with open(os.path.join(tmp_root, "learning.json"), "w") as f:
         json.dump(results, f, indent=2)

@@ -18,6 +18,7 @@
 #include "core/util/job.h"
 #include "core/util/npy.h"
 #include "reference.h"
+#include "tests/common/model_fixture.h"
 
 using namespace reef;
 
@@ -68,6 +69,41 @@ TEST(EmbedCli, DescribeClassicWritesTheGrids) {
   r = run("describe " + dir + "/a.png --backend classic --size 100 --out " + dir + "/x.npy");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("multiples of 32"), std::string::npos) << r.output;
+}
+
+// describe --model: the descriptor of a project's model, here a classic head stored as a trained
+// one is (safetensors weights in its models row), equals the head applied to the classic grid.
+TEST(EmbedCli, DescribeWithAProjectModelAppliesItsHead) {
+  const std::string dir = test::makeTempDir("embed_cli_model");
+  cv::Mat a(128, 96, CV_8UC3);
+  cv::randu(a, 0, 255);
+  cv::imwrite(dir + "/a.png", a);
+  const ClassicHead head = test::randomClassicHead(3);
+  const std::string project = dir + "/p.reef";
+  test::insertClassicHeadModel(Project::create(project)->db(), "taught", head);
+  Result r = run("describe " + dir + "/a.png --model " + project + ":taught --out " + dir + "/m.npy --json");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("\"model\": \"taught\""), std::string::npos) << r.output;
+  NpyArray d = readNpy(dir + "/m.npy");
+  ASSERT_EQ(d.shape, (std::vector<std::int64_t>{1, 8, 4, 3}));
+  std::vector<float> grid(static_cast<size_t>(kClassicChannels) * 12), want(8 * 12);
+  classicDescribe(a, grid.data());
+  head.apply(grid.data(), 12, want.data());
+  double worst = 0;
+  for (size_t i = 0; i < want.size(); ++i) worst = std::max(worst, std::abs(static_cast<double>(d.data[i]) - want[i]));
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_GT(std::abs(want[0] - grid[0]), 1e-3);  // the head changed the values
+
+  // The model's own backend: --backend is refused; an unknown model lists the project's; nothing written.
+  r = run("describe " + dir + "/a.png --model " + project + ":taught --backend classic --out " + dir + "/x.npy");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drop --backend"), std::string::npos) << r.output;
+  r = run("describe " + dir + "/a.png --model " + project + ":nope --out " + dir + "/x.npy");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("taught"), std::string::npos) << r.output;
+  r = run("describe " + dir + "/a.png --model " + dir + "/missing.reef --out " + dir + "/x.npy");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_FALSE(pathExists(dir + "/x.npy"));
 }
 
 TEST(EmbedCli, DescribeBadInputWritesNothing) {

@@ -128,6 +128,12 @@ TEST_F(SearchCli, ExemplarCommandsAndProjectHeatmapEqualTheFileHeatmap) {
   r = run("exemplar settings " + project + " --search odd --fit crop --json");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(Json::parse(r.out)["fit"].asString(), "crop");
+  r = run("exemplar settings " + project + " --search odd --model no-such-model");  // refused, nothing stored
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no-such-model"), std::string::npos) << r.err;
+  r = run("exemplar settings " + project + " --search odd --json");
+  EXPECT_EQ(Json::parse(r.out)["model"].asString(), "");
+  EXPECT_EQ(Json::parse(r.out)["fit"].asString(), "crop");
   // One exemplar left: the whole odd patch, stored losslessly. Same map as --exemplar with crop fit.
   ASSERT_EQ(run("heatmap --project " + project + " --search odd --image " + frame + " --npy " + dir + "/p.npy").code, 0);
   ASSERT_EQ(run("heatmap --exemplar " + patch + " --fit crop --image " + frame + " --npy " + dir + "/e.npy").code, 0);

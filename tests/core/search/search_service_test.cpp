@@ -12,6 +12,7 @@
 #include <fstream>
 
 #include "core/embed/classic.h"
+#include "tests/common/model_fixture.h"
 #include "core/project/project.h"
 #include "core/store/database.h"
 #include "core/store/schema.h"
@@ -223,6 +224,28 @@ TEST_F(SearchServiceTest, SettingsAndAnEngineFromTheProject) {
   bad.size = 500;
   EXPECT_THROW(setSearchSettings(*project, bad), Error);
   EXPECT_EQ(searchSettings(*project, "odd").size, 512);
+  // A model is stored only when the project has it and can describe with it; the refusal names the
+  // project's models and keeps the stored choice.
+  test::insertClassicHeadModel(project->db(), "taught", test::randomClassicHead(2));
+  project->db().exec("INSERT INTO models(name, backend, params) VALUES ('stored-only', 'synthetic', '{}')");
+  SearchSettings typo = searchSettings(*project, "odd");
+  typo.model = "taugt";
+  try {
+    setSearchSettings(*project, typo);
+    ADD_FAILURE() << "an unknown model was stored";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("taught"), std::string::npos) << e.what();
+  }
+  typo.model = "stored-only";
+  EXPECT_THROW(setSearchSettings(*project, typo), Error);
+  EXPECT_EQ(searchSettings(*project, "odd").model, "");
+  typo.model = "taught";
+  setSearchSettings(*project, typo);
+  EXPECT_EQ(searchSettings(*project, "odd").model, "taught");
+  EXPECT_EQ(resolveSearchModel(*project, "odd").name, "taught");
+  EXPECT_EQ(searchModelNamed(*project, "").name, "classic-v1");  // no clustering: classic
+  typo.model.clear();
+  setSearchSettings(*project, typo);
   EXPECT_EQ(SearchSettings::fromJson(t.toJson()).toJson().dump(), t.toJson().dump());
   // The stored row keeps its text through the option table; a bad field is named by its key.
   EXPECT_EQ(SearchSettings().toJson().dump(),
