@@ -304,6 +304,7 @@ void MainWindow::buildMenus() {
     if (!m_session->isOpen()) return showError(tr("No project"), tr("Open or create a project first."));
     auto* dialog = new TrainDialog(m_runner, m_session, this);
     dialog->setAttribute(Qt::WA_DeleteOnClose);
+    connect(dialog, &TrainDialog::searchWithModel, this, [this](const QString& name) { searchWithModel(name); });
     dialog->show();
   });
   train->setObjectName(QStringLiteral("train"));
@@ -647,6 +648,19 @@ void MainWindow::refresh() {
 void MainWindow::showWorkbench(bool on) { m_tabs->setCurrentIndex(on ? 1 : 0); }
 
 void MainWindow::showSearch() { m_tabs->setCurrentWidget(m_searchTab); }
+
+bool MainWindow::searchWithModel(const QString& model) {
+  SearchPanel* panel = m_searchTab->panel();
+  panel->reload();  // the list of models, with the one just stored
+  if (!panel->setModelName(model)) {
+    statusBar()->showMessage(tr("Search '%1' cannot use %2: %3").arg(panel->search(), model, panel->lastError()), 15000);
+    return false;
+  }
+  showSearch();
+  statusBar()->showMessage(tr("Search '%1' now searches with %2 (Edit > Undo takes it back).").arg(panel->search(), model),
+                           15000);
+  return true;
+}
 
 void MainWindow::updateActions() {
   bool busy = m_runner->isRunning();

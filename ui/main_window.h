@@ -69,6 +69,9 @@ class MainWindow : public QMainWindow {
   // The search tab: exemplars of a search and the live heatmap preview.
   SearchTab* searchTab() const { return m_searchTab; }
   void showSearch();
+  // Makes `model` the shown search's model (one undoable settings edit in the search tab) and shows
+  // the tab. False, with the reason in the status bar, when the search cannot use it.
+  bool searchWithModel(const QString& model);
   QStandardItemModel* sourcesModel() const { return m_sources; }
   // Re-reads the project's counts and sources.
   void refresh();

@@ -297,6 +297,11 @@ void TrainDialog::buildUi() {
   m_cancelButton = new QPushButton(tr("&Cancel training"), this);
   m_cancelButton->setObjectName(QStringLiteral("cancelTraining"));
   m_closeButton = new QPushButton(tr("Close"), this);
+  m_searchWithButton = new QPushButton(tr("&Search with this model"), this);
+  m_searchWithButton->setObjectName(QStringLiteral("searchWithModel"));
+  m_searchWithButton->setToolTip(tr("Make the model this run stored the model of the search shown in the Search "
+                                    "preview tab (Edit > Undo there takes it back)"));
+  buttons->addWidget(m_searchWithButton);
   buttons->addStretch(1);
   buttons->addWidget(m_startButton);
   buttons->addWidget(m_cancelButton);
@@ -322,6 +327,9 @@ void TrainDialog::buildUi() {
   connect(m_cancelButton, &QPushButton::clicked, this, [this] { cancel(); });
   connect(m_resumeButton, &QPushButton::clicked, this, [this] { resumeUnfinished(); });
   connect(m_closeButton, &QPushButton::clicked, this, &QDialog::close);
+  connect(m_searchWithButton, &QPushButton::clicked, this, [this] {
+    if (m_report) Q_EMIT searchWithModel(QString::fromStdString(m_report->modelName));
+  });
 }
 
 void TrainDialog::reload() {
@@ -644,6 +652,7 @@ void TrainDialog::updateButtons() {
   const bool busy = m_runner->isRunning();
   m_startButton->setEnabled(!busy);
   m_cancelButton->setEnabled(m_running);
+  m_searchWithButton->setEnabled(!m_running && m_report != nullptr);
   m_resumeButton->setVisible(m_unfinished > 0);
   m_resumeButton->setEnabled(!busy && m_unfinished > 0);
   for (QWidget* w : std::initializer_list<QWidget*>{m_mode, m_trainable, m_start, m_epochs, m_triplets, m_batch, m_seed,

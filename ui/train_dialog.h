@@ -97,10 +97,14 @@ class TrainDialog : public QDialog {
   QComboBox* headInitBox() const { return m_headInit; }
   QPushButton* startButton() const { return m_startButton; }
   QPushButton* cancelButton() const { return m_cancelButton; }
+  // "Search with this model": on once a run stored a model; emits searchWithModel(its name).
+  QPushButton* searchWithButton() const { return m_searchWithButton; }
 
  Q_SIGNALS:
   // The job ended (ok: a model was stored; cancelled: stopped by the user).
   void trainingFinished(bool ok, bool cancelled);
+  // The person asked for the model just trained to be the shown search's model.
+  void searchWithModel(const QString& modelName);
 
  private:
   void buildUi();
@@ -163,6 +167,7 @@ class TrainDialog : public QDialog {
   QPushButton* m_startButton = nullptr;
   QPushButton* m_cancelButton = nullptr;
   QPushButton* m_closeButton = nullptr;
+  QPushButton* m_searchWithButton = nullptr;
 };
 
 }  // namespace reef::ui

@@ -550,6 +550,13 @@ class SearchTabTest : public QObject {
       auto p = Project::open(path.toStdString(), OpenMode::ReadOnly);
       QCOMPARE(QString::fromStdString(searchSettings(*p, "default").model), QString());
     }
+    // The train dialog's "Search with this model" (the window's searchWithModel) from another tab.
+    w.showWorkbench(true);
+    QVERIFY(w.searchWithModel(QStringLiteral("taught")));
+    QCOMPARE(choice->currentData().toString(), QStringLiteral("taught"));
+    QVERIFY(w.searchTab()->isVisible());
+    QVERIFY(!w.searchWithModel(QStringLiteral("nope")));
+    QCOMPARE(choice->currentData().toString(), QStringLiteral("taught"));
   }
 
   void previewPlaysASourceAndReportsFps() {

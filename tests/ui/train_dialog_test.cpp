@@ -352,10 +352,12 @@ class TrainDialogTest : public QObject {
       if (checkpoints == 2) QVERIFY(d.grab().save(QStringLiteral(REEF_SCREENSHOT_DIR "/train_dialog_running.png")));
     });
     QSignalSpy done(&d, &TrainDialog::trainingFinished);
+    QVERIFY(!d.searchWithButton()->isEnabled());  // no model yet
     QVERIFY(d.start());
     QVERIFY(d.isRunning());
     QVERIFY(d.cancelButton()->isEnabled());
     QVERIFY(!d.startButton()->isEnabled());
+    QVERIFY(!d.searchWithButton()->isEnabled());
     QVERIFY(done.wait(150000));
     QCOMPARE(done.at(0).at(0).toBool(), true);
     const TrainReport* r = d.report();
@@ -387,6 +389,14 @@ class TrainDialogTest : public QObject {
     QVERIFY(d.resultText().contains(QStringLiteral("5-shot")));
     QVERIFY(!d.cancelButton()->isEnabled());
     QVERIFY(d.startButton()->isEnabled());
+    // Without a re-clustering searches keep their model: the result says how to search with this one,
+    // and the button asks for it (MainWindow::searchWithModel, tested in search_tab_test).
+    QVERIFY2(d.resultText().contains(QStringLiteral("in the Model box of the Search preview tab")), qPrintable(d.resultText()));
+    QVERIFY(d.searchWithButton()->isEnabled());
+    QSignalSpy searchWith(&d, &TrainDialog::searchWithModel);
+    d.searchWithButton()->click();
+    QCOMPARE(searchWith.count(), 1);
+    QCOMPARE(searchWith.at(0).at(0).toString(), QString::fromStdString(r->modelName));
     QVERIFY(d.grab().save(QStringLiteral(REEF_SCREENSHOT_DIR "/train_dialog.png")));
     // Continuing the trained head: it keeps its own layers, so the new head's fields are off and
     // their text takes no part (nor in the run's key); classic-v1 starts a new head again.
