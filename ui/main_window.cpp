@@ -652,6 +652,11 @@ void MainWindow::showSearch() { m_tabs->setCurrentWidget(m_searchTab); }
 bool MainWindow::searchWithModel(const QString& model) {
   SearchPanel* panel = m_searchTab->panel();
   panel->reload();  // the list of models, with the one just stored
+  if (QString::fromStdString(panel->settings().model) == model) {
+    showSearch();
+    statusBar()->showMessage(tr("Search '%1' already searches with %2.").arg(panel->search(), model), 15000);
+    return true;
+  }
   if (!panel->setModelName(model)) {
     statusBar()->showMessage(tr("Search '%1' cannot use %2: %3").arg(panel->search(), model, panel->lastError()), 15000);
     return false;

@@ -342,9 +342,10 @@ SearchPanel::SearchPanel(ProjectSession* session, QWidget* parent) : QWidget(par
   m_modelChoice->setSizeAdjustPolicy(QComboBox::AdjustToMinimumContentsLengthWithIcon);
   m_modelChoice->setMinimumContentsLength(16);
   m_modelChoice->setToolTip(tr("The operator this search describes frames and exemplars with, in the preview and in "
-                               "its dive pack: the model of the project's current clustering, or any model of the "
-                               "project, such as one that Pipeline > Train... taught"));
+                               "its dive pack: the model of the project's current clustering, or any classic or "
+                               "resnet18 model of the project, such as one that Pipeline > Train... taught"));
   m_modelLabel = new QLabel(this);
+  m_modelLabel->setObjectName(QStringLiteral("searchModelProblem"));
   m_modelLabel->setWordWrap(true);
 
   auto* searchRow = new QHBoxLayout;
@@ -517,7 +518,8 @@ void SearchPanel::fillSearches() {
 }
 
 QString SearchPanel::stateSignature() const {
-  std::string s = m_settings.toJson().dump();
+  // The model the settings resolve to as well: a re-clustering elsewhere changes what "" means.
+  std::string s = m_settings.toJson().dump() + "\n" + m_resolvedModel.toStdString();
   for (const auto& e : m_model->exemplars()) s += "\n" + e.toJson().dump();
   return QString::fromStdString(s);
 }
@@ -562,9 +564,15 @@ void SearchPanel::showSettings() {
   m_hold->setValue(m_settings.holdSeconds);
   fillModels();
   QString problem;
+  m_resolvedModel.clear();
   if (m_project) {
     try {
-      resolveSearchModel(*m_project, m_search.toStdString());
+      const SearchModel m = resolveSearchModel(*m_project, m_search.toStdString());
+      m_resolvedModel = QString::fromStdString(m.name);
+      if (m.backend != "classic" && m.backend != "resnet18")
+        problem = tr("This search cannot describe frames with %1 (%2): that model holds stored embeddings only; choose "
+                     "a classic or resnet18 model.")
+                      .arg(QString::fromStdString(m.name).toHtmlEscaped(), QString::fromStdString(m.backend).toHtmlEscaped());
     } catch (const std::exception& e) {
       problem = tr("This model cannot be used: %1").arg(QString::fromUtf8(e.what()).toHtmlEscaped());
     }
@@ -585,34 +593,46 @@ void SearchPanel::saveSettings() {
   const bool holdChanged = s.holdSeconds != m_hold->value();
   s.holdSeconds = m_hold->value();
   s.model = m_modelChoice->currentData().toString().toStdString();
-  if (run(tr("Save the search settings"), [&] { setSearchSettings(*m_project, s); }, true) && holdChanged)
+  // A change of model is an undo step of its own (not merged with the settings edits around it).
+  const bool modelChanged = s.model != m_settings.model;
+  const QString what = !modelChanged   ? tr("Save the search settings")
+                       : s.model.empty() ? tr("Search with the clustering's model")
+                                         : tr("Search with %1").arg(QString::fromStdString(s.model));
+  if (run(what, [&] { setSearchSettings(*m_project, s); }, !modelChanged) && holdChanged)
     Q_EMIT searchChanged(m_search, m_settings.holdSeconds);
 }
 
 // The models a search can use: the clustering's (shown by name), then every classic and resnet18
-// model of the project by id (a trained one says so); a stored choice that is no longer there stays
-// listed as missing, so the combo shows what the search has.
+// model of the project by id (a trained one says so). A stored choice the search cannot use (a
+// model that holds stored embeddings only, or one no longer there) stays listed and says why, so the
+// combo shows what the search has.
 void SearchPanel::fillModels() {
   QSignalBlocker block(m_modelChoice);
   m_modelChoice->clear();
   if (!m_project) return;
   QString clustering = QStringLiteral("?");
+  std::vector<ModelRow> models;
   try {
-    clustering = QString::fromStdString(searchModelNamed(*m_project, "").name);
-  } catch (const std::exception&) {
+    const SearchModel m = searchModelNamed(*m_project, "");
+    clustering = m.modelId == 0 ? tr("none yet: %1").arg(QString::fromStdString(m.name)) : QString::fromStdString(m.name);
+    models = listModels(*m_project);
+  } catch (const std::exception& e) {
+    Q_EMIT statusMessage(tr("Cannot list the project's models: %1").arg(QString::fromUtf8(e.what())));
   }
   m_modelChoice->addItem(tr("the clustering's (%1)").arg(clustering), QString());
-  for (const ModelRow& m : listModels(*m_project)) {
-    if (m.backend != "classic" && m.backend != "resnet18") continue;  // stored embeddings only
-    const QString name = QString::fromStdString(m.name);
-    m_modelChoice->addItem(m.trained ? tr("%1 (%2, trained)").arg(name, QString::fromStdString(m.backend))
-                                     : tr("%1 (%2)").arg(name, QString::fromStdString(m.backend)),
-                           name);
-  }
   const QString chosen = QString::fromStdString(m_settings.model);
+  QString chosenLabel = tr("%1 (not in the project)").arg(chosen);
+  for (const ModelRow& m : models) {
+    const QString name = QString::fromStdString(m.name), backend = QString::fromStdString(m.backend);
+    if (m.backend != "classic" && m.backend != "resnet18") {  // stored embeddings only
+      if (name == chosen) chosenLabel = tr("%1 (%2: stored embeddings only, cannot search)").arg(name, backend);
+      continue;
+    }
+    m_modelChoice->addItem(m.trained ? tr("%1 (%2, trained)").arg(name, backend) : tr("%1 (%2)").arg(name, backend), name);
+  }
   int at = m_modelChoice->findData(chosen);
   if (at < 0) {
-    m_modelChoice->addItem(tr("%1 (not in the project)").arg(chosen), chosen);
+    m_modelChoice->addItem(chosenLabel, chosen);
     at = m_modelChoice->count() - 1;
   }
   m_modelChoice->setCurrentIndex(at);

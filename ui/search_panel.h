@@ -162,7 +162,8 @@ class SearchPanel : public QWidget {
   QComboBox* m_centre;
   QDoubleSpinBox* m_hold;
   QComboBox* m_modelChoice;  // "" = the clustering's model, else a model's name
-  QLabel* m_modelLabel;      // what the choice resolves to, or why it cannot be used
+  QLabel* m_modelLabel;      // why the chosen model cannot be used (hidden when it can)
+  QString m_resolvedModel;   // the model's name the settings resolve to (stateSignature)
   QLabel* m_summary;
   QPushButton* m_up;
   QPushButton* m_down;

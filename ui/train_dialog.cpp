@@ -299,8 +299,8 @@ void TrainDialog::buildUi() {
   m_closeButton = new QPushButton(tr("Close"), this);
   m_searchWithButton = new QPushButton(tr("&Search with this model"), this);
   m_searchWithButton->setObjectName(QStringLiteral("searchWithModel"));
-  m_searchWithButton->setToolTip(tr("Make the model this run stored the model of the search shown in the Search "
-                                    "preview tab (Edit > Undo there takes it back)"));
+  m_searchWithButton->setToolTip(tr("Use the model this run stored for the search shown in the Search preview tab "
+                                    "(Edit > Undo there takes it back)"));
   buttons->addWidget(m_searchWithButton);
   buttons->addStretch(1);
   buttons->addWidget(m_startButton);

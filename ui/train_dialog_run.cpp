@@ -162,18 +162,21 @@ void TrainDialog::showReport() {
                   .arg(r.reembed["cluster"]["clusters"].asInt());
     const Json* inherited = r.reembed["cluster"].find("inherited");
     if (inherited && inherited->isObject() && (*inherited)["labelled_sequences"].asInt() > 0)
-      reembed += tr(" The new clustering kept the class of all %1 labelled sequences: %2 clusters took their members' "
-                    "class (%3 of them to review), %4 labelled sequences were split off a cluster of another class.")
+      reembed += tr(" In the new clustering %1 of %2 labelled sequences kept their class: %3 clusters took their "
+                    "members' class (%4 of them to review), %5 labelled sequences were split off a cluster of another "
+                    "class, %6 without an embedding kept in a cluster of their class.")
                      .arg((*inherited)["kept"].asInt())
+                     .arg((*inherited)["labelled_sequences"].asInt())
                      .arg((*inherited)["clusters_assigned"].asInt())
                      .arg((*inherited)["clusters_to_review"].asInt())
-                     .arg((*inherited)["conflicts_split_off"].asInt());
+                     .arg((*inherited)["conflicts_split_off"].asInt())
+                     .arg((*inherited)["not_embedded"].asInt());
     else
       reembed += tr(" No sequence had a class yet.");
     reembed += tr(" Searches that use the clustering's model now search with %1.").arg(name);
   } else {
-    reembed = tr("<br>Searches keep their model: choose %1 in the Model box of the Search preview tab to search with "
-                 "it (<tt>reefsearch exemplar settings PROJECT --model %1</tt>).")
+    reembed = tr("<br>Searches keep their model: <i>Search with this model</i> below, or choose %1 in the Model box of "
+                 "the Search preview tab, searches with it (<tt>reefsearch exemplar settings PROJECT --model %1</tt>).")
                   .arg(name);
   }
   m_result->setHtml(

@@ -109,7 +109,8 @@ int cmdTrain(int argc, char** argv) {
                 static_cast<long long>(r.reembed["cluster"]["clusters"].asInt()));
   // Searches use the clustering's model unless they name one: say how this one reaches them.
   if (r.reembed.isNull())
-    std::printf("  searches keep their model; to search with this one: reefsearch exemplar settings %s --model %s\n",
+    std::printf("  searches keep their model; to search with this one: reefsearch exemplar settings '%s' [--search NAME] "
+                "--model '%s'\n",
                 args.positional()[0].c_str(), r.modelName.c_str());
   else
     std::printf("  searches that use the clustering's model now search with %s\n", r.modelName.c_str());

@@ -70,7 +70,7 @@ const OptionTable<SearchSettings>& SearchSettings::table() {
                                                  std::to_string(o.exemplarSize)
                                            : "";
           })
-          .text("model", &O::model, "model name ('' = the current clustering's)")
+          .text("model", &O::model, "model name ('' = the current clustering's); a new one must be a classic or resnet18 model of the project")
           .metavar("NAME")
           .real("hold_seconds", &O::holdSeconds, "steering hold time in seconds", 0, inf, true, false)
           .cliFlag("hold")

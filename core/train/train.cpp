@@ -506,9 +506,19 @@ TrainOptions withTrainDefaults(TrainOptions o) {
   return o;
 }
 
-TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const TrainData& data, TrainStore& store,
+TrainReport runTraining(const TrainOptions& given, const TrainStart& start, const TrainData& data, TrainStore& store,
                         JobContext& ctx) {
-  o.check();
+  given.check();
+  // Only a classic start without a head builds a new one: for any other start (a trained head, a
+  // ResNet18 trunk) the new head's widths and start take no part in the run, its key or its record,
+  // whatever was asked (so they cannot keep an unfinished run from resuming).
+  const bool newHead = start.blob.backend == "classic" && start.tensors.empty();
+  TrainOptions o = given;
+  if (!newHead) {
+    const TrainOptions d;
+    o.headWidths = d.headWidths;
+    if (o.headInit != "auto") o.headInit = headCanStartAsIdentity(d.headWidths) ? "identity" : "random";  // as resolved
+  }
   REEF_CHECK(!o.trainable.empty() && o.epochs > 0 && o.patience > 0 && o.augment >= 0 && o.colourJitter >= 0,
              "training: options must be resolved (withTrainDefaults) first");
   const auto t0 = std::chrono::steady_clock::now();
@@ -523,7 +533,7 @@ TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const Tr
   no.margin = o.margin;
   no.threads = o.threads;
   no.precision = start.blob.backend == "resnet18" ? resolvePrecision(o.precision) : Precision::FP32;
-  if (start.blob.backend == "classic" && start.tensors.empty()) {
+  if (newHead) {
     trainingStatistics(data, o, &no.inputMean, &no.inputInvStd);
     no.headWidths = o.headWidths;
     no.identityStart = o.headInit == "identity";

@@ -167,7 +167,8 @@ class TrainStore {
 // reef::Cancelled. Progress: ctx.report(triplets done, triplets in all epochs, "epoch E/N: loss L so
 // far; val triplet accuracy A after epoch E-1"); ctx.note() after every checkpoint ("epoch E: ...
 // checkpoint stored").
-// Leaves report.reembed empty (the job's).
+// Leaves report.reembed empty (the job's). A start that is not a bare classic backend builds no new
+// head, so its run takes the default head widths and start whatever `o` says.
 TrainReport runTraining(const TrainOptions& o, const TrainStart& start, const TrainData& data, TrainStore& store,
                         JobContext& ctx);
 

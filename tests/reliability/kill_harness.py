@@ -202,7 +202,8 @@ class Harness:
                 problems.append("train: run %d is done without its model" % rid)
             if state == "unfinished" and epoch > 0 and not (w and opt):
                 problems.append("train: run %d is at epoch %d without weights or optimizer state" % (rid, epoch))
-        bad = con.execute("SELECT count(*) FROM models WHERE parent_id IS NOT NULL AND "
+        # Trained: the run in its params (a head trained on imported labels alone has no parent row).
+        bad = con.execute("SELECT count(*) FROM models WHERE json_extract(params, '$.training') IS NOT NULL AND "
                           "(weights IS NULL OR length(weights) = 0)").fetchone()[0]
         if bad:
             problems.append("train: %d trained models without weights" % bad)

@@ -17,6 +17,7 @@
 #include <QSettings>
 #include <QSignalSpy>
 #include <QSortFilterProxyModel>
+#include <QStatusBar>
 #include <QStandardPaths>
 #include <QTabWidget>
 #include <QTableView>
@@ -557,6 +558,40 @@ class SearchTabTest : public QObject {
     QVERIFY(w.searchTab()->isVisible());
     QVERIFY(!w.searchWithModel(QStringLiteral("nope")));
     QCOMPARE(choice->currentData().toString(), QStringLiteral("taught"));
+    QVERIFY(w.searchWithModel(QStringLiteral("taught")));  // already: nothing to undo, and it says so
+    QVERIFY(w.statusBar()->currentMessage().contains(QStringLiteral("already")));
+
+    // A stored choice the search cannot use (set before the check, or by another program) is shown
+    // with the reason, and the search's other settings still save.
+    auto storeModel = [&](const char* name) {
+      Database db(path.toStdString(), OpenMode::ReadWrite);
+      db.exec(std::string("UPDATE searches SET model = '") + name + "' WHERE name = 'default'");
+    };
+    {
+      Database db(path.toStdString(), OpenMode::ReadWrite);
+      db.exec("INSERT INTO models(name, backend, params) VALUES ('outside', 'synthetic', '{}')");
+    }
+    storeModel("outside");
+    panel->reload();
+    QVERIFY2(choice->currentText().contains(QStringLiteral("stored embeddings only")), qPrintable(choice->currentText()));
+    QCOMPARE(choice->findData(QStringLiteral("outside")), choice->currentIndex());
+    auto* problem = panel->findChild<QLabel*>(QStringLiteral("searchModelProblem"));
+    QVERIFY(problem);
+    QVERIFY2(problem->isVisible() && problem->text().contains(QStringLiteral("stored embeddings only")),
+             qPrintable(problem->text()));
+    QVERIFY2(panel->setNegativeGain(1.75), qPrintable(panel->lastError()));
+    storeModel("gone");
+    panel->reload();
+    QVERIFY2(choice->currentText().contains(QStringLiteral("not in the project")), qPrintable(choice->currentText()));
+    QVERIFY(problem->isVisible());
+    QVERIFY2(panel->setNegativeGain(2.0), qPrintable(panel->lastError()));
+    {
+      auto p = Project::open(path.toStdString(), OpenMode::ReadOnly);
+      QCOMPARE(searchSettings(*p, "default").negativeGain, 2.0);
+      QCOMPARE(QString::fromStdString(searchSettings(*p, "default").model), QStringLiteral("gone"));
+    }
+    QVERIFY(panel->setModelName(QStringLiteral("taught")));  // a usable one clears the problem
+    QVERIFY(!problem->isVisible());
   }
 
   void previewPlaysASourceAndReportsFps() {

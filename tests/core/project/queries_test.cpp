@@ -143,6 +143,16 @@ TEST_F(QueriesTest, ModelsAndTrainRuns) {
   EXPECT_EQ(models[1].name, "weak-1");
   EXPECT_FALSE(models[0].trained);
   EXPECT_TRUE(models[1].trained);  // its params hold the run
+  // A head trained on imported labels alone has no parent row (its start, classic-v1, was never
+  // stored): it is trained by its params, not by a parent; a stored-embeddings row is not.
+  p->db().exec("INSERT INTO models(id, name, backend, params) VALUES (7, 'weak-head-run4', 'classic', "
+               "'{\"backend\":\"classic\",\"training\":{\"options\":{}}}')");
+  p->db().exec("INSERT INTO models(id, name, backend, params) VALUES (8, 'outside', 'synthetic', '{}')");
+  const auto more = listModels(*p);
+  ASSERT_EQ(more.size(), 4u);
+  EXPECT_EQ(more[2].parentId, 0);
+  EXPECT_TRUE(more[2].trained);
+  EXPECT_FALSE(more[3].trained);
   const auto runs = unfinishedTrainRuns(*p);
   ASSERT_EQ(runs.size(), 2u);  // the done one is left out, newest first
   EXPECT_EQ(runs[0].id, 3);

@@ -125,6 +125,34 @@ TEST_F(TrainTest, ClassicHeadWeakModeRaisesFewShotAccuracy) {
   double diff = 0;
   for (size_t i = 0; i < e.size(); ++i) diff = std::max(diff, std::fabs(e[i] - d.data[i] / norm));
   EXPECT_LT(diff, 1e-5);
+
+  // Continuing the trained head builds no new head: widths and start asked for a new one take no
+  // part in the run (its record and key are those of the same run without them).
+  TrainOptions more = o;
+  more.from = r.modelName;
+  more.epochs = 1;
+  more.tripletsPerEpoch = 48;
+  more.fewShotEpisodes = 1;
+  more.headWidths = {256, 128};
+  more.headInit = "random";
+  TrainReport r2 = trainModel(*p, more, ctx);
+  const ModelBlob blob2 = loadModelBlob(db, r2.modelId);
+  EXPECT_EQ(blob2.params["training"]["options"]["head_widths"].dump(), "[128,64]");
+  EXPECT_EQ(blob2.params["training"]["options"]["head_init"].asString(), "identity");
+  EXPECT_EQ(parseClassicHead(parseSafetensors(blob2.weights, "head"), "head").layers[0].out, 128);
+  TrainOptions plain = more;
+  plain.headWidths = TrainOptions().headWidths;
+  plain.headInit = TrainOptions().headInit;
+  auto keyOf = [&](std::int64_t model) {
+    auto& q = db.prepare("SELECT key FROM train_runs WHERE model_id = ?");
+    q.bind(1, model);
+    const std::string k = q.step() ? q.text(0) : std::string();
+    q.reset();
+    return k;
+  };
+  TrainReport r3 = trainModel(*p, plain, ctx);
+  EXPECT_FALSE(keyOf(r2.modelId).empty());
+  EXPECT_EQ(keyOf(r3.modelId), keyOf(r2.modelId));
 }
 
 // A new head that starts as the identity (the default where its widths allow) gives, before any
