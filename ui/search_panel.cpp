@@ -614,7 +614,9 @@ void SearchPanel::fillModels() {
   std::vector<ModelRow> models;
   try {
     const SearchModel m = searchModelNamed(*m_project, "");
-    clustering = m.modelId == 0 ? tr("none yet: %1").arg(QString::fromStdString(m.name)) : QString::fromStdString(m.name);
+    // Without a clustering that has a model (none yet, or only imported labels): plain classic.
+    clustering = m.modelId == 0 ? tr("%1, as it has no model").arg(QString::fromStdString(m.name))
+                                : QString::fromStdString(m.name);
     models = listModels(*m_project);
   } catch (const std::exception& e) {
     Q_EMIT statusMessage(tr("Cannot list the project's models: %1").arg(QString::fromUtf8(e.what())));

@@ -113,8 +113,8 @@ void TrainDialog::buildUi() {
   m_mode->addItem(tr("clusters: the automatic over-clusters, before any merge"), QStringLiteral("clusters"));
   m_mode->addItem(tr("sequences: tracked sequences (uncurated)"), QStringLiteral("sequences"));
   dataForm->addRow(tr("Mode:"), m_mode);
-  m_dataLabel = new QLabel(tr("Checked when you start: the split keeps the last sequences of every source for "
-                              "validation."), dataBox);
+  m_dataLabel = new QLabel(tr("Checked when you start: the split keeps the last sequences of every source (of "
+                              "imported labels: whole images or groups) for validation."), dataBox);
   m_dataLabel->setWordWrap(true);
   dataForm->addRow(m_dataLabel);
   settings->addWidget(dataBox);
