@@ -55,7 +55,8 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           .metavar("LR")
           .real("margin", &O::margin, "triplet margin on the cosine distance (the paper's 0.5)", 0, 2, true, false)
           .metavar("M")
-          .real("val_fraction", &O::valFraction, "fraction of each source's sequences (the last ones) for validation", 0, 1,
+          .real("val_fraction", &O::valFraction,
+                "fraction of each source's sequences (the last ones; of imported labels, whole groups) for validation", 0, 1,
                 true, true)
           .metavar("F")
           .integer("val_triplets", &O::valTriplets, "fixed validation triplets", 10, 100000)

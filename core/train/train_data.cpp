@@ -289,11 +289,12 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
   const char* unit = mode == "weak" ? "classes" : mode == "clusters" ? "clusters" : "sequences";
   REEF_CHECK(trainPairs >= 2 && d.trainGroups.size() >= 2, db.path(), ": too few sequences for a train/validation split: ",
              trainPairs, " ", unit, " can give an anchor and a positive on the training side (", d.train.size(),
-             " training sequences); at least 2 are needed. Track more footage or label more clusters");
+             " training sequences); at least 2 are needed. Track more footage, label more clusters or import more "
+             "labelled images");
   REEF_CHECK(valPairs >= 2 && d.valGroups.size() >= 2, db.path(), ": too few sequences for a train/validation split: ",
              valPairs, " ", unit, " can give an anchor and a positive on the validation side (", d.val.size(),
-             " validation sequences, the last ones of each source); at least 2 are needed. Track more footage or "
-             "label more clusters");
+             " validation sequences: the last ones of each tracked source, whole groups of imported labels); at least "
+             "2 are needed. Track more footage, label more clusters or import more labelled images");
   // The encoded patch images of every sequence that takes part.
   auto& s = db.prepare("SELECT image FROM patches WHERE id = ?");
   for (const auto& t : d.sequences)

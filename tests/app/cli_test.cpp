@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -254,6 +255,45 @@ TEST(Cli, ImportLabelledPatchesAndRefuseBadInput) {
     const std::string line = text.out.substr(at + 1, text.out.find('\n', at + 1) - at - 1);
     EXPECT_NE(line.find(" 1 sequences"), std::string::npos) << line;
   }
+}
+
+// The user's path from labels to the robot: import, train, follow the hint train prints, and the
+// search, its heatmap and its dive pack use the trained model; a model name the project lacks is
+// refused before anything is stored.
+TEST(Cli, TrainedModelReachesTheSearchAndThePack) {
+  const std::string dir = tempDir();
+  const std::string p = dir + "/taught.reef";
+  std::filesystem::create_directories(dir + "/folder/warm");
+  std::filesystem::create_directories(dir + "/folder/cold");
+  cv::RNG rng(4);
+  for (int i = 0; i < 16; ++i)
+    for (const char* cls : {"warm", "cold"}) {
+      cv::Mat img(128, 128, CV_8UC3);
+      const bool warm = cls[0] == 'w';
+      rng.fill(img, cv::RNG::NORMAL, warm ? cv::Scalar(40, 90, 200) : cv::Scalar(200, 120, 40), cv::Scalar::all(30));
+      cv::imwrite(dir + "/folder/" + cls + "/" + cls + std::to_string(i) + ".png", img);
+    }
+  ASSERT_EQ(run("new " + p).code, 0);
+  ASSERT_EQ(run("import " + p + " --imagefolder " + dir + "/folder").code, 0);
+  CliRun t = run("train " + p + " --epochs 1 --triplets-per-epoch 32 --batch 8 --threads 1 --val-fraction 0.4");
+  if (t.code != 0 && t.err.find("needs LibTorch") != std::string::npos) GTEST_SKIP() << t.err;
+  ASSERT_EQ(t.code, 0) << t.err;
+  const std::string hint = "reefsearch exemplar settings '" + p + "' [--search NAME] --model 'weak-head-run1'";
+  EXPECT_NE(t.out.find(hint), std::string::npos) << t.out;
+  ASSERT_EQ(run("exemplar add " + p + " --patch 1").code, 0);
+  CliRun before = run("pack " + p + " --out " + dir + "/before.pack --json");
+  ASSERT_EQ(before.code, 0) << before.err;
+  EXPECT_EQ(reef::Json::parse(before.out)["model"].asString(), "classic-v1");  // the clustering has no model
+  CliRun typo = run("exemplar settings " + p + " --model weak-head-run9");
+  EXPECT_EQ(typo.code, 1);
+  EXPECT_NE(typo.err.find("weak-head-run1"), std::string::npos) << typo.err;  // names the models there are
+  ASSERT_EQ(run("exemplar settings " + p + " --model weak-head-run1").code, 0);
+  CliRun after = run("pack " + p + " --out " + dir + "/after.pack --json");
+  ASSERT_EQ(after.code, 0) << after.err;
+  EXPECT_EQ(reef::Json::parse(after.out)["model"].asString(), "weak-head-run1");
+  CliRun heat = run("heatmap --project " + p + " --search default --image " + dir + "/folder/warm/warm0.png --json");
+  ASSERT_EQ(heat.code, 0) << heat.err;
+  EXPECT_EQ(reef::Json::parse(heat.out)["model"].asString(), "weak-head-run1");
 }
 
 TEST(Cli, FailuresSayWhyOnOneLine) {
