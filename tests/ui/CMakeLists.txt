@@ -11,6 +11,7 @@ target_compile_definitions(workbench_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_B
 reef_add_qtest(workbench_view_test SOURCES workbench_view_test.cpp DEPS reef_ui)
 target_compile_definitions(workbench_view_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/screenshots")
 reef_add_qtest(search_tab_test SOURCES search_tab_test.cpp DEPS reef_ui)
+reef_add_qtest(search_model_test SOURCES search_model_test.cpp DEPS reef_ui)
 reef_add_qtest(heatmap_worker_test SOURCES heatmap_worker_test.cpp DEPS reef_ui)
 target_compile_definitions(search_tab_test PRIVATE REEF_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/screenshots")
 reef_add_qtest(eval_report_test SOURCES eval_report_test.cpp DEPS reef_ui)

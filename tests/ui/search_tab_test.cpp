@@ -39,8 +39,8 @@
 #include "core/store/database.h"
 #include "core/synth/synth.h"
 #include "core/util/job.h"
-#include "tests/common/model_fixture.h"
 #include "tests/common/ui_fixture.h"
+#include "tests/ui/search_fixture.h"
 #include "ui/cluster_models.h"
 #include "ui/main_window.h"
 #include "ui/project_session.h"
@@ -53,30 +53,10 @@
 using namespace reef;
 using namespace reef::ui;
 
-namespace {
-
-// Regions of the synthetic test image (640x480): a noisy blue-grey background with two textures.
-const QRect kRegionA(64, 96, 160, 160);    // orange-red stripes
-const QRect kRegionB(416, 256, 160, 160);  // green and white checkers
-
-void writeTestImage(const QString& path) {
-  cv::Mat img(480, 640, CV_8UC3);
-  std::mt19937 rng(7);
-  std::uniform_int_distribution<int> noise(-18, 18);
-  for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x)
-      img.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(150 + noise(rng)), static_cast<uchar>(120 + noise(rng)),
-                                          static_cast<uchar>(90 + noise(rng)));
-  for (int y = kRegionA.top(); y <= kRegionA.bottom(); ++y)
-    for (int x = kRegionA.left(); x <= kRegionA.right(); ++x)
-      img.at<cv::Vec3b>(y, x) = ((x + y) / 6) % 2 ? cv::Vec3b(20, 90, 240) : cv::Vec3b(10, 40, 140);
-  for (int y = kRegionB.top(); y <= kRegionB.bottom(); ++y)
-    for (int x = kRegionB.left(); x <= kRegionB.right(); ++x)
-      img.at<cv::Vec3b>(y, x) = ((x / 10) + (y / 10)) % 2 ? cv::Vec3b(40, 200, 40) : cv::Vec3b(235, 235, 235);
-  QVERIFY(cv::imwrite(path.toStdString(), img));
-}
-
-}  // namespace
+using test::kRegionA;
+using test::kRegionB;
+using test::openOnSearch;
+using test::writeTestImage;
 
 class SearchTabTest : public QObject {
   Q_OBJECT
@@ -110,15 +90,6 @@ class SearchTabTest : public QObject {
   }
 
   static void show(QWidget& w) { test::showActive(w); }
-
-  // The window at the tests' size on `path`, showing the search tab.
-  static bool openOnSearch(MainWindow& w, const QString& path) {
-    w.resize(1280, 820);
-    show(w);
-    if (!w.openProject(path)) return false;
-    w.showSearch();
-    return true;
-  }
 
   // Selects sequences (rows of the sequence view) of the first cluster.
   static QVector<qint64> selectSequences(Workbench& wb, const QVector<int>& rows) {
@@ -496,102 +467,6 @@ class SearchTabTest : public QObject {
     QVERIFY(panel->setNegative(1, false));
     QVERIFY(waitResult(preview, n + 1, 0));
     QVERIFY(!preview->lastResult().map.empty());
-  }
-
-  // The search's model is chosen in the panel: the clustering's by default, any model of the
-  // project (a trained classic head here) on request; the preview and the stored settings follow, and
-  // undo puts the clustering's back.
-  void previewUsesTheChosenModel() {
-    QString path = freshProject();
-    {
-      auto p = Project::open(path.toStdString());
-      test::insertClassicHeadModel(p->db(), "taught", test::randomClassicHead(5));
-    }
-    MainWindow w;
-    QVERIFY(openOnSearch(w, path));
-    PreviewPanel* preview = w.searchTab()->preview();
-    SearchPanel* panel = w.searchTab()->panel();
-    QComboBox* choice = panel->modelChoice();
-    QCOMPARE(choice->currentData().toString(), QString());
-    QVERIFY2(choice->currentText().contains(QStringLiteral("classic-v1")), qPrintable(choice->currentText()));
-    const int taught = choice->findData(QStringLiteral("taught"));
-    QVERIFY(taught > 0);
-    QVERIFY2(choice->itemText(taught).contains(QStringLiteral("classic")), qPrintable(choice->itemText(taught)));
-    quint64 n = preview->resultsReceived();
-    preview->openFile(m_dir.path() + "/pasted.png");
-    QVERIFY(waitResult(preview, n, 0));
-    n = preview->resultsReceived();
-    preview->view()->setSelection(kRegionA);
-    QVERIFY(preview->requestBoxExemplar(false));
-    QVERIFY(waitResult(preview, n, 0));
-    QCOMPARE(preview->lastResult().model, QStringLiteral("classic-v1"));
-    const cv::Mat before = preview->lastResult().map.clone();
-    QVERIFY(!before.empty());
-
-    n = preview->resultsReceived();
-    QVERIFY(panel->setModelName(QStringLiteral("taught")));
-    QVERIFY(waitResult(preview, n, 0));
-    QCOMPARE(preview->lastResult().model, QStringLiteral("taught"));
-    QVERIFY2(!preview->lastResult().map.empty(), qPrintable(preview->lastResult().searchMessage));
-    QVERIFY(cv::norm(preview->lastResult().map, before, cv::NORM_INF) > 1e-3);  // another operator, another map
-    {
-      auto p = Project::open(path.toStdString(), OpenMode::ReadOnly);
-      QCOMPARE(QString::fromStdString(searchSettings(*p, "default").model), QStringLiteral("taught"));
-      QCOMPARE(QString::fromStdString(resolveSearchModel(*p, "default").name), QStringLiteral("taught"));
-    }
-    QVERIFY(!panel->setModelName(QStringLiteral("nope")));
-    QCOMPARE(choice->currentData().toString(), QStringLiteral("taught"));
-
-    n = preview->resultsReceived();
-    panel->undoStack()->undo();
-    QCOMPARE(choice->currentData().toString(), QString());
-    QVERIFY(waitResult(preview, n, 0));
-    QCOMPARE(preview->lastResult().model, QStringLiteral("classic-v1"));
-    {
-      auto p = Project::open(path.toStdString(), OpenMode::ReadOnly);
-      QCOMPARE(QString::fromStdString(searchSettings(*p, "default").model), QString());
-    }
-    // The train dialog's "Search with this model" (the window's searchWithModel) from another tab.
-    w.showWorkbench(true);
-    QVERIFY(w.searchWithModel(QStringLiteral("taught")));
-    QCOMPARE(choice->currentData().toString(), QStringLiteral("taught"));
-    QVERIFY(w.searchTab()->isVisible());
-    QVERIFY(!w.searchWithModel(QStringLiteral("nope")));
-    QCOMPARE(choice->currentData().toString(), QStringLiteral("taught"));
-    QVERIFY(w.searchWithModel(QStringLiteral("taught")));  // already: nothing to undo, and it says so
-    QVERIFY(w.statusBar()->currentMessage().contains(QStringLiteral("already")));
-
-    // A stored choice the search cannot use (set before the check, or by another program) is shown
-    // with the reason, and the search's other settings still save.
-    auto storeModel = [&](const char* name) {
-      Database db(path.toStdString(), OpenMode::ReadWrite);
-      db.exec(std::string("UPDATE searches SET model = '") + name + "' WHERE name = 'default'");
-    };
-    {
-      Database db(path.toStdString(), OpenMode::ReadWrite);
-      db.exec("INSERT INTO models(name, backend, params) VALUES ('outside', 'synthetic', '{}')");
-    }
-    storeModel("outside");
-    panel->reload();
-    QVERIFY2(choice->currentText().contains(QStringLiteral("stored embeddings only")), qPrintable(choice->currentText()));
-    QCOMPARE(choice->findData(QStringLiteral("outside")), choice->currentIndex());
-    auto* problem = panel->findChild<QLabel*>(QStringLiteral("searchModelProblem"));
-    QVERIFY(problem);
-    QVERIFY2(problem->isVisible() && problem->text().contains(QStringLiteral("stored embeddings only")),
-             qPrintable(problem->text()));
-    QVERIFY2(panel->setNegativeGain(1.75), qPrintable(panel->lastError()));
-    storeModel("gone");
-    panel->reload();
-    QVERIFY2(choice->currentText().contains(QStringLiteral("not in the project")), qPrintable(choice->currentText()));
-    QVERIFY(problem->isVisible());
-    QVERIFY2(panel->setNegativeGain(2.0), qPrintable(panel->lastError()));
-    {
-      auto p = Project::open(path.toStdString(), OpenMode::ReadOnly);
-      QCOMPARE(searchSettings(*p, "default").negativeGain, 2.0);
-      QCOMPARE(QString::fromStdString(searchSettings(*p, "default").model), QStringLiteral("gone"));
-    }
-    QVERIFY(panel->setModelName(QStringLiteral("taught")));  // a usable one clears the problem
-    QVERIFY(!problem->isVisible());
   }
 
   void previewPlaysASourceAndReportsFps() {

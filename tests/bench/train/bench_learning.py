@@ -29,6 +29,7 @@ Sets (from ../shared/data, skipped when absent):
              the other four's points (classes the training side has) are cut into an ImageFolder
              and evaluated with --group-by a 160 px tile of the image (four test images are too few
              groups for eval classify's exclusion at 5 shots). A reef unlike Sea-thru.
+  points-swap, suim-swap  the same sets with the two sides exchanged: a second held-out split of each.
 
 Usage: /usr/bin/python3 tests/bench/train/bench_learning.py [--build build] [--data ../shared/data]
            [--sets seathru,points] [--out DIR] [--seed S] [--paired-repeats N]
@@ -202,8 +203,11 @@ def write_points(rows, path):
 
 def make_set(name, data, tmp, seed=1):
     """One real set: (train_dir, test_dir, import_args, group_by, groups), the patches cut into tmp
-    where needed; None (said on stdout) when its data is absent."""
-    if name == "seathru":
+    where needed; None (said on stdout) when its data is absent. "points-swap" and "suim-swap" are
+    the same sets with the two sides exchanged (the other images imported, the first ones evaluated)."""
+    swap = name.endswith("-swap")
+    name = name[:-len("-swap")] if swap else name
+    if name == "seathru" and not swap:
         base = os.path.join(data, "seathru_d3", "patches")
         if not os.path.isdir(base):
             print(f"{name}: {base} absent, skipped")
@@ -219,7 +223,7 @@ def make_set(name, data, tmp, seed=1):
             return None
         rows = list(csv.DictReader(open(csv_path)))
         images = sorted(set(r["Name"] for r in rows))
-        first = set(images[: len(images) // 2])
+        first = set(images[len(images) // 2:] if swap else images[: len(images) // 2])
         train_csv = os.path.join(tmp, "train_points.csv")
         write_points([r for r in rows if r["Name"] in first], train_csv)
         train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
@@ -236,7 +240,7 @@ def make_set(name, data, tmp, seed=1):
             return None
         rows = suim_points(data, seed)
         images = sorted(set(r["Name"] for r in rows))
-        first = set(images[0::2])
+        first = set(images[1::2] if swap else images[0::2])
         train_rows = [r for r in rows if r["Name"] in first]
         kept = set(r["Label"] for r in train_rows)
         test_rows = [r for r in rows if r["Name"] not in first and r["Label"] in kept]
