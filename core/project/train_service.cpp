@@ -271,8 +271,8 @@ std::string resolveTrainable(Database& db, const TrainOptions& o) {
 
 TrainOptions preflightTraining(Project& project, const TrainOptions& options) {
   options.check();
-  REEF_CHECK(trainingAvailable(), "training needs LibTorch: this build has none (install libtorch-dev and configure "
-             "with -DREEF_WITH_TORCH=ON)");
+  std::string why;
+  REEF_CHECK(trainingAvailable(&why), "training needs LibTorch: ", why);
   TrainOptions o = options;
   o.trainable = resolveTrainable(project.db(), options);
   o = withTrainDefaults(o);

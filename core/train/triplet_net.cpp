@@ -20,7 +20,7 @@ NewTripletNetFn pluginFactory(std::string* why) {
 
 }  // namespace
 
-bool trainingAvailable() { return pluginFactory(nullptr) != nullptr; }
+bool trainingAvailable(std::string* why) { return pluginFactory(why) != nullptr; }
 
 std::unique_ptr<TripletNet> createTripletNet(const TripletNetOptions& options) {
   std::string why;

@@ -95,8 +95,9 @@ class TripletNet {
   virtual std::int64_t trainableParameters() const = 0;
 };
 
-// True when this build has LibTorch (training is possible).
-bool trainingAvailable();
+// True when this build has LibTorch (training is possible); else `why` (when given) says what is
+// missing: no plugin file, one that does not load (and the loader's reason), one from another build.
+bool trainingAvailable(std::string* why = nullptr);
 // Builds the network. Throws reef::Error for a bad configuration or, without LibTorch, says that
 // training needs LibTorch.
 std::unique_ptr<TripletNet> createTripletNet(const TripletNetOptions& options);

@@ -12,7 +12,8 @@ Fails (exit 1, one line per problem) when:
     `info` load OpenCV's image codecs: seen with the dynamic loader's own trace (LD_DEBUG=files);
   - with the LibTorch plugin built: `describe --backend resnet18` does not load it, or gives other
     numbers than the engine does in process;
-  - a file that is not the plugin, given as REEF_TORCH_PLUGIN, is not refused with a message.
+  - a file that is not the plugin, given as REEF_TORCH_PLUGIN, is not refused with a message (by
+    describe and by train, which names the same reason).
 """
 import os
 import re
@@ -103,6 +104,8 @@ def main():
                 bad.append(f"resnet18 through the plugin: shape {a.shape}, equal to the engine's: {np.array_equal(a, b)}")
     sqlite = next((l for l in ("/usr/lib/x86_64-linux-gnu/libsqlite3.so.0", "/lib/x86_64-linux-gnu/libsqlite3.so.0")
                    if os.path.exists(l)), None)
+    proj = os.path.join(work, "untrained.reef")
+    subprocess.run([R, "new", proj], check=True, stdout=subprocess.DEVNULL)
     for foreign, want in ((img, "could not be loaded"), (sqlite, "is not a ReefSearch LibTorch plugin"),
                           (os.path.join(work, "absent.so"), "was not found")):
         if not foreign:
@@ -112,6 +115,11 @@ def main():
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         if p.returncode != 1 or want not in p.stderr or os.path.exists(os.path.join(work, "x.npy")):
             bad.append(f"REEF_TORCH_PLUGIN={foreign}: exit {p.returncode}, {p.stderr.strip()[-300:]!r} (wanted '{want}')")
+        # train says the same reason (not a generic "this build has none"), before any work.
+        p = subprocess.run([R, "train", proj], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        if p.returncode != 1 or "training needs LibTorch: " not in p.stderr or want not in p.stderr:
+            bad.append(f"train with REEF_TORCH_PLUGIN={foreign}: exit {p.returncode}, {p.stderr.strip()[-300:]!r} "
+                       f"(wanted 'training needs LibTorch: ... {want}')")
     for b in bad:
         print(b)
     print(f"{len(bad)} problem(s)")
