@@ -346,6 +346,7 @@ SearchPanel::SearchPanel(ProjectSession* session, QWidget* parent) : QWidget(par
                                "resnet18 model of the project, such as one that Pipeline > Train... taught"));
   m_modelLabel = new QLabel(this);
   m_modelLabel->setObjectName(QStringLiteral("searchModelProblem"));
+  m_modelLabel->setTextFormat(Qt::RichText);  // the text is HTML-escaped
   m_modelLabel->setWordWrap(true);
 
   auto* searchRow = new QHBoxLayout;
@@ -518,8 +519,7 @@ void SearchPanel::fillSearches() {
 }
 
 QString SearchPanel::stateSignature() const {
-  // The model the settings resolve to as well: a re-clustering elsewhere changes what "" means.
-  std::string s = m_settings.toJson().dump() + "\n" + m_resolvedModel.toStdString();
+  std::string s = m_settings.toJson().dump();
   for (const auto& e : m_model->exemplars()) s += "\n" + e.toJson().dump();
   return QString::fromStdString(s);
 }

@@ -131,6 +131,9 @@ class SearchPanel : public QWidget {
   void reload();
   // The shown search's exemplars (every stored field) and settings as text: equal texts, same search.
   QString stateSignature() const;
+  // The name of the model the shown search's settings resolve to ("" = the clustering's resolved),
+  // as of the last reload: a re-clustering elsewhere changes it without changing the settings.
+  QString resolvedModel() const { return m_resolvedModel; }
 
  Q_SIGNALS:
   void exemplarsChanged();
@@ -163,7 +166,7 @@ class SearchPanel : public QWidget {
   QDoubleSpinBox* m_hold;
   QComboBox* m_modelChoice;  // "" = the clustering's model, else a model's name
   QLabel* m_modelLabel;      // why the chosen model cannot be used (hidden when it can)
-  QString m_resolvedModel;   // the model's name the settings resolve to (stateSignature)
+  QString m_resolvedModel;   // the model's name the settings resolve to (resolvedModel())
   QLabel* m_summary;
   QPushButton* m_up;
   QPushButton* m_down;

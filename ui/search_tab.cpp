@@ -61,9 +61,13 @@ SearchTab::SearchTab(ProjectSession* session, QWidget* parent) : QWidget(parent)
   // Exemplars added by the CLI or another window show up, in the list and in the preview's heatmap
   // (a stale undo step is refused there).
   connect(session, &ProjectSession::changedExternally, this, [this] {
-    const QString before = m_panel->stateSignature();
+    const QString before = m_panel->stateSignature(), modelBefore = m_panel->resolvedModel();
     m_panel->reload();
-    if (m_panel->stateSignature() == before) return;  // nothing of this search changed: no rebuild
+    if (m_panel->stateSignature() == before) {  // nothing of this search changed: its history stands
+      // A re-clustering (here or elsewhere) gave the clustering another model: the preview follows.
+      if (m_panel->resolvedModel() != modelBefore) m_preview->exemplarsChanged();
+      return;
+    }
     // The history was made on the search as it was; an undo would drop the other program's change.
     if (m_session->exemplarUndo()->count() > 0) {
       m_session->exemplarUndo()->clear();

@@ -328,7 +328,12 @@ void TrainDialog::buildUi() {
   connect(m_resumeButton, &QPushButton::clicked, this, [this] { resumeUnfinished(); });
   connect(m_closeButton, &QPushButton::clicked, this, &QDialog::close);
   connect(m_searchWithButton, &QPushButton::clicked, this, [this] {
-    if (m_report) Q_EMIT searchWithModel(QString::fromStdString(m_report->modelName));
+    if (!m_report) return;
+    if (m_session->path() != m_projectPath)  // the window has another project open since
+      return setStatus(tr("%1 is in %2, which is no longer the open project.")
+                           .arg(QString::fromStdString(m_report->modelName), m_projectPath),
+                       true);
+    Q_EMIT searchWithModel(QString::fromStdString(m_report->modelName));
   });
 }
 

@@ -18,6 +18,13 @@ int cmdTrain(int argc, char** argv);
 
 namespace {
 
+// Text as one POSIX shell word: in single quotes, each ' written as '\''.
+std::string shellQuoted(const std::string& text) {
+  std::string out = "'";
+  for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
 std::string fewShotLine(const Json& fs) {
   std::string out;
   for (const char* where : {"val_sequences", "folder"}) {
@@ -110,9 +117,9 @@ int cmdTrain(int argc, char** argv) {
                 static_cast<long long>(r.reembed["cluster"]["clusters"].asInt()));
   // Searches use the clustering's model unless they name one: say how this one reaches them.
   if (r.reembed.isNull())
-    std::printf("  searches keep their model; to search with this one: reefsearch exemplar settings '%s' [--search NAME] "
-                "--model '%s'\n",
-                args.positional()[0].c_str(), r.modelName.c_str());
+    std::printf("  searches keep their model; to search with this one (add --search NAME for another search than "
+                "'default'):\n    reefsearch exemplar settings %s --model %s\n",
+                shellQuoted(args.positional()[0]).c_str(), shellQuoted(r.modelName).c_str());
   else
     std::printf("  searches that use the clustering's model now search with %s\n", r.modelName.c_str());
   return 0;

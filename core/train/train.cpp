@@ -525,6 +525,9 @@ TrainReport runTraining(const TrainOptions& given, const TrainStart& start, cons
   const auto t0 = std::chrono::steady_clock::now();
   Evaluator eval(data, o);
   const std::string key = runKey(o, start, data);
+  // A run begun with those unused fields in its key (before they were set aside, or a record that
+  // reads back without head_init) still resumes under the key of the options as given.
+  const std::string givenKey = newHead ? key : runKey(given, start, data);
 
   TripletNetOptions no;
   no.backend = start.blob.backend;
@@ -550,7 +553,10 @@ TrainReport runTraining(const TrainOptions& given, const TrainStart& start, cons
   r.trainableParameters = net->trainableParameters();
   r.data = data.summary();
 
-  if (o.restart) store.discardUnfinished(key);
+  if (o.restart) {
+    store.discardUnfinished(key);
+    if (givenKey != key) store.discardUnfinished(givenKey);
+  }
   int epoch = 0, bestEpoch = 0;
   // A typed progress event (TrainEvent) for a front end; sent before the matching text line.
   auto sendEvent = [&](TrainEvent::Kind kind, int at, double loss = -1, double acc = -1, double fewShot = -1) {
@@ -569,7 +575,7 @@ TrainReport runTraining(const TrainOptions& given, const TrainStart& start, cons
   Json before = Json::object();
   StateDict best;
   TrainCheckpoint saved;
-  if (store.loadUnfinished(key, &saved)) {
+  if (store.loadUnfinished(key, &saved) || (givenKey != key && store.loadUnfinished(givenKey, &saved))) {
     r.runId = saved.runId;
     epoch = saved.epoch;
     bestEpoch = saved.bestEpoch;

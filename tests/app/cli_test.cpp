@@ -278,7 +278,7 @@ TEST(Cli, TrainedModelReachesTheSearchAndThePack) {
   CliRun t = run("train " + p + " --epochs 1 --triplets-per-epoch 32 --batch 8 --threads 1 --val-fraction 0.4");
   if (t.code != 0 && t.err.find("needs LibTorch") != std::string::npos) GTEST_SKIP() << t.err;
   ASSERT_EQ(t.code, 0) << t.err;
-  const std::string hint = "reefsearch exemplar settings '" + p + "' [--search NAME] --model 'weak-head-run1'";
+  const std::string hint = "reefsearch exemplar settings '" + p + "' --model 'weak-head-run1'";
   EXPECT_NE(t.out.find(hint), std::string::npos) << t.out;
   ASSERT_EQ(run("exemplar add " + p + " --patch 1").code, 0);
   CliRun before = run("pack " + p + " --out " + dir + "/before.pack --json");

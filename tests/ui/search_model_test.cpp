@@ -20,6 +20,7 @@
 #include "tests/ui/search_fixture.h"
 #include "ui/main_window.h"
 #include "ui/preview_view.h"
+#include "ui/project_session.h"
 #include "ui/search_panel.h"
 #include "ui/search_tab.h"
 
@@ -145,6 +146,26 @@ class SearchModelTest : public QObject {
     }
     QVERIFY(panel->setModelName(QStringLiteral("taught")));  // a usable one clears the problem
     QVERIFY(!problem->isVisible());
+
+    // Back on the clustering's model: another program gives the current clustering another model.
+    // The preview follows it, and the search's undo history stays (the search itself is unchanged).
+    n = preview->resultsReceived();
+    QVERIFY(panel->setModelName(QString()));
+    QVERIFY(waitResult(preview, n, 0));
+    QCOMPARE(preview->lastResult().model, QStringLiteral("classic-v1"));
+    const int steps = panel->undoStack()->count();
+    QVERIFY(steps > 0);
+    {
+      Database db(path.toStdString(), OpenMode::ReadWrite);
+      db.exec("UPDATE clusterings SET model_id = (SELECT id FROM models WHERE name = 'taught') WHERE is_current = 1");
+    }
+    n = preview->resultsReceived();
+    QVERIFY(w.session()->checkNow());
+    QCOMPARE(panel->resolvedModel(), QStringLiteral("taught"));
+    QVERIFY(choice->currentText().contains(QStringLiteral("the clustering's (taught)")));
+    QVERIFY(waitResult(preview, n, 0));
+    QCOMPARE(preview->lastResult().model, QStringLiteral("taught"));
+    QCOMPARE(panel->undoStack()->count(), steps);
   }
 };
 

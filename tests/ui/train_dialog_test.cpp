@@ -390,7 +390,7 @@ class TrainDialogTest : public QObject {
     QVERIFY(!d.cancelButton()->isEnabled());
     QVERIFY(d.startButton()->isEnabled());
     // Without a re-clustering searches keep their model: the result says how to search with this one,
-    // and the button asks for it (MainWindow::searchWithModel, tested in search_tab_test).
+    // and the button asks for it (MainWindow::searchWithModel, tested in search_model_test).
     QVERIFY2(d.resultText().contains(QStringLiteral("in the Model box of the Search preview tab")), qPrintable(d.resultText()));
     QVERIFY(d.searchWithButton()->isEnabled());
     QSignalSpy searchWith(&d, &TrainDialog::searchWithModel);
