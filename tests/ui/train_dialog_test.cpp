@@ -414,6 +414,13 @@ class TrainDialogTest : public QObject {
     d.startBox()->setCurrentIndex(d.startBox()->findText(QStringLiteral("Model classic-v1"), Qt::MatchStartsWith));
     QVERIFY(d.headWidthsBox()->isEnabled());
     QVERIFY(d.validate().startsWith(QStringLiteral("Head widths: must be whole numbers")));
+    // Once the window has another project open, the button refuses, naming the model's project.
+    QVERIFY(dialogSession.open(QString::fromStdString(testing::labelledReefCopy(m_dir))));
+    QSignalSpy late(&d, &TrainDialog::searchWithModel);
+    d.searchWithButton()->click();
+    QCOMPARE(late.count(), 0);
+    QVERIFY2(d.statusText().contains(QStringLiteral("no longer the open project")), qPrintable(d.statusText()));
+    QVERIFY(d.statusText().contains(QString::fromStdString(path)));
   }
 
   void cancelKeepsTheProjectConsistentAndResumeFinishes() {
