@@ -651,8 +651,9 @@ void MainWindow::showSearch() { m_tabs->setCurrentWidget(m_searchTab); }
 
 bool MainWindow::searchWithModel(const QString& model) {
   SearchPanel* panel = m_searchTab->panel();
-  m_session->checkNow();  // another program's change first, so the reload below does not absorb it
-  panel->reload();        // the list of models, with the one just stored
+  // Another program's change first (its reload is the panel's too), else a reload for the list of
+  // models with the one just stored.
+  if (!m_session->checkNow()) panel->reload();
   if (QString::fromStdString(panel->settings().model) == model) {
     showSearch();
     statusBar()->showMessage(tr("Search '%1' already searches with %2.").arg(panel->search(), model), 15000);

@@ -28,8 +28,10 @@
 #include <QVBoxLayout>
 
 #include <algorithm>
+#include <optional>
 
 #include "core/project/project.h"
+#include "core/embed/descriptor.h"
 #include "core/project/search_service.h"
 #include "core/util/error.h"
 #include "core/store/database.h"
@@ -530,9 +532,11 @@ void SearchPanel::reload() {
   fillSearches();
   m_settings = SearchSettings();
   m_settings.name = m_search.toStdString();
+  m_settingsRead = false;
   if (m_project) {
     try {
       m_settings = searchSettings(*m_project, m_search.toStdString());
+      m_settingsRead = true;
     } catch (const std::exception& e) {
       Q_EMIT statusMessage(QString::fromUtf8(e.what()));
     }
@@ -562,14 +566,26 @@ void SearchPanel::showSettings() {
   m_gain->setValue(m_settings.negativeGain);
   m_fit->setCurrentIndex(std::max(0, m_fit->findData(QString::fromLatin1(fitModeName(m_settings.fit)))));
   m_hold->setValue(m_settings.holdSeconds);
-  fillModels();
+  // The clustering's model, looked up once for the combo and (a search on it) the resolved model.
+  std::optional<SearchModel> clustering;
+  QString listFailure;
+  if (m_project) {
+    try {
+      clustering = searchModelNamed(*m_project, "");
+    } catch (const std::exception& e) {
+      listFailure = QString::fromUtf8(e.what());
+    }
+  }
+  fillModels(clustering ? &*clustering : nullptr, listFailure);
   QString problem;
   m_resolvedModel.clear();
   if (m_project) {
     try {
-      const SearchModel m = resolveSearchModel(*m_project, m_search.toStdString());
+      const SearchModel m = !m_settingsRead                        ? resolveSearchModel(*m_project, m_search.toStdString())
+                            : m_settings.model.empty() && clustering ? *clustering
+                                                                     : searchModelNamed(*m_project, m_settings.model);
       m_resolvedModel = QString::fromStdString(m.name);
-      if (m.backend != "classic" && m.backend != "resnet18")
+      if (!describableBackend(m.backend))
         problem = tr("This search cannot describe frames with %1 (%2): that model holds stored embeddings only; choose "
                      "a classic or resnet18 model.")
                       .arg(QString::fromStdString(m.name).toHtmlEscaped(), QString::fromStdString(m.backend).toHtmlEscaped());
@@ -606,17 +622,18 @@ void SearchPanel::saveSettings() {
 // model of the project by id (a trained one says so). A stored choice the search cannot use (a
 // model that holds stored embeddings only, or one no longer there) stays listed and says why, so the
 // combo shows what the search has.
-void SearchPanel::fillModels() {
+void SearchPanel::fillModels(const SearchModel* clusteringModel, const QString& failure) {
   QSignalBlocker block(m_modelChoice);
   m_modelChoice->clear();
   if (!m_project) return;
   QString clustering = QStringLiteral("?");
   std::vector<ModelRow> models;
   try {
-    const SearchModel m = searchModelNamed(*m_project, "");
+    if (!clusteringModel) throw Error(failure.toStdString());
     // Without a clustering that has a model (none yet, or only imported labels): plain classic.
-    clustering = m.modelId == 0 ? tr("%1, as it has no model").arg(QString::fromStdString(m.name))
-                                : QString::fromStdString(m.name);
+    clustering = clusteringModel->modelId == 0
+                     ? tr("%1, as it has no model").arg(QString::fromStdString(clusteringModel->name))
+                     : QString::fromStdString(clusteringModel->name);
     models = listModels(*m_project);
   } catch (const std::exception& e) {
     Q_EMIT statusMessage(tr("Cannot list the project's models: %1").arg(QString::fromUtf8(e.what())));
@@ -626,7 +643,7 @@ void SearchPanel::fillModels() {
   QString chosenLabel = tr("%1 (not in the project)").arg(chosen);
   for (const ModelRow& m : models) {
     const QString name = QString::fromStdString(m.name), backend = QString::fromStdString(m.backend);
-    if (m.backend != "classic" && m.backend != "resnet18") {  // stored embeddings only
+    if (!describableBackend(m.backend)) {  // stored embeddings only
       if (name == chosen) chosenLabel = tr("%1 (%2: stored embeddings only, cannot search)").arg(name, backend);
       continue;
     }

@@ -147,7 +147,8 @@ class SearchPanel : public QWidget {
   bool restoreSnapshot(const SearchSnapshot& snapshot, const QString& what, bool undo);
   void fillSearches();
   void showSettings();
-  void fillModels();
+  // The combo from the clustering's model (nullptr: its lookup failed, `failure` says why).
+  void fillModels(const SearchModel* clusteringModel, const QString& failure);
   void saveSettings();
   int currentRow() const;
 
@@ -167,6 +168,7 @@ class SearchPanel : public QWidget {
   QComboBox* m_modelChoice;  // "" = the clustering's model, else a model's name
   QLabel* m_modelLabel;      // why the chosen model cannot be used (hidden when it can)
   QString m_resolvedModel;   // the model's name the settings resolve to (resolvedModel())
+  bool m_settingsRead = false;  // the last reload read the search's settings (else they are defaults)
   QLabel* m_summary;
   QPushButton* m_up;
   QPushButton* m_down;

@@ -7,11 +7,11 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
-#include <optional>
 #include <string>
 #include <vector>
 
 #include "app/cli/args.h"
+#include "app/cli/model_arg.h"
 #include "app/cli/options_cli.h"
 #include "app/cli/progress.h"
 #include "core/embed/image_input.h"
@@ -21,7 +21,6 @@
 #include "core/embed/sequence_embedding.h"
 #include "core/embed/weights.h"
 #include "core/project/embed_service.h"
-#include "core/project/eval_service.h"
 #include "core/project/project.h"
 #include "core/util/error.h"
 #include "core/util/npy.h"
@@ -88,16 +87,7 @@ int cmdDescribe(int argc, char** argv) {
   if (!args.parse(argc, argv)) return 0;
   const std::string out = args.get("out");
   BackendOptions bo = backendOptionsFrom(args);
-  std::optional<EvalModelSpec> model;
-  if (args.has("model")) {
-    if (args.has("backend") || args.has("weights"))
-      throw UsageError("--model takes the model's own backend and weights: drop --backend/--weights");
-    try {
-      model = EvalModelSpec::fromModelArgument(args.get("model"), bo);
-    } catch (const Error& e) {
-      throw UsageError(e.what());
-    }
-  }
+  const EvalModelSpec spec = descriptorSpec(args, bo);
   cv::Size size;
   const bool resize = args.has("size");
   if (resize) size = descriptorSize(args);
@@ -126,7 +116,7 @@ int cmdDescribe(int argc, char** argv) {
   {
     TerminalProgress progress;
     // Notes (weights used, random-weights warning) go to stderr.
-    backend = model ? openEvalBackend(*model, &progress) : createBackend(bo, &progress);
+    backend = openEvalBackend(spec, &progress);
     const auto t0 = std::chrono::steady_clock::now();
     const std::size_t step = static_cast<std::size_t>(bo.batchSize);
     for (std::size_t b = 0; b < images.size(); b += step) {

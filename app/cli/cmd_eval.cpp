@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "app/cli/args.h"
+#include "app/cli/model_arg.h"
 #include "app/cli/options_cli.h"
 #include "app/cli/commands.h"
 #include "app/cli/progress.h"
@@ -69,13 +70,7 @@ std::vector<EvalModelSpec> descriptorSpecs(const Args& args) {
   runtime.randomSeed = static_cast<std::uint64_t>(args.getInt("init-seed"));
   std::vector<EvalModelSpec> specs;
   if (args.has("model")) {
-    if (args.has("backend") || args.has("weights"))
-      throw UsageError("--model takes the model's own backend and weights: drop --backend/--weights");
-    try {
-      specs.push_back(EvalModelSpec::fromModelArgument(args.get("model"), runtime));
-    } catch (const Error& e) {
-      throw UsageError(e.what());
-    }
+    specs.push_back(descriptorSpec(args, runtime));
     return specs;
   }
   const auto backends = splitList(args.get("backend"));

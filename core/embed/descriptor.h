@@ -100,6 +100,10 @@ struct BackendOptions {
 // foreign, wrong-architecture or NaN file). A backend's warning() is also sent to ctx->note().
 std::unique_ptr<DescriptorBackend> createBackend(const BackendOptions& options, JobContext* ctx = nullptr);
 
+// Whether a model of this backend can describe images (classic, resnet18), rather than hold stored
+// embeddings only (such as a synthetic project's).
+inline bool describableBackend(const std::string& backend) { return backend == "classic" || backend == "resnet18"; }
+
 // Where `reefsearch weights fetch` puts the official file by default:
 // $REEF_WEIGHTS_DIR, else $XDG_DATA_HOME/reefsearch/weights, else ~/.local/share/reefsearch/weights,
 // followed by /resnet18-f37072fd.pth.

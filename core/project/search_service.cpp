@@ -233,7 +233,7 @@ void setSearchSettings(Project& project, const SearchSettings& s) {
     // A new model must be one the search can describe with, so a typo is refused here and not at the
     // next heatmap or pack.
     const SearchModel m = searchModelNamed(project, s.model);
-    REEF_CHECK(m.backend == "classic" || m.backend == "resnet18", "model '", m.name, "' (", m.backend,
+    REEF_CHECK(describableBackend(m.backend), "model '", m.name, "' (", m.backend,
                ") holds stored embeddings only; a search needs a classic or resnet18 model");
   }
   auto& u = db.prepare(

@@ -495,6 +495,15 @@ TrainStart prepareStart(ModelBlob blob, std::int64_t modelId, const TrainOptions
   return s;
 }
 
+namespace {
+
+// What head_init "auto" means for these widths: the identity where they allow it.
+std::string resolvedHeadInit(const std::vector<int>& widths) {
+  return headCanStartAsIdentity(widths) ? "identity" : "random";
+}
+
+}  // namespace
+
 TrainOptions withTrainDefaults(TrainOptions o) {
   REEF_CHECK(!o.trainable.empty(), "training: the trainable part must be resolved first");
   const bool head = o.trainable == "head";
@@ -503,7 +512,7 @@ TrainOptions withTrainDefaults(TrainOptions o) {
   if (o.epochs == 0) o.epochs = head ? 20 : 10;
   if (o.patience == 0) o.patience = head ? 5 : 3;
   o.precision = head ? "fp32" : precisionName(resolvePrecision(o.precision));
-  if (o.headInit == "auto") o.headInit = headCanStartAsIdentity(o.headWidths) ? "identity" : "random";
+  if (o.headInit == "auto") o.headInit = resolvedHeadInit(o.headWidths);
   return o;
 }
 
@@ -518,7 +527,7 @@ TrainReport runTraining(const TrainOptions& given, const TrainStart& start, cons
   if (!newHead) {
     const TrainOptions d;
     o.headWidths = d.headWidths;
-    if (o.headInit != "auto") o.headInit = headCanStartAsIdentity(d.headWidths) ? "identity" : "random";  // as resolved
+    if (o.headInit != "auto") o.headInit = resolvedHeadInit(d.headWidths);  // as withTrainDefaults resolves it
   }
   REEF_CHECK(!o.trainable.empty() && o.epochs > 0 && o.patience > 0 && o.augment >= 0 && o.colourJitter >= 0,
              "training: options must be resolved (withTrainDefaults) first");
