@@ -387,13 +387,16 @@ struct Evaluator {
   }
 };
 
-// Channel statistics of the classic descriptors of the training side's patches (every cell, at most
-// kStatsPatches patches in a fixed order): a new head standardises its input with them.
+// Channel statistics of the classic descriptors of every patch the run read, both sides of the split
+// (every cell, at most kStatsPatches patches in a fixed order): a new head standardises its input
+// with them. They use no label, so the validation side's patches take part: on a small import (SUIM:
+// three training images and one validation image) the training side alone gave a channel less than
+// half its spread over the four, and the standardised start lost 3.4 points at 5 shots on other images.
 constexpr std::size_t kStatsPatches = 4000;
 void trainingStatistics(const TrainData& d, const TrainOptions& o, std::vector<float>* mean, std::vector<float>* invStd) {
   std::vector<std::int64_t> ids;
-  for (int i : d.train)
-    for (auto p : d.sequences[static_cast<std::size_t>(i)].patches) ids.push_back(p);
+  for (const auto& s : d.sequences)
+    for (auto p : s.patches) ids.push_back(p);
   if (ids.size() > kStatsPatches) {
     std::vector<std::int64_t> pick;
     for (std::size_t k = 0; k < kStatsPatches; ++k) pick.push_back(ids[k * ids.size() / kStatsPatches]);

@@ -30,6 +30,8 @@ Sets (from ../shared/data, skipped when absent):
              and evaluated with --group-by a 160 px tile of the image (four test images are too few
              groups for eval classify's exclusion at 5 shots). A reef unlike Sea-thru.
   points-swap, suim-swap  the same sets with the two sides exchanged: a second held-out split of each.
+  points-rN, suim-rN      the same sets with a random half of the images imported (numpy's
+             default_rng(N) permutation) and the other half evaluated: more held-out splits.
 
 Usage: /usr/bin/python3 tests/bench/train/bench_learning.py [--build build] [--data ../shared/data]
            [--sets seathru,points] [--out DIR] [--seed S] [--paired-repeats N]
@@ -40,6 +42,7 @@ import argparse
 import csv
 import json
 import os
+import re
 import shlex
 import subprocess
 import sys
@@ -207,6 +210,17 @@ def make_set(name, data, tmp, seed=1):
     the same sets with the two sides exchanged (the other images imported, the first ones evaluated)."""
     swap = name.endswith("-swap")
     name = name[:-len("-swap")] if swap else name
+    m = re.fullmatch(r"(points|suim)-r(\d+)", name)
+    part = int(m.group(2)) if m else None  # a random half of the images, drawn with this seed
+    name = m.group(1) if m else name
+
+    def first_half(images):
+        if part is not None:
+            order = np.random.default_rng(part).permutation(len(images))
+            return set(images[k] for k in order[: len(images) // 2])
+        if name == "points":
+            return set(images[len(images) // 2:] if swap else images[: len(images) // 2])
+        return set(images[1::2] if swap else images[0::2])
     if name == "seathru" and not swap:
         base = os.path.join(data, "seathru_d3", "patches")
         if not os.path.isdir(base):
@@ -223,7 +237,7 @@ def make_set(name, data, tmp, seed=1):
             return None
         rows = list(csv.DictReader(open(csv_path)))
         images = sorted(set(r["Name"] for r in rows))
-        first = set(images[len(images) // 2:] if swap else images[: len(images) // 2])
+        first = first_half(images)
         train_csv = os.path.join(tmp, "train_points.csv")
         write_points([r for r in rows if r["Name"] in first], train_csv)
         train_dir, test_dir = os.path.join(tmp, "train_patches"), os.path.join(tmp, "test_patches")
@@ -240,7 +254,7 @@ def make_set(name, data, tmp, seed=1):
             return None
         rows = suim_points(data, seed)
         images = sorted(set(r["Name"] for r in rows))
-        first = set(images[1::2] if swap else images[0::2])
+        first = first_half(images)
         train_rows = [r for r in rows if r["Name"] in first]
         kept = set(r["Label"] for r in train_rows)
         test_rows = [r for r in rows if r["Name"] not in first and r["Label"] in kept]

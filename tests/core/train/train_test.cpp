@@ -25,6 +25,7 @@
 #include "core/project/embed_service.h"
 #include "core/project/model_service.h"
 #include "core/project/train_service.h"
+#include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "tests/core/train/train_fixture.h"
 
@@ -108,6 +109,37 @@ TEST_F(TrainTest, ClassicHeadWeakModeRaisesFewShotAccuracy) {
   EXPECT_EQ(head.mean.size(), 48u);
   ASSERT_EQ(head.layers.size(), 2u);
   EXPECT_EQ(head.layers[0].out, 128);
+  // Its input statistics are those of every patch the run read, both sides of the split (they use
+  // no label; the training side alone misjudges a channel's spread on a small import).
+  {
+    const TrainData data = loadTrainData(db, "weak", o.valFraction);
+    ClassicBackend classic{ClassicOptions{}};
+    auto meanOf = [&](const std::vector<int>& side) {
+      std::vector<cv::Mat> imgs;
+      for (int i : side)
+        for (auto pid : data.sequences[static_cast<size_t>(i)].patches) imgs.push_back(decodeTrainPatch(data, pid, 128));
+      const DescriptorBatch b = classic.describe(imgs);
+      const size_t cells = static_cast<size_t>(b.rows) * b.cols;
+      std::vector<double> m(kClassicChannels, 0.0);
+      for (int k = 0; k < b.n; ++k)
+        for (int c = 0; c < kClassicChannels; ++c)
+          for (size_t j = 0; j < cells; ++j) m[static_cast<size_t>(c)] += b.image(k)[static_cast<size_t>(c) * cells + j];
+      for (auto& v : m) v /= static_cast<double>(b.n) * static_cast<double>(cells);
+      return m;
+    };
+    std::vector<int> all(data.sequences.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    ASSERT_LE(all.size(), 4000u) << "the fixture fits under the statistics' sample, so the mean is exact";
+    const std::vector<double> both = meanOf(all), trainSide = meanOf(data.train);
+    double offBoth = 0, offTrain = 0;
+    for (int c = 0; c < kClassicChannels; ++c) {
+      const double scale = std::fabs(both[static_cast<size_t>(c)]) + 1e-3;
+      offBoth = std::max(offBoth, std::fabs(head.mean[static_cast<size_t>(c)] - both[static_cast<size_t>(c)]) / scale);
+      offTrain = std::max(offTrain, std::fabs(head.mean[static_cast<size_t>(c)] - trainSide[static_cast<size_t>(c)]) / scale);
+    }
+    EXPECT_LT(offBoth, 1e-3) << "the head's input mean is the mean over both sides";
+    EXPECT_GT(offTrain, 1e-3) << "and not the training side's (the sides differ on this fixture)";
+  }
   // The trainer's float arithmetic and the backend's agree on a patch.
   TripletNetOptions no;
   no.backend = "classic";
