@@ -36,6 +36,7 @@ class QPushButton;
 class QSpinBox;
 
 namespace reef {
+class Json;
 class Project;
 struct TrainOptions;
 struct TrainReport;
@@ -97,6 +98,10 @@ class TrainDialog : public QDialog {
   QComboBox* headInitBox() const { return m_headInit; }
   QPushButton* startButton() const { return m_startButton; }
   QPushButton* cancelButton() const { return m_cancelButton; }
+  // The few-shot rows of the result (before / after, mean ± std, per side: the validation side and
+  // the eval folder), with a note per reason for a shot count the side could not score.
+  static QString fewShotRows(const Json& before, const Json& after);
+
   // "Search with this model": on once a run stored a model; emits searchWithModel(its name).
   QPushButton* searchWithButton() const { return m_searchWithButton; }
 

@@ -36,6 +36,40 @@ QString fewShotCell(const Json& fs, const char* where, const char* shots) {
 
 }  // namespace
 
+QString TrainDialog::fewShotRows(const Json& before, const Json& after) {
+  QString rows;
+  for (const char* where : {"val_sequences", "folder"}) {
+    if (!before.find(where) && !after.find(where)) continue;
+    // Short row labels under a section row per side: the values (mean ± std) keep the width.
+    if (QLatin1String(where) == QLatin1String("folder")) rows += tr("<tr><td colspan='3'><i>eval folder</i></td></tr>");
+    // A shot count the side cannot score (eval classify refuses it) says why, once per reason.
+    QStringList reasons;
+    QVector<QStringList> shotsOf;
+    for (const char* shots : {"1-shot", "5-shot", "10-shot"}) {
+      rows += tr("<tr><td style='white-space: nowrap'>%1</td><td align='right' style='white-space: nowrap'>%2</td>"
+                 "<td align='right' style='white-space: nowrap; padding-left: 8px'>%3</td></tr>")
+                  .arg(QLatin1String(shots))
+                  .arg(fewShotCell(before, where, shots), fewShotCell(after, where, shots));
+      const std::string key = std::string(shots) + "-skipped";
+      const Json* side = after.find(where) ? after.find(where) : before.find(where);
+      const Json* why = side ? side->find(key) : nullptr;
+      if (!why || !why->isString()) continue;
+      const QString reason = QString::fromStdString(why->asString()).toHtmlEscaped();
+      const int k = static_cast<int>(reasons.indexOf(reason));
+      if (k < 0) {
+        reasons << reason;
+        shotsOf.push_back({QLatin1String(shots)});
+      } else {
+        shotsOf[k] << QLatin1String(shots);
+      }
+    }
+    for (int k = 0; k < reasons.size(); ++k)
+      rows += tr("<tr><td colspan='3'><small>%1 not scored: %2</small></td></tr>")
+                  .arg(shotsOf[k].join(QStringLiteral(", ")), reasons[k]);
+  }
+  return rows;
+}
+
 void TrainDialog::onProgress(qint64 done, qint64 total, const QString& text) {
   if (!m_running) return;
   if (total > 0) {
@@ -140,18 +174,7 @@ void TrainDialog::showReport() {
   setStatus(tr("Done: model %1 stored%2.").arg(QString::fromStdString(r.modelName),
                                               r.resumed ? tr(" (resumed after epoch %1)").arg(r.resumedFromEpoch)
                                                         : QString()));
-  QString fewShot;
-  for (const char* where : {"val_sequences", "folder"}) {
-    if (!r.fewShotBefore.find(where) && !r.fewShotAfter.find(where)) continue;
-    // Short row labels under a section row per side: the values (mean ± std) keep the width.
-    const bool folder = QLatin1String(where) == QLatin1String("folder");
-    if (folder) fewShot += tr("<tr><td colspan='3'><i>eval folder</i></td></tr>");
-    for (const char* shots : {"1-shot", "5-shot", "10-shot"})
-      fewShot += tr("<tr><td style='white-space: nowrap'>%1</td><td align='right' style='white-space: nowrap'>%2</td>"
-                    "<td align='right' style='white-space: nowrap; padding-left: 8px'>%3</td></tr>")
-                     .arg(QLatin1String(shots))
-                     .arg(fewShotCell(r.fewShotBefore, where, shots), fewShotCell(r.fewShotAfter, where, shots));
-  }
+  const QString fewShot = fewShotRows(r.fewShotBefore, r.fewShotAfter);
   // Where the model goes from here: a re-clustering makes it the clustering's model, which searches
   // use by default; otherwise a search uses it once it is chosen in its Model box.
   QString reembed;

@@ -43,6 +43,20 @@ std::string fewShotLine(const Json& fs) {
   return out.empty() ? std::string("n/a (no labelled validation data)") : out;
 }
 
+// The shot counts a side could not score (eval classify refuses them), with the reason: one line
+// per side, empty when every count was scored.
+std::string fewShotSkipped(const Json& fs) {
+  std::string out;
+  for (const char* where : {"val_sequences", "folder"}) {
+    const Json* w = fs.find(where);
+    if (!w) continue;
+    for (const char* k : {"1-shot", "5-shot", "10-shot"})
+      if (const Json* why = w->find(std::string(k) + "-skipped"); why && why->isString())
+        out += std::string("  few-shot not scored: ") + where + " " + k + ": " + why->asString() + "\n";
+  }
+  return out;
+}
+
 }  // namespace
 
 int cmdTrain(int argc, char** argv) {
@@ -109,6 +123,7 @@ int cmdTrain(int argc, char** argv) {
   std::printf("  validation triplet accuracy %.3f -> %.3f\n", r.valAccuracyBefore, r.valAccuracyAfter);
   std::printf("  few-shot before: %s\n  few-shot after:  %s\n", fewShotLine(r.fewShotBefore).c_str(),
               fewShotLine(r.fewShotAfter).c_str());
+  std::fputs(fewShotSkipped(r.fewShotAfter.isNull() ? r.fewShotBefore : r.fewShotAfter).c_str(), stdout);
   if (const Json* notes = r.data.isObject() ? r.data.find("notes") : nullptr)
     for (const auto& n : notes->items()) std::printf("  note: %s\n", n.asString().c_str());
   if (!r.reembed.isNull())

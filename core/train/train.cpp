@@ -317,7 +317,13 @@ struct Evaluator {
         co.seed = opt.seed;
         std::vector<int> skipped;
         Split probe = drawSplit(set, shots, co.seed, 0, &skipped);
-        if (probe.keptClasses.size() < 2 || probe.queries.empty()) continue;
+        if (probe.keptClasses.size() < 2 || probe.queries.empty()) {
+          r.set(std::to_string(shots) + "-shot-skipped",
+                probe.keptClasses.size() < 2
+                    ? "fewer than two classes have " + std::to_string(shots + 1) + " items in two or more groups"
+                    : std::string("no item is left outside the exemplars' groups to classify"));
+          continue;
+        }
         SilentJobContext quiet;
         ShotResult sr;
         try {

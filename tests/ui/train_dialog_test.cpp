@@ -29,6 +29,7 @@
 #include "core/train/train_data.h"
 #include "core/train/triplet_net.h"
 #include "core/util/job.h"
+#include "core/util/json.h"
 #include "tests/core/train/train_fixture.h"
 #include "ui/job_runner.h"
 #include "ui/main_window.h"
@@ -326,6 +327,26 @@ class TrainDialogTest : public QObject {
     QCOMPARE(TrainDialog::jobTitle(o), QStringLiteral("Training (sequences mode, last, up to 10 epochs)"));
     o.epochs = 3;
     QCOMPARE(TrainDialog::jobTitle(o), QStringLiteral("Training (sequences mode, last, up to 3 epochs)"));
+  }
+
+  // A shot count the validation side could not score shows "–" and says why, once per reason.
+  void unscoredShotCountsSayWhy() {
+    auto score = [](double a) { return Json::object().set("accuracy", a).set("std", 0.01); };
+    const std::string why = "at 5 shots the exemplars cover every group <3 images>";
+    Json before = Json::object().set(
+        "val_sequences", Json::object().set("1-shot", score(0.5)).set("5-shot-skipped", why).set("10-shot-skipped", why));
+    Json after = Json::object().set(
+        "val_sequences", Json::object().set("1-shot", score(0.75)).set("5-shot-skipped", why).set("10-shot-skipped", why));
+    const QString rows = TrainDialog::fewShotRows(before, after);
+    QVERIFY2(rows.contains(QStringLiteral("0.500")) && rows.contains(QStringLiteral("0.750")), qPrintable(rows));
+    QVERIFY2(rows.contains(QStringLiteral("5-shot, 10-shot not scored: at 5 shots the exemplars cover every group "
+                                          "&lt;3 images&gt;")),
+             qPrintable(rows));
+    QCOMPARE(rows.count(QStringLiteral("not scored")), 1);
+    // Every count scored: no note.
+    Json all = Json::object().set(
+        "val_sequences", Json::object().set("1-shot", score(0.5)).set("5-shot", score(0.6)).set("10-shot", score(0.7)));
+    QVERIFY(!TrainDialog::fewShotRows(all, all).contains(QStringLiteral("not scored")));
   }
 
   void shortRunPlotsEveryEpochAndStoresAModel() {
