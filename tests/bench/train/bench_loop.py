@@ -17,7 +17,9 @@ truth and are left out. Then, in one run on the same project:
 
 Usage: /usr/bin/python3 tests/bench/train/bench_loop.py [--build build] [--data ../shared/data]
            [--out DIR] [--loop 0.6,0.75] [--epochs 10]
-Prints the CPU, a markdown table of actions and writes OUT/loop.json.
+Prints the CPU, a markdown table of actions and writes OUT/loop.json. Where seathru_d3/patches/test is
+present, also eval classify on it with classic-v1 and with the model each loop trained on pass 1's
+labels (what the person's first pass taught the search operator).
 """
 import argparse
 import collections
@@ -108,6 +110,22 @@ def move_proposals(proj, rows, y):
             "precision": float(right.sum() / max(1, proposed.sum()))}
 
 
+def loop_model(copy):
+    """The model the loop trained in its kept copy (the current clustering's), or None."""
+    db = sqlite3.connect(copy)
+    row = db.execute("SELECT m.name FROM clusterings c JOIN models m ON m.id = c.model_id WHERE c.is_current = 1 "
+                     "AND m.name != 'classic-v1'").fetchone()
+    db.close()
+    return row[0] if row else None
+
+
+def few_shot(R, patches, proj, model):
+    """eval classify's mean accuracy per shot count ({"1": a, "5": a, "10": a}) with PROJECT:MODEL."""
+    o, _ = run([R, "eval", "classify", "--patches", patches, "--model", f"{proj}:{model}", "--json"])
+    j = json.loads(o)
+    return {str(x["shots"]): x["accuracy"]["mean"] for x in j["results"]}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default="build")
@@ -188,6 +206,14 @@ def main():
             print(f"loop {c}: the trained operator's sequence embeddings: 1-NN {tb['nn1']:.3f}, LDA {tb['lda_cv']:.3f}, "
                   f"logistic regression {tb['logreg_cv']:.3f}; moves proposed after pass 1 {tb['proposals']['proposed']}, "
                   f"right {tb['proposals']['proposals_right']} (precision {tb['proposals']['precision']:.2f})")
+            # What pass 1's labels taught the operator, on labelled patches the loop never saw.
+            test = os.path.join(os.path.abspath(a.data), "seathru_d3", "patches", "test")
+            model = loop_model(copy)
+            if os.path.isdir(test) and model:
+                fs = {m: few_shot(R, test, copy, m) for m in ("classic-v1", model)}
+                r["patches_test_few_shot"] = fs
+                print(f"loop {c}: eval classify on seathru_d3/patches/test, classic-v1 -> {model} (trained on pass 1's "
+                      f"labels): " + ", ".join(f"{k}-shot {fs['classic-v1'][k]:.3f} -> {fs[model][k]:.3f}" for k in fs[model]))
 
     print("\n| run | paper actions (coverage) | workbench actions (coverage) | pass 1 | pass 2 | ratio | clusters after re-clustering, coverage inherited |")
     print("|---|---|---|---|---|---|---|")
