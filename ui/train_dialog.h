@@ -98,9 +98,10 @@ class TrainDialog : public QDialog {
   QComboBox* headInitBox() const { return m_headInit; }
   QPushButton* startButton() const { return m_startButton; }
   QPushButton* cancelButton() const { return m_cancelButton; }
-  // The few-shot rows of the result (before / after, mean ± std, per side: the validation side and
-  // the eval folder), with a note per reason for a shot count the side could not score.
-  static QString fewShotRows(const Json& before, const Json& after);
+  // The few-shot rows of the result table (before / after, mean ± std, per side: the validation
+  // side and the eval folder); `notes` gets a line per reason for a shot count a side could not
+  // score (shown under the table).
+  static QString fewShotRows(const Json& before, const Json& after, QString* notes = nullptr);
 
   // "Search with this model": on once a run stored a model; emits searchWithModel(its name).
   QPushButton* searchWithButton() const { return m_searchWithButton; }

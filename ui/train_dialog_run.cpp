@@ -36,7 +36,7 @@ QString fewShotCell(const Json& fs, const char* where, const char* shots) {
 
 }  // namespace
 
-QString TrainDialog::fewShotRows(const Json& before, const Json& after) {
+QString TrainDialog::fewShotRows(const Json& before, const Json& after, QString* notes) {
   QString rows;
   for (const char* where : {"val_sequences", "folder"}) {
     if (!before.find(where) && !after.find(where)) continue;
@@ -54,7 +54,9 @@ QString TrainDialog::fewShotRows(const Json& before, const Json& after) {
       const Json* side = after.find(where) ? after.find(where) : before.find(where);
       const Json* why = side ? side->find(key) : nullptr;
       if (!why || !why->isString()) continue;
-      const QString reason = QString::fromStdString(why->asString()).toHtmlEscaped();
+      QString reason = QString::fromStdString(why->asString());
+      if (reason.startsWith(QLatin1String("classify: "))) reason.remove(0, 10);  // eval classify's prefix
+      reason = reason.toHtmlEscaped();
       const int k = static_cast<int>(reasons.indexOf(reason));
       if (k < 0) {
         reasons << reason;
@@ -63,9 +65,11 @@ QString TrainDialog::fewShotRows(const Json& before, const Json& after) {
         shotsOf[k] << QLatin1String(shots);
       }
     }
-    for (int k = 0; k < reasons.size(); ++k)
-      rows += tr("<tr><td colspan='3'><small>%1 not scored: %2</small></td></tr>")
-                  .arg(shotsOf[k].join(QStringLiteral(", ")), reasons[k]);
+    if (notes)
+      for (int k = 0; k < reasons.size(); ++k)
+        *notes += tr("<br><small>%1%2 not scored: %3</small>")
+                      .arg(QLatin1String(where) == QLatin1String("folder") ? tr("Eval folder ") : QString(),
+                           shotsOf[k].join(QStringLiteral(", ")), reasons[k]);
   }
   return rows;
 }
@@ -174,7 +178,8 @@ void TrainDialog::showReport() {
   setStatus(tr("Done: model %1 stored%2.").arg(QString::fromStdString(r.modelName),
                                               r.resumed ? tr(" (resumed after epoch %1)").arg(r.resumedFromEpoch)
                                                         : QString()));
-  const QString fewShot = fewShotRows(r.fewShotBefore, r.fewShotAfter);
+  QString fewShotNotes;
+  const QString fewShot = fewShotRows(r.fewShotBefore, r.fewShotAfter, &fewShotNotes);
   // Where the model goes from here: a re-clustering makes it the clustering's model, which searches
   // use by default; otherwise a search uses it once it is chosen in its Model box.
   QString reembed;
@@ -220,7 +225,7 @@ void TrainDialog::showReport() {
           .arg(r.tripletsPerSecond, 0, 'f', 1)
           .arg(r.valAccuracyBefore, 0, 'f', 3)
           .arg(r.valAccuracyAfter, 0, 'f', 3)
-          .arg(fewShot, reembed));
+          .arg(fewShot, fewShotNotes + reembed));
 }
 
 }  // namespace reef::ui

@@ -124,6 +124,7 @@ int cmdDescribe(int argc, char** argv) {
       std::vector<cv::Mat> chunk(images.begin() + static_cast<std::ptrdiff_t>(b),
                                  images.begin() + static_cast<std::ptrdiff_t>(std::min(images.size(), b + step)));
       DescriptorBatch d = backend->describe(chunk);
+      weightPatchCells(d, backend->centreSigma());  // patch descriptors carry a model's centre weighting
       if (all.n == 0) {
         all.channels = d.channels;
         all.rows = d.rows;

@@ -1,6 +1,7 @@
 #include "core/embed/classic_head.h"
 
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 #include "core/embed/classic.h"
@@ -32,7 +33,13 @@ std::string ClassicHead::describeShape() const {
     if (i > 0) s += " -> ReLU";
     s += " -> " + std::to_string(layers[i].out);
   }
-  return s + " per cell";
+  s += " per cell";
+  if (centreSigma > 0) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, ", centre-weighted (sigma %.3g of the window)", centreSigma);
+    s += buf;
+  }
+  return s;
 }
 
 void ClassicHead::apply(const float* in, std::size_t cells, float* out) const {
@@ -74,6 +81,7 @@ StateDict ClassicHead::toStateDict() const {
     d.set("input_mean", WeightTensor{{kClassicChannels}, mean, "F32"});
     d.set("input_inv_std", WeightTensor{{kClassicChannels}, invStd, "F32"});
   }
+  if (centreSigma > 0) d.set("centre_sigma", WeightTensor{{1}, {static_cast<float>(centreSigma)}, "F32"});
   for (std::size_t i = 0; i < layers.size(); ++i) {
     const auto& l = layers[i];
     const std::string p = "layer" + std::to_string(i);
@@ -92,6 +100,7 @@ Json ClassicHead::toJson() const {
       .set("in", kClassicChannels)
       .set("widths", widths)
       .set("parameters", parameters())
+      .set("centre_sigma", centreSigma)
       .set("shape", describeShape());
 }
 
@@ -141,6 +150,14 @@ ClassicHead parseClassicHead(const StateDict& tensors, const std::string& what) 
     h.invStd = s->data;
     known.insert("input_mean");
     known.insert("input_inv_std");
+  }
+  if (const WeightTensor* c = tensors.find("centre_sigma")) {
+    REEF_CHECK(c->shape.size() == 1 && c->shape[0] == 1, what, ": 'centre_sigma' must be [1], got ", c->shapeString());
+    checkFinite(*c, what, "centre_sigma");
+    REEF_CHECK(c->data[0] >= 0 && c->data[0] <= kMaxCentreSigma, what, ": 'centre_sigma' must be in [0, ",
+               kMaxCentreSigma, "], got ", c->data[0]);
+    h.centreSigma = c->data[0];
+    known.insert("centre_sigma");
   }
   int in = kClassicChannels;
   for (int i = 0; i < kMaxLayers; ++i) {

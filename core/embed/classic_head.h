@@ -10,6 +10,8 @@
 //    "input_mean" [48], "input_inv_std" [48]: the channel statistics of the project's own training
 //    patches, fixed; then "layer0.weight" [H0, 48], "layer0.bias" [H0], "layer1.weight" [H1, H0], ...
 //    with a ReLU between layers (none after the last): z = (x - mean) * inv_std, y = L_k(...ReLU(L_0 z)).
+//    Optional "centre_sigma" [1]: the centre weighting of windows (core/embed/descriptor.h,
+//    centreWeights): a patch's or window's cells count by their distance from its centre.
 // The output has Cout = rows of the last layer channels per cell. LibTorch-free: the trainer
 // (core/train/triplet_net_torch.cpp) builds the same arithmetic in LibTorch and stores it in this form.
 
@@ -33,6 +35,7 @@ struct ClassicHead {
   std::vector<float> mean, invStd;  // 48 each, or both empty (no standardisation)
   std::vector<ClassicHeadLayer> layers;  // at least one; ReLU between them
   bool legacyLinear = false;        // stored as "projection" / "bias"
+  double centreSigma = 0;           // "centre_sigma": 0 = every cell of a window counts the same
 
   int outChannels() const { return layers.empty() ? 0 : layers.back().out; }
   std::int64_t parameters() const;
@@ -45,7 +48,7 @@ struct ClassicHead {
 
 // Checks and unpacks a classic head's tensors (either form); `what` names the source in messages.
 // Refuses unknown tensor names, wrong shapes, a missing layer, NaN or infinite values, a zero or
-// negative inverse std.
+// negative inverse std, a centre sigma outside [0, kMaxCentreSigma].
 ClassicHead parseClassicHead(const StateDict& tensors, const std::string& what);
 
 // Whether the tensors look like a classic head (either form) rather than, say, a ResNet18 trunk.

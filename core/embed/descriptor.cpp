@@ -1,5 +1,6 @@
 #include "core/embed/descriptor.h"
 
+#include <cmath>
 #include <cstdlib>
 #include <thread>
 
@@ -94,6 +95,32 @@ std::string defaultWeightsPath() {
     dir = ".";
   }
   return dir + "/resnet18-" + kResNet18ImageNetSha256Prefix + ".pth";
+}
+
+std::vector<float> centreWeights(double sigma, int rows, int cols) {
+  std::vector<float> a;
+  if (!(sigma > 0) || rows <= 0 || cols <= 0) return a;
+  a.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) {
+      const double dy = (y + 0.5) / rows - 0.5, dx = (x + 0.5) / cols - 0.5;
+      a[static_cast<std::size_t>(y) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(x)] =
+          static_cast<float>(std::exp(-(dy * dy + dx * dx) / (2.0 * sigma * sigma)));
+    }
+  return a;
+}
+
+void weightPatchCells(DescriptorBatch& d, double sigma) {
+  const std::vector<float> a = centreWeights(sigma, d.rows, d.cols);
+  if (a.empty()) return;
+  const std::size_t cells = a.size();
+  std::vector<float> root(cells);
+  for (std::size_t i = 0; i < cells; ++i) root[i] = std::sqrt(a[i]);
+  for (int n = 0; n < d.n; ++n) {
+    float* img = d.image(n);
+    for (int c = 0; c < d.channels; ++c)
+      for (std::size_t i = 0; i < cells; ++i) img[static_cast<std::size_t>(c) * cells + i] *= root[i];
+  }
 }
 
 void checkDescriptorInput(const std::vector<cv::Mat>& images) {

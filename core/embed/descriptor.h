@@ -56,11 +56,30 @@ class DescriptorBackend {
   // Non-empty when results will be poor for a reason the user must know (random weights).
   virtual std::string warning() const { return {}; }
 
+  // Centre weighting (see centreWeights below): how much a patch's or window's cells count by
+  // their distance from its centre, as the Gaussian's sigma in units of the window's side; 0 (every
+  // backend but a trained classic head that has it): every cell counts the same.
+  virtual double centreSigma() const { return 0; }
+
   // Describes `images` (BGR CV_8UC3, all the same size, sides positive multiples of kCellSize).
   // Processes them in batches internally. Throws reef::Error for bad input (naming the index).
   // Not thread-safe: use one backend from one thread at a time.
   virtual DescriptorBatch describe(const std::vector<cv::Mat>& images) = 0;
 };
+
+// Centre weighting. A patch's label (a CoralNet point, a drawn box) belongs to its centre, and its
+// border cells often show something else, so a model may weight the cosine of two grids of h x w
+// cells by cell: cos_a(u, v) = sum_i a_i <u_i, v_i> / sqrt(sum_i a_i |u_i|^2 * sum_i a_i |v_i|^2),
+// a_i = exp(-d_i^2 / (2 sigma^2)) with d_i the distance of cell i's centre from the grid's centre in
+// units of the grid's side (rows and columns each), sigma = centreSigma(). Patch descriptors
+// (embeddings, eval classify, describe) carry sqrt(a_i) in their cells (weightPatchCells), so a
+// plain cosine of two of them is cos_a; a heatmap slides the unweighted exemplar grid over the
+// frame grid with a as the window's weights (core/search/heatmap.h, GridView::weights).
+constexpr double kMaxCentreSigma = 10.0;
+// a_i for an h x w grid, row-major (h * w values, the centre cells' 1 at most); empty when sigma <= 0.
+std::vector<float> centreWeights(double sigma, int rows, int cols);
+// Scales every cell of every image of `d` by sqrt(a_i) (nothing when sigma <= 0).
+void weightPatchCells(DescriptorBatch& d, double sigma);
 
 // The arithmetic of the resnet18 backend (the classic backend always computes in fp32). bf16: the
 // trunk's weights and activations in bfloat16 on NHWC tensors (oneDNN's bf16 kernels, fp32

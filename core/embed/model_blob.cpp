@@ -34,6 +34,7 @@ class NamedBackend : public DescriptorBackend {
   Json params() const override { return m_inner->params(); }
   int channels() const override { return m_inner->channels(); }
   std::string warning() const override { return m_inner->warning(); }
+  double centreSigma() const override { return m_inner->centreSigma(); }
   DescriptorBatch describe(const std::vector<cv::Mat>& images) override { return m_inner->describe(images); }
 
  private:

@@ -59,6 +59,7 @@ class ProjectedClassicBackend : public DescriptorBackend {
   std::string modelName() const override { return m_name; }
   Json params() const override;
   int channels() const override { return m_out; }
+  double centreSigma() const override { return m_head.centreSigma; }
   DescriptorBatch describe(const std::vector<cv::Mat>& images) override;
 
  private:

@@ -122,6 +122,7 @@ PatchDescriptors describePatches(const PatchSet& set, DescriptorBackend& backend
       images.push_back(resizeForDescriptor(readImageFile(path), cv::Size(kEvalPatchSize, kEvalPatchSize)));
     }
     DescriptorBatch batch = backend.describe(images);
+    weightPatchCells(batch, backend.centreSigma());  // a model's centre weighting (descriptor.h)
     const int dim = static_cast<int>(batch.imageSize());
     if (d.dim == 0) {
       d.dim = dim;

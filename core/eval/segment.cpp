@@ -227,6 +227,8 @@ SegmentResult evaluateSegmentation(const SegmentationImages& eval, const Segment
   // Exemplar descriptors, described on first use and kept.
   std::map<std::tuple<int, int, int>, std::vector<float>> exemplarCache;
   const int channels = backend.channels();
+  // A model's centre weighting weights every drawn window's cosine (descriptor.h).
+  const std::vector<float> windowWeights = centreWeights(backend.centreSigma(), kWindowCells, kWindowCells);
   auto describeWindows = [&](const std::vector<const Window*>& ws) {
     std::vector<cv::Mat> crops;
     std::vector<std::tuple<int, int, int>> keys;
@@ -297,7 +299,8 @@ SegmentResult evaluateSegmentation(const SegmentationImages& eval, const Segment
         for (int c = 0; c < k; ++c)
           for (const auto* w : drawn[static_cast<std::size_t>(c)]) {
             const auto& g = exemplarCache.at(std::make_tuple(w->image, w->x, w->y));
-            drawnViews.push_back(GridView{g.data(), channels, kWindowCells, kWindowCells});
+            drawnViews.push_back(GridView{g.data(), channels, kWindowCells, kWindowCells,
+                                          windowWeights.empty() ? nullptr : windowWeights.data()});
           }
         CentredGrids centred;
         if (options.centre == Centre::Frame) centred = centreOnFrame(raw, drawnViews);

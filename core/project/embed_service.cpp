@@ -230,6 +230,7 @@ EmbedReport embedSequences(Project& project, DescriptorBackend& backend, const E
     auto flush = [&] {
       if (batch.empty()) return;
       DescriptorBatch d = backend.describe(batch);
+      weightPatchCells(d, backend.centreSigma());  // a model's centre weighting (descriptor.h)
       REEF_CHECK(d.imageSize() == dim, "internal: descriptor size ", d.imageSize(), " != ", dim);
       for (std::size_t i = 0; i < batch.size(); ++i) {
         Pending& p = pending[owner[i]];

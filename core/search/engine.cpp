@@ -130,6 +130,8 @@ void SearchEngine::check(const std::vector<ExemplarGrid>& exemplars) const {
 void SearchEngine::setExemplars(std::vector<ExemplarGrid> exemplars) {
   check(exemplars);
   m_exemplars = std::move(exemplars);
+  m_cellWeights.clear();
+  for (const auto& g : m_exemplars) m_cellWeights.push_back(centreWeights(m_backend->centreSigma(), g.rows, g.cols));
   m_uniformGrid = true;
   for (const auto& g : m_exemplars)
     m_uniformGrid = m_uniformGrid && g.rows == m_exemplars.front().rows && g.cols == m_exemplars.front().cols;
@@ -176,7 +178,10 @@ HeatmapResult SearchEngine::heatmap(const FrameDescriptor& frame) const {
   auto t0 = Clock::now();
   std::vector<GridView> views;
   views.reserve(m_exemplars.size());
-  for (const auto& g : m_exemplars) views.push_back(g.view());
+  for (std::size_t k = 0; k < m_exemplars.size(); ++k) {
+    views.push_back(m_exemplars[k].view());
+    if (!m_cellWeights[k].empty()) views.back().weights = m_cellWeights[k].data();
+  }
   if (m_settings.centre == Centre::Frame) {
     const CentredGrids centred = centreOnFrame(fv, views);
     std::vector<GridView> cviews;

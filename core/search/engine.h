@@ -138,6 +138,7 @@ class SearchEngine {
   void check(const std::vector<ExemplarGrid>& exemplars) const;
   std::shared_ptr<DescriptorBackend> m_backend;
   std::vector<ExemplarGrid> m_exemplars;
+  std::vector<std::vector<float>> m_cellWeights;  // per exemplar: the backend's centreWeights (or empty)
   EngineSettings m_settings;
   bool m_uniformGrid = true;  // all exemplars have one grid size
 };

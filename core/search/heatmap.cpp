@@ -169,9 +169,12 @@ std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector
   using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   Eigen::Map<const RowMat> f(frame.data, C, H * W);
   RowMat e(C, offset.back());
-  for (std::size_t k = 0; k < exemplars.size(); ++k)
+  for (std::size_t k = 0; k < exemplars.size(); ++k) {
     e.middleCols(offset[k], offset[k + 1] - offset[k]) =
         Eigen::Map<const RowMat>(exemplars[k].data, C, exemplars[k].rows * exemplars[k].cols);
+    if (const float* a = exemplars[k].weights)  // sum_i a_i <window cell i, exemplar cell i>
+      for (int q = 0; q < exemplars[k].rows * exemplars[k].cols; ++q) e.col(offset[k] + q) *= a[q];
+  }
   // D(p, q) = <frame cell p, exemplar cell q>: (HW x C) * (C x Q).
   const RowMat d = f.transpose() * e;
   // Squared norm of every frame cell (double accumulation) and its 2-D prefix sums for window norms.
@@ -188,9 +191,10 @@ std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector
   for (std::size_t k = 0; k < exemplars.size(); ++k) {
     const GridView& ex = exemplars[k];
     const int h = ex.rows, w = ex.cols, outH = H - h + 1, outW = W - w + 1;
+    const float* a = ex.weights;
     double exSq = 0;
     for (std::size_t i = 0; i < static_cast<std::size_t>(C) * h * w; ++i)
-      exSq += static_cast<double>(ex.data[i]) * ex.data[i];
+      exSq += static_cast<double>(ex.data[i]) * ex.data[i] * (a ? a[i % (static_cast<std::size_t>(h) * w)] : 1.0f);
     const double exNorm = std::sqrt(exSq);
     cv::Mat m(outH, outW, CV_32F);
     for (int i = 0; i < outH; ++i) {
@@ -200,8 +204,14 @@ std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector
           const float* drow = d.data() + static_cast<std::size_t>((i + dy) * W + j) * d.cols() + offset[k] + dy * w;
           for (int dx = 0; dx < w; ++dx) dot += drow[static_cast<std::size_t>(dx) * d.cols() + dx];
         }
-        const double sq = prefix[(i + h) * (W + 1) + j + w] - prefix[i * (W + 1) + j + w] -
-                          prefix[(i + h) * (W + 1) + j] + prefix[i * (W + 1) + j];
+        double sq = 0;
+        if (a) {  // the window's weighted squared norm (h * w cells: cheap beside the product)
+          for (int dy = 0; dy < h; ++dy)
+            for (int dx = 0; dx < w; ++dx) sq += a[dy * w + dx] * cellSq[(i + dy) * W + j + dx];
+        } else {
+          sq = prefix[(i + h) * (W + 1) + j + w] - prefix[i * (W + 1) + j + w] - prefix[(i + h) * (W + 1) + j] +
+               prefix[i * (W + 1) + j];
+        }
         const double denom = std::sqrt(std::max(sq, 0.0)) * exNorm;
         m.at<float>(i, j) = denom > 0 ? static_cast<float>(std::clamp(dot / denom, -1.0, 1.0)) : 0.0f;
       }
@@ -216,6 +226,7 @@ cv::Mat slidingCosineReference(const GridView& frame, const GridView& exemplar) 
   const int C = frame.channels, H = frame.rows, W = frame.cols, h = exemplar.rows, w = exemplar.cols;
   auto F = [&](int c, int y, int x) { return static_cast<double>(frame.data[(static_cast<std::size_t>(c) * H + y) * W + x]); };
   auto E = [&](int c, int y, int x) { return static_cast<double>(exemplar.data[(static_cast<std::size_t>(c) * h + y) * w + x]); };
+  auto A = [&](int y, int x) { return exemplar.weights ? static_cast<double>(exemplar.weights[y * w + x]) : 1.0; };
   cv::Mat out(H - h + 1, W - w + 1, CV_32F);
   for (int i = 0; i + h <= H; ++i) {
     for (int j = 0; j + w <= W; ++j) {
@@ -223,10 +234,10 @@ cv::Mat slidingCosineReference(const GridView& frame, const GridView& exemplar) 
       for (int c = 0; c < C; ++c)
         for (int y = 0; y < h; ++y)
           for (int x = 0; x < w; ++x) {
-            const double a = F(c, i + y, j + x), b = E(c, y, x);
-            dot += a * b;
-            nf += a * a;
-            ne += b * b;
+            const double a = F(c, i + y, j + x), b = E(c, y, x), wt = A(y, x);
+            dot += wt * a * b;
+            nf += wt * a * a;
+            ne += wt * b * b;
           }
       out.at<float>(i, j) = (nf > 0 && ne > 0) ? static_cast<float>(dot / std::sqrt(nf * ne)) : 0.0f;
     }

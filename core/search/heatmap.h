@@ -32,6 +32,10 @@ namespace reef {
 struct GridView {
   const float* data = nullptr;
   int channels = 0, rows = 0, cols = 0;
+  // An exemplar's cell weights a_i (rows * cols, row-major; core/embed/descriptor.h's
+  // centreWeights of the model's centre sigma): the cosine of a window is weighted by them, on the
+  // window's cells and the exemplar's alike. Null: every cell counts the same. Ignored on a frame.
+  const float* weights = nullptr;
 };
 
 enum class FitMode { Letterbox, Crop, Squash };
@@ -87,7 +91,7 @@ struct CentredGrids {
   std::vector<std::vector<float>> exemplars;  // in input order
   GridView frameView(const GridView& like) const { return {frame.data(), like.channels, like.rows, like.cols}; }
   GridView exemplarView(std::size_t k, const GridView& like) const {
-    return {exemplars[k].data(), like.channels, like.rows, like.cols};
+    return {exemplars[k].data(), like.channels, like.rows, like.cols, like.weights};
   }
 };
 // reef::Error when an exemplar's channels differ from the frame's.

@@ -95,6 +95,12 @@ const OptionTable<TrainOptions>& TrainOptions::table() {
           // A head run with the random start (all head runs before the identity start) stores none:
           // its record and run key keep their old form, so an unfinished one still resumes.
           .storedIf([](const O& o) { return o.trainable == "head" && o.headInit != "random"; })
+          .real("centre_sigma", &O::centreSigma,
+                "a new classic head's centre weighting: cells of a patch or window count by a Gaussian of their "
+                "distance from its centre, sigma as a fraction of its side (0 = every cell the same)",
+                0, kMaxCentreSigma, false, false)
+          .metavar("S")
+          .storedIf([](const O& o) { return o.trainable == "head" && o.centreSigma > 0; })
           .integer("few_shot_repeats", &O::fewShotEpisodes, "few-shot repeats of the before / after evaluation", 1,
                    kOptionUnbounded)
           .cliFlag("repeats")
@@ -167,6 +173,7 @@ TrainOptions TrainOptions::fromJson(const Json& j) { return fromJson(j, TrainOpt
 TrainOptions TrainOptions::fromJson(const Json& j, TrainOptions base) {
   TrainOptions o = table().fromJson(j, std::move(base));
   if (o.trainable == "head" && !j.find("head_init")) o.headInit = "random";  // a record from before it, or random
+  if (!j.find("centre_sigma")) o.centreSigma = 0;  // a record from before it, or none
   return o;
 }
 
@@ -537,6 +544,9 @@ TrainReport runTraining(const TrainOptions& given, const TrainStart& start, cons
     const TrainOptions d;
     o.headWidths = d.headWidths;
     if (o.headInit != "auto") o.headInit = resolvedHeadInit(d.headWidths);  // as withTrainDefaults resolves it
+    // A continued head keeps its own centre weighting (its tensors'), and the record says which.
+    const WeightTensor* cs = start.blob.backend == "classic" ? start.tensors.find("centre_sigma") : nullptr;
+    o.centreSigma = cs && !cs->data.empty() ? cs->data[0] : 0.0;
   }
   REEF_CHECK(!o.trainable.empty() && o.epochs > 0 && o.patience > 0 && o.augment >= 0 && o.colourJitter >= 0,
              "training: options must be resolved (withTrainDefaults) first");
@@ -560,6 +570,7 @@ TrainReport runTraining(const TrainOptions& given, const TrainStart& start, cons
     no.headWidths = o.headWidths;
     no.identityStart = o.headInit == "identity";
     no.initSeed = o.seed;
+    no.centreSigma = o.centreSigma;
   }
   auto net = createTripletNet(no);
 

@@ -31,6 +31,9 @@ namespace reef {
 class JobContext;
 struct TrainData;
 
+// The default centre sigma of a new classic head (measured in core/train/README.md, "Centre weighting").
+constexpr double kDefaultCentreSigma = 0.375;
+
 struct TrainOptions {
   std::string mode = "weak";        // weak | clusters | sequences (train_data.h)
   std::string trainable;            // all | last (resnet18) | head (classic); "" = what fits the start
@@ -73,6 +76,12 @@ struct TrainOptions {
   // default initialisation) or "auto" (identity where head_widths can pass 48 channels through,
   // else random). withTrainDefaults resolves auto; a head run stores it, a resnet18 run does not.
   std::string headInit = "auto";
+  // A new classic head's centre weighting (core/embed/descriptor.h, centreWeights): the Gaussian's
+  // sigma as a fraction of a patch's or window's side; 0 = every cell counts the same (all heads
+  // before it). Stored in the head's weights, so searches, embeddings and eval classify with the
+  // model use it; a head run with 0 stores no field (its record and key keep their old form). A
+  // continued head keeps its own.
+  double centreSigma = kDefaultCentreSigma;
   std::string name;                 // the new model's name; "" = "<mode>-<trainable>-run<id>"
 
   // Each field bound once to its key, help, range and check (core/util/options.h); the CLI, the

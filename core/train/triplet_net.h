@@ -56,6 +56,10 @@ struct TripletNetOptions {
   // weight and bias is the random initialisation scaled by 0.1.
   bool identityStart = false;
   std::uint64_t initSeed = 0;        // the new head's initialisation
+  // The new head's centre weighting (core/embed/descriptor.h): its cells are scaled by
+  // sqrt(centreWeights) before the descriptor is flattened, in training and in the stored model
+  // ("centre_sigma"); 0 = none. A started head keeps its own.
+  double centreSigma = 0;
   double lr = 6e-4;
   double margin = 0.5;
   int threads = 0;                   // 0 = all cores

@@ -436,6 +436,9 @@ class HeadNet : public NetBase {
       m_layers.emplace_back(w, b);
     }
     m_out = h.outChannels();
+    // The centre weighting: a new head's from the options, a started one keeps its own.
+    m_centreSigma = m_legacy ? 0.0 : o.start.empty() ? o.centreSigma : h.centreSigma;
+    if (m_centreSigma > 0) addParam("centre_sigma", at::full({1}, static_cast<float>(m_centreSigma)), false);
   }
   int dim(int imageSize) const override { return m_out * (imageSize / kCellSize) * (imageSize / kCellSize); }
 
@@ -455,11 +458,17 @@ class HeadNet : public NetBase {
       x = at::matmul(w, x) + m_params.at(m_layers[i].second).view({1, w.size(0), 1});
       if (i + 1 < m_layers.size()) x = at::relu(x);
     }
+    if (m_centreSigma > 0) {  // sqrt(a) per cell, as the stored model's patch descriptors (descriptor.h)
+      std::vector<float> a = centreWeights(m_centreSigma, d.rows, d.cols);
+      for (float& v : a) v = std::sqrt(v);
+      x = x * at::from_blob(a.data(), {1, 1, cells}, at::kFloat).clone().to(m_device);
+    }
     return x;  // N x Cout x cells (CHW order when flattened)
   }
 
  private:
   bool m_legacy = false, m_standardise = false;
+  double m_centreSigma = 0;
   std::vector<std::pair<std::string, std::string>> m_layers;  // weight, bias names
   int m_out = kClassicChannels;
 };

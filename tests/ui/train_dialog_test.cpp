@@ -337,16 +337,30 @@ class TrainDialogTest : public QObject {
         "val_sequences", Json::object().set("1-shot", score(0.5)).set("5-shot-skipped", why).set("10-shot-skipped", why));
     Json after = Json::object().set(
         "val_sequences", Json::object().set("1-shot", score(0.75)).set("5-shot-skipped", why).set("10-shot-skipped", why));
-    const QString rows = TrainDialog::fewShotRows(before, after);
+    QString notes;
+    const QString rows = TrainDialog::fewShotRows(before, after, &notes);
     QVERIFY2(rows.contains(QStringLiteral("0.500")) && rows.contains(QStringLiteral("0.750")), qPrintable(rows));
-    QVERIFY2(rows.contains(QStringLiteral("5-shot, 10-shot not scored: at 5 shots the exemplars cover every group "
-                                          "&lt;3 images&gt;")),
-             qPrintable(rows));
-    QCOMPARE(rows.count(QStringLiteral("not scored")), 1);
+    QVERIFY2(notes.contains(QStringLiteral("5-shot, 10-shot not scored: at 5 shots the exemplars cover every group "
+                                           "&lt;3 images&gt;")),
+             qPrintable(notes));
+    QCOMPARE(notes.count(QStringLiteral("not scored")), 1);
+    QVERIFY(!rows.contains(QStringLiteral("not scored")));
+    // eval classify's prefix is dropped; another reason is its own line.
+    after = Json::object().set("val_sequences", Json::object()
+                                                    .set("1-shot", score(0.75))
+                                                    .set("5-shot-skipped", "classify: none left at 5 shots")
+                                                    .set("10-shot-skipped", "classify: none left at 10 shots"));
+    notes.clear();
+    TrainDialog::fewShotRows(before, after, &notes);
+    QVERIFY2(notes.contains(QStringLiteral("5-shot not scored: none left at 5 shots")) &&
+                 notes.contains(QStringLiteral("10-shot not scored: none left at 10 shots")),
+             qPrintable(notes));
     // Every count scored: no note.
     Json all = Json::object().set(
         "val_sequences", Json::object().set("1-shot", score(0.5)).set("5-shot", score(0.6)).set("10-shot", score(0.7)));
-    QVERIFY(!TrainDialog::fewShotRows(all, all).contains(QStringLiteral("not scored")));
+    notes.clear();
+    TrainDialog::fewShotRows(all, all, &notes);
+    QVERIFY(notes.isEmpty());
   }
 
   void shortRunPlotsEveryEpochAndStoresAModel() {

@@ -93,6 +93,19 @@ TEST(EmbedCli, DescribeWithAProjectModelAppliesItsHead) {
   for (size_t i = 0; i < want.size(); ++i) worst = std::max(worst, std::abs(static_cast<double>(d.data[i]) - want[i]));
   EXPECT_LT(worst, 1e-4);
   EXPECT_GT(std::abs(want[0] - grid[0]), 1e-3);  // the head changed the values
+  // A centre-weighted head: describe writes patch descriptors, so its cells carry sqrt(a).
+  ClassicHead centred = head;
+  centred.centreSigma = 0.375;
+  test::insertClassicHeadModel(Project::open(project)->db(), "centred", centred);
+  r = run("describe " + dir + "/a.png --model " + project + ":centred --out " + dir + "/c.npy");
+  ASSERT_EQ(r.code, 0) << r.output;
+  NpyArray dc = readNpy(dir + "/c.npy");
+  const std::vector<float> a4x3 = centreWeights(0.375, 4, 3);
+  worst = 0;
+  for (size_t i = 0; i < want.size(); ++i)
+    worst = std::max(worst, std::abs(static_cast<double>(dc.data[i]) - want[i] * std::sqrt(a4x3[i % 12])));
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_LT(a4x3[0], 0.9f);  // a corner weighs less
 
   // The model's own backend: --backend is refused; an unknown model lists the project's; nothing written.
   r = run("describe " + dir + "/a.png --model " + project + ":taught --backend classic --out " + dir + "/x.npy");

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/embed/descriptor.h"
 #include "core/util/error.h"
 
 namespace reef {
@@ -74,6 +75,63 @@ TEST(SlidingCosine, PastedExemplarPeaksAtItsWindow) {
   for (auto& x : f) x *= 3.5f;
   cv::Mat m2 = slidingCosine({f.data(), C, 16, 16}, {e.data(), C, 4, 4});
   EXPECT_LT(cv::norm(m, m2, cv::NORM_INF), 1e-5);
+}
+
+// A model's centre weighting (core/embed/descriptor.h): the weighted sliding cosine matches the
+// weighted plain loops, equals the plain cosine of the patch descriptors that carry sqrt(a) in their
+// cells (what embeddings and eval classify compare), and a pasted exemplar still scores 1 there.
+TEST(SlidingCosine, CentreWeightedWindows) {
+  std::mt19937 rng(3);
+  const int C = 24, H = 12, W = 12;
+  auto f = randomGrid(C, H, W, rng);
+  std::vector<std::vector<float>> ex = {randomGrid(C, 4, 4, rng), randomGrid(C, 3, 4, rng)};
+  const int dims[2][2] = {{4, 4}, {3, 4}};
+  std::vector<std::vector<float>> a = {centreWeights(0.375, 4, 4), centreWeights(0.375, 3, 4)};
+  ASSERT_EQ(a[0].size(), 16u);
+  EXPECT_GT(a[0][5], a[0][0]) << "a centre cell counts more than a corner";
+  EXPECT_FLOAT_EQ(a[0][5], a[0][10]);
+  EXPECT_TRUE(centreWeights(0, 4, 4).empty());
+  std::vector<GridView> views;
+  for (int k = 0; k < 2; ++k) views.push_back({ex[k].data(), C, dims[k][0], dims[k][1], a[k].data()});
+  GridView fv{f.data(), C, H, W};
+  auto maps = slidingCosineBatch(fv, views);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT(cv::norm(maps[k], slidingCosineReference(fv, views[k]), cv::NORM_INF), 1e-5) << k;
+    GridView plain = views[k];
+    plain.weights = nullptr;
+    EXPECT_GT(cv::norm(maps[k], slidingCosine(fv, plain), cv::NORM_INF), 1e-3) << "the weights change the map";
+  }
+  // Window (i, j) = (5, 3) of the frame as a patch descriptor, and the exemplar as one: both weighted
+  // by weightPatchCells, their plain cosine is the weighted window's value.
+  DescriptorBatch d;
+  d.n = 2;
+  d.channels = C;
+  d.rows = d.cols = 4;
+  d.data.resize(2 * static_cast<std::size_t>(C) * 16);
+  for (int c = 0; c < C; ++c)
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 4; ++x) {
+        d.data[(static_cast<std::size_t>(c) * 4 + y) * 4 + x] = f[(static_cast<std::size_t>(c) * H + 5 + y) * W + 3 + x];
+        d.image(1)[(c * 4 + y) * 4 + x] = ex[0][(static_cast<std::size_t>(c) * 4 + y) * 4 + x];
+      }
+  weightPatchCells(d, 0.375);
+  double dot = 0, n0 = 0, n1 = 0;
+  for (std::size_t i = 0; i < d.imageSize(); ++i) {
+    dot += double(d.image(0)[i]) * d.image(1)[i];
+    n0 += double(d.image(0)[i]) * d.image(0)[i];
+    n1 += double(d.image(1)[i]) * d.image(1)[i];
+  }
+  EXPECT_NEAR(maps[0].at<float>(5, 3), dot / std::sqrt(n0 * n1), 1e-5);
+  // Pasted at (2, 6), the exemplar scores 1 there, the best of the map.
+  for (int c = 0; c < C; ++c)
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 4; ++x) f[(static_cast<std::size_t>(c) * H + 2 + y) * W + 6 + x] = ex[0][(c * 4 + y) * 4 + x];
+  cv::Mat m = slidingCosine(fv, views[0]);
+  cv::Point maxLoc;
+  double maxVal;
+  cv::minMaxLoc(m, nullptr, &maxVal, nullptr, &maxLoc);
+  EXPECT_EQ(maxLoc, cv::Point(6, 2));
+  EXPECT_NEAR(maxVal, 1.0, 1e-5);
 }
 
 TEST(SlidingCosine, RefusesMismatchedGrids) {

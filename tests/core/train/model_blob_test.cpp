@@ -175,6 +175,25 @@ TEST(ModelBlob, ClassicStandardisedMlpHead) {
   stray.set("layer1.extra", WeightTensor{{1}, {0.f}, "F32"});
   blob.weights = serializeSafetensors(stray);
   EXPECT_NE(errorOf([&] { createBackendFromBlob(blob, o); }).find("unexpected tensor"), std::string::npos);
+  // The centre weighting travels with the weights: the backend reports it (its describe() stays
+  // per cell; patch consumers weight the cells), it round-trips, and a bad value is refused.
+  EXPECT_EQ(backend->centreSigma(), 0.0);
+  StateDict weighted = head;
+  weighted.set("centre_sigma", WeightTensor{{1}, {0.375f}, "F32"});
+  blob.weights = serializeSafetensors(weighted);
+  auto wb = createBackendFromBlob(blob, o);
+  EXPECT_FLOAT_EQ(static_cast<float>(wb->centreSigma()), 0.375f);
+  const DescriptorBatch dw = wb->describe(imgs);
+  EXPECT_EQ(dw.data, d.data) << "describe() itself is not weighted";
+  const ClassicHead parsed = parseClassicHead(weighted, "head");
+  EXPECT_FLOAT_EQ(static_cast<float>(parseClassicHead(parsed.toStateDict(), "again").centreSigma), 0.375f);
+  EXPECT_NE(parsed.describeShape().find("centre-weighted"), std::string::npos);
+  for (float bad : {-0.1f, 11.0f, std::nanf("")}) {
+    StateDict b = head;
+    b.set("centre_sigma", WeightTensor{{1}, {bad}, "F32"});
+    blob.weights = serializeSafetensors(b);
+    EXPECT_NE(errorOf([&] { createBackendFromBlob(blob, o); }).find("centre_sigma"), std::string::npos) << bad;
+  }
 }
 
 TEST(ModelBlob, ParseRefusesGarbage) {

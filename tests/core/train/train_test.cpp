@@ -150,7 +150,12 @@ TEST_F(TrainTest, ClassicHeadWeakModeRaisesFewShotAccuracy) {
   cv::Mat patch(128, 128, CV_8UC3);
   cv::randu(patch, 0, 255);
   const std::vector<float> e = net->embed({patch});
+  // The default new head is centre-weighted; the stored model says so, and a patch descriptor
+  // (weightPatchCells, as embed and eval classify) is what the trainer computes.
+  EXPECT_FLOAT_EQ(static_cast<float>(backend->centreSigma()), static_cast<float>(kDefaultCentreSigma));
+  EXPECT_DOUBLE_EQ(blob.params["training"]["options"]["centre_sigma"].asDouble(), kDefaultCentreSigma);
   DescriptorBatch d = backend->describe({patch});
+  weightPatchCells(d, backend->centreSigma());
   double norm = 0;
   for (float v : d.data) norm += double(v) * v;
   norm = std::sqrt(norm);
