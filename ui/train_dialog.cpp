@@ -155,10 +155,20 @@ void TrainDialog::buildUi() {
   m_headInit->addItem(tr("random: PyTorch's default initialisation"), QStringLiteral("random"));
   m_headInit->setCurrentIndex(std::max(0, m_headInit->findData(QString::fromStdString(d.headInit))));
   m_headInit->setToolTip(QString::fromStdString(headTable.at("head_init").help));
+  m_centreSigma = new QDoubleSpinBox(netBox);
+  m_centreSigma->setObjectName(QStringLiteral("centreSigma"));
+  m_centreSigma->setRange(0.0, kMaxCentreSigma);
+  m_centreSigma->setDecimals(3);
+  m_centreSigma->setSingleStep(0.025);
+  m_centreSigma->setSpecialValueText(tr("off"));
+  m_centreSigma->setValue(d.centreSigma);
+  m_centreSigma->setToolTip(tr("%1; for a new head").arg(QString::fromStdString(headTable.at("centre_sigma").help)));
   auto* headRow = new QHBoxLayout;
   headRow->addWidget(m_headWidths, 1);
   headRow->addWidget(new QLabel(tr("Head start:"), netBox));
   headRow->addWidget(m_headInit, 2);
+  headRow->addWidget(new QLabel(tr("Centre σ:"), netBox));
+  headRow->addWidget(m_centreSigma);
   netForm->addRow(tr("Head widths:"), headRow);
   settings->addWidget(netBox);
 
@@ -422,6 +432,7 @@ void TrainDialog::updateStartChoices() {
                                 : tr("classic (colour and texture cells; a new head starts from random weights)"));
   m_headWidths->setEnabled(newHead && !m_running);
   m_headInit->setEnabled(newHead && !m_running);
+  m_centreSigma->setEnabled(newHead && !m_running);
 }
 
 bool TrainDialog::startsNewHead() const {
@@ -458,6 +469,7 @@ TrainOptions TrainDialog::options() const {
   if (startsNewHead()) {  // else the defaults: the fields are off and their text is not checked
     parseHeadWidths(m_headWidths->text(), &o.headWidths);  // check() refuses what does not parse
     o.headInit = m_headInit->currentData().toString().toStdString();
+    o.centreSigma = m_centreSigma->value();
   }
   return o;
 }
@@ -497,6 +509,7 @@ void TrainDialog::setOptions(const TrainOptions& o) {
   m_name->setText(QString::fromStdString(o.name));
   m_headWidths->setText(headWidthsText(o.headWidths));
   select(m_headInit, o.headInit);
+  m_centreSigma->setValue(o.centreSigma);
   updateStartChoices();
 }
 

@@ -96,6 +96,7 @@ class TrainDialog : public QDialog {
   QCheckBox* reembedBox() const { return m_reembed; }
   QLineEdit* headWidthsBox() const { return m_headWidths; }
   QComboBox* headInitBox() const { return m_headInit; }
+  QDoubleSpinBox* centreSigmaBox() const { return m_centreSigma; }
   QPushButton* startButton() const { return m_startButton; }
   QPushButton* cancelButton() const { return m_cancelButton; }
   // The few-shot rows of the result table (before / after, mean ± std, per side: the validation
@@ -157,6 +158,7 @@ class TrainDialog : public QDialog {
   QCheckBox* m_augment = nullptr;
   QLineEdit* m_headWidths = nullptr;  // a new classic head's layer widths, "128,64"
   QComboBox* m_headInit = nullptr;    // auto | identity | random
+  QDoubleSpinBox* m_centreSigma = nullptr;  // a new classic head's centre weighting (0 = off)
   QCheckBox* m_reembed = nullptr;
   QCheckBox* m_restart = nullptr;
   QLineEdit* m_name = nullptr;

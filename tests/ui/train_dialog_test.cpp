@@ -6,6 +6,7 @@
 
 #include <QAction>
 #include <QComboBox>
+#include <QDoubleSpinBox>
 #include <QDir>
 #include <QMenu>
 #include <QLineEdit>
@@ -140,6 +141,15 @@ class TrainDialogTest : public QObject {
     QVERIFY(d->headInitBox()->isEnabled());
     QCOMPARE(d->headWidthsBox()->text(), QStringLiteral("96,96,48"));
     QCOMPARE(d->options().toJson().dump(), h.toJson().dump());
+    // The centre weighting (--centre-sigma): the default, 0 = off (no field in the record), a value.
+    QVERIFY(d->centreSigmaBox()->isEnabled());
+    QCOMPARE(d->centreSigmaBox()->value(), kDefaultCentreSigma);
+    d->centreSigmaBox()->setValue(0);
+    QCOMPARE(d->centreSigmaBox()->text(), QStringLiteral("off"));
+    QVERIFY(!d->options().toJson().find("centre_sigma"));
+    d->centreSigmaBox()->setValue(0.5);
+    QCOMPARE(d->options().centreSigma, 0.5);
+    d->centreSigmaBox()->setValue(kDefaultCentreSigma);
     d->headInitBox()->setCurrentIndex(d->headInitBox()->findData(QStringLiteral("random")));
     QCOMPARE(d->startBox()->itemText(0), QStringLiteral("Default: the classic descriptor (random head)"));
     d->headInitBox()->setCurrentIndex(d->headInitBox()->findData(QStringLiteral("auto")));
@@ -162,6 +172,7 @@ class TrainDialogTest : public QObject {
     // For a ResNet18 trunk the head's fields are off and not checked.
     d->trainableBox()->setCurrentIndex(d->trainableBox()->findData(QStringLiteral("last")));
     QVERIFY(!d->headWidthsBox()->isEnabled());
+    QVERIFY(!d->centreSigmaBox()->isEnabled());
     QCOMPARE(d->options().headWidths, TrainOptions().headWidths);  // not the "0,64" typed above
     QVERIFY(!d->validate().contains(QStringLiteral("Head")));
     d->setOptions(o);
