@@ -656,7 +656,10 @@ bool TrainDialog::resumeUnfinished() {
     // The options that identify the run (the stored record, read through TrainOptions' table); the
     // fields it does not store keep the form's values.
     o = TrainOptions::fromJson(params["options"], o);
-    if (o.trainable != "head") o.headInit = TrainOptions().headInit;  // not a head run's: not the form's
+    if (o.trainable != "head") {  // not a head run's: not the form's
+      o.headInit = TrainOptions().headInit;
+      o.centreSigma = TrainOptions().centreSigma;
+    }
     o.restart = false;
     setOptions(o);  // shown; the exact values (beyond the boxes' precision) start the run
   } catch (const std::exception& e) {

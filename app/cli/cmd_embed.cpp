@@ -68,16 +68,19 @@ cv::Size descriptorSize(const Args& args) {
 int cmdDescribe(int argc, char** argv) {
   Args args("describe",
             "IMAGE... --out OUT.npy [--backend resnet18|classic] [--weights FILE] [--model PROJECT.reef[:NAME]] "
-            "[--size N] [--json]",
+            "[--size N] [--raw] [--json]",
             "Writes the dense descriptors of each image as float32 N x C x H x W in .npy format, one cell\n"
             "per 32x32 pixels (a 128x128 patch gives 4x4, a 512x512 frame 16x16; resnet18 C = 512,\n"
             "classic C = 48, a trained classic head its output width). Without --size the images are used\n"
             "as they are: they must share one size whose sides are multiples of 32. With --model the\n"
-            "descriptor is a model of a project (a trained one too), as eval classify --model computes it.\n"
-            "Nothing is written when any image fails.");
+            "descriptor is a model of a project (a trained one too), as eval classify --model computes it:\n"
+            "each image is a patch, so a centre-weighted model's cells carry the square roots of its\n"
+            "weights (core/embed/descriptor.h); --raw writes the unweighted grid instead, the one a heatmap\n"
+            "slides exemplars over. Nothing is written when any image fails.");
   args.positionals("IMAGE...", 1, -1, "image files (anything OpenCV decodes)");
   args.option("out", "OUT.npy", "output file");
   args.option("size", "N|WxH", "resize every image to NxN (or WxH) first; multiples of 32");
+  args.option("raw", "", "write the per-cell grids without a model's centre weighting (frames to slide over)");
   declareBackendOptions(args);
   args.option("model", "PROJECT.reef[:NAME]",
               "a model of a project instead of --backend (NAME: a model's name; default: the model of the "
@@ -124,7 +127,7 @@ int cmdDescribe(int argc, char** argv) {
       std::vector<cv::Mat> chunk(images.begin() + static_cast<std::ptrdiff_t>(b),
                                  images.begin() + static_cast<std::ptrdiff_t>(std::min(images.size(), b + step)));
       DescriptorBatch d = backend->describe(chunk);
-      weightPatchCells(d, backend->centreSigma());  // patch descriptors carry a model's centre weighting
+      if (!args.has("raw")) weightPatchCells(d, backend->centreSigma());  // patch descriptors: a model's centre weighting
       if (all.n == 0) {
         all.channels = d.channels;
         all.rows = d.rows;

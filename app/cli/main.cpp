@@ -41,7 +41,7 @@ const Command kCommands[] = {
     {"track", REEF_ENGINE(reef::cli::cmdTrack), "extract ORB-tracked patch sequences from videos or image folders"},
     {"import", REEF_ENGINE(reef::cli::cmdImport), "import labels: an ImageFolder, CoralNet points, VIAME (DIVE) tracks, BIIGLE annotations"},
     {"combine", REEF_ENGINE(reef::cli::cmdCombine), "combine shard projects (one per video, tracked anywhere) into one"},
-    {"describe", REEF_ENGINE(reef::cli::cmdDescribe), "raw descriptor grids of images (resnet18 or classic) as .npy"},
+    {"describe", REEF_ENGINE(reef::cli::cmdDescribe), "descriptor grids of images (resnet18, classic or a project's model) as .npy"},
     {"embed", REEF_ENGINE(reef::cli::cmdEmbed), "embed every sequence that lacks an embedding for a model"},
     {"weights", REEF_ENGINE(reef::cli::cmdWeights), "fetch and check the official ResNet18 weights (needs internet)"},
     {"linkage", reef::cli::cmdLinkage, "Ward linkage of an .npy matrix (scipy format out)"},

@@ -101,12 +101,17 @@ std::vector<float> centreWeights(double sigma, int rows, int cols) {
   std::vector<float> a;
   if (!(sigma > 0) || rows <= 0 || cols <= 0) return a;
   a.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
+  // Relative to the cells nearest the centre (weight 1): a common factor leaves every weighted cosine
+  // as it is, and a small sigma cannot underflow the centre cells to 0.
+  auto d2 = [&](int y, int x) {
+    const double dy = (y + 0.5) / rows - 0.5, dx = (x + 0.5) / cols - 0.5;
+    return dy * dy + dx * dx;
+  };
+  const double nearest = d2(rows / 2, cols / 2);
   for (int y = 0; y < rows; ++y)
-    for (int x = 0; x < cols; ++x) {
-      const double dy = (y + 0.5) / rows - 0.5, dx = (x + 0.5) / cols - 0.5;
+    for (int x = 0; x < cols; ++x)
       a[static_cast<std::size_t>(y) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(x)] =
-          static_cast<float>(std::exp(-(dy * dy + dx * dx) / (2.0 * sigma * sigma)));
-    }
+          static_cast<float>(std::exp(-(d2(y, x) - nearest) / (2.0 * sigma * sigma)));
   return a;
 }
 

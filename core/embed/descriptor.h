@@ -76,7 +76,9 @@ class DescriptorBackend {
 // plain cosine of two of them is cos_a; a heatmap slides the unweighted exemplar grid over the
 // frame grid with a as the window's weights (core/search/heatmap.h, GridView::weights).
 constexpr double kMaxCentreSigma = 10.0;
-// a_i for an h x w grid, row-major (h * w values, the centre cells' 1 at most); empty when sigma <= 0.
+// a_i for an h x w grid, row-major (h * w values), divided by the largest (the cells nearest the
+// centre weigh 1: a common factor changes no cosine, and a small sigma cannot underflow them); empty
+// when sigma <= 0.
 std::vector<float> centreWeights(double sigma, int rows, int cols);
 // Scales every cell of every image of `d` by sqrt(a_i) (nothing when sigma <= 0).
 void weightPatchCells(DescriptorBatch& d, double sigma);

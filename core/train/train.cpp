@@ -338,7 +338,9 @@ struct Evaluator {
         } catch (const Error& e) {
           // E.g. a validation side of few groups (images): at this shot count some repeat's
           // exemplars cover every group, which eval classify refuses as well.
-          r.set(std::to_string(shots) + "-shot-skipped", e.what());
+          std::string why = e.what();
+          if (why.rfind("classify: ", 0) == 0) why.erase(0, 10);  // eval classify's prefix
+          r.set(std::to_string(shots) + "-shot-skipped", why);
           continue;
         }
         r.set(std::to_string(shots) + "-shot", Json::object()

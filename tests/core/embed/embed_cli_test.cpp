@@ -106,6 +106,13 @@ TEST(EmbedCli, DescribeWithAProjectModelAppliesItsHead) {
     worst = std::max(worst, std::abs(static_cast<double>(dc.data[i]) - want[i] * std::sqrt(a4x3[i % 12])));
   EXPECT_LT(worst, 1e-4);
   EXPECT_LT(a4x3[0], 0.9f);  // a corner weighs less
+  // --raw: the unweighted grid, the one a heatmap slides over.
+  r = run("describe " + dir + "/a.png --model " + project + ":centred --raw --out " + dir + "/r.npy");
+  ASSERT_EQ(r.code, 0) << r.output;
+  NpyArray dr = readNpy(dir + "/r.npy");
+  worst = 0;
+  for (size_t i = 0; i < want.size(); ++i) worst = std::max(worst, std::abs(static_cast<double>(dr.data[i]) - want[i]));
+  EXPECT_LT(worst, 1e-4);
 
   // The model's own backend: --backend is refused; an unknown model lists the project's; nothing written.
   r = run("describe " + dir + "/a.png --model " + project + ":taught --backend classic --out " + dir + "/x.npy");

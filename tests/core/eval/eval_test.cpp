@@ -13,6 +13,7 @@
 #include <random>
 #include <set>
 
+#include "core/embed/classic.h"
 #include "core/embed/descriptor.h"
 #include "core/eval/classify.h"
 #include "core/eval/image_io.h"
@@ -296,6 +297,48 @@ TEST(Protocol, QueriesNeverAreOrShareAGroupWithAnExemplar) {
   ASSERT_EQ(plain.groupNames.size(), plain.size());
   const Split s = drawSplit(plain, 2, 1, 0);
   EXPECT_EQ(s.queries.size(), plain.size() - 2 * s.keptClasses.size());
+}
+
+// eval classify's patch descriptors carry a centre-weighted model's weights (descriptor.h): each row
+// is the unweighted row with every cell scaled by sqrt(a), normalised again.
+TEST(Protocol, PatchDescriptorsCarryTheModelsCentreWeighting) {
+  class CentreWeighted : public DescriptorBackend {
+   public:
+    std::string backendName() const override { return "classic"; }
+    std::string modelName() const override { return "centred"; }
+    Json params() const override { return Json::object(); }
+    int channels() const override { return m_inner.channels(); }
+    double centreSigma() const override { return 0.375; }
+    DescriptorBatch describe(const std::vector<cv::Mat>& images) override { return m_inner.describe(images); }
+
+   private:
+    ClassicBackend m_inner{ClassicOptions{1}};
+  };
+  TempDir tmp("reef_eval_centre");
+  makeImageFolder(tmp.path, {3, 3}, 2, 112);
+  const PatchSet set = readImageFolder(tmp.path);
+  SilentJobContext ctx;
+  auto plainBackend = classic();
+  CentreWeighted weighted;
+  const PatchDescriptors p = describePatches(set, *plainBackend, ctx), w = describePatches(set, weighted, ctx);
+  ASSERT_EQ(p.n, w.n);
+  ASSERT_EQ(p.dim, w.dim);
+  const std::vector<float> a = centreWeights(0.375, 4, 4);
+  double worst = 0, moved = 0;
+  for (int i = 0; i < p.n; ++i) {
+    std::vector<double> v(static_cast<std::size_t>(p.dim));
+    double sq = 0;
+    for (int k = 0; k < p.dim; ++k) {
+      v[static_cast<std::size_t>(k)] = p.row(i)[k] * std::sqrt(double(a[static_cast<std::size_t>(k % 16)]));
+      sq += v[static_cast<std::size_t>(k)] * v[static_cast<std::size_t>(k)];
+    }
+    for (int k = 0; k < p.dim; ++k) {
+      worst = std::max(worst, std::fabs(v[static_cast<std::size_t>(k)] / std::sqrt(sq) - w.row(i)[k]));
+      moved = std::max(moved, std::fabs(double(p.row(i)[k]) - w.row(i)[k]));
+    }
+  }
+  EXPECT_LT(worst, 1e-5);
+  EXPECT_GT(moved, 1e-3);
 }
 
 TEST(Protocol, ClassificationUsesTheInstrumentedSplits) {

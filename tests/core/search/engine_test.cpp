@@ -85,6 +85,54 @@ TEST(SearchEngine, EqualsTheSlowReferenceComputation) {
   }
 }
 
+// The classic backend as a centre-weighted model would report it (descriptor.h, centreSigma).
+class CentreWeighted : public DescriptorBackend {
+ public:
+  std::string backendName() const override { return "classic"; }
+  std::string modelName() const override { return "centred"; }
+  Json params() const override { return Json::object(); }
+  int channels() const override { return m_inner.channels(); }
+  double centreSigma() const override { return 0.375; }
+  DescriptorBatch describe(const std::vector<cv::Mat>& images) override { return m_inner.describe(images); }
+
+ private:
+  ClassicBackend m_inner{ClassicOptions{1}};
+};
+
+// The engine weights its windows with the backend's centre weighting, centred on the frame or not:
+// the same maps as the weighted plain loops, unlike the unweighted ones, and an exemplar still
+// peaks at its own place.
+TEST(SearchEngine, CentreWeightedModelWeightsItsWindows) {
+  auto backend = std::make_shared<CentreWeighted>();
+  cv::Mat frame = test::seabed({200, 100}, {512, 512});
+  const cv::Rect box(128, 160, 128, 128);  // window (5, 4)
+  auto grids = describeExemplars(*backend, {{exemplarImage(frame, box), 1.0, false, "own"},
+                                            {exemplarImage(frame, cv::Rect(320, 64, 128, 128)), 0.5, false, "b"}});
+  DescriptorBatch d = backend->describe({frame});
+  const GridView fv{d.image(0), d.channels, d.rows, d.cols};
+  const std::vector<float> a = centreWeights(0.375, 4, 4);
+  for (Centre centre : {Centre::None, Centre::Frame}) {
+    EngineSettings s;
+    s.centre = centre;
+    const HeatmapResult r = SearchEngine(backend, grids, s).heatmap(frame);
+    std::vector<GridView> views;
+    for (const auto& g : grids) views.push_back({g.data.data(), g.channels, g.rows, g.cols, a.data()});
+    const CentredGrids c = centreOnFrame(fv, views);
+    for (std::size_t k = 0; k < grids.size(); ++k) {
+      const GridView frameView = centre == Centre::Frame ? c.frameView(fv) : fv;
+      const GridView ex = centre == Centre::Frame ? c.exemplarView(k, views[k]) : views[k];
+      GridView plain = ex;
+      plain.weights = nullptr;
+      EXPECT_LT(cv::norm(r.exemplarWindows[k], slidingCosineReference(frameView, ex), cv::NORM_INF), 1e-5)
+          << centreName(centre) << " " << k;
+      EXPECT_GT(cv::norm(r.exemplarWindows[k], slidingCosineReference(frameView, plain), cv::NORM_INF), 1e-3);
+    }
+    cv::Point peak;
+    cv::minMaxLoc(r.exemplarWindows[0], nullptr, nullptr, nullptr, &peak);
+    EXPECT_EQ(peak, cv::Point(4, 5)) << centreName(centre);
+  }
+}
+
 TEST(SearchEngine, MixedExemplarSizesTakeTheFrameResolutionPath) {
   auto backend = classic();
   cv::Mat frame = test::seabed({0, 0}, {600, 400});
