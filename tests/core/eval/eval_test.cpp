@@ -13,7 +13,6 @@
 #include <random>
 #include <set>
 
-#include "core/embed/classic.h"
 #include "core/embed/descriptor.h"
 #include "core/eval/classify.h"
 #include "core/eval/image_io.h"
@@ -24,6 +23,7 @@
 #include "core/util/fileio.h"
 #include "core/util/job.h"
 #include "core/util/json.h"
+#include "tests/common/centre_weighted_backend.h"
 #include "tests/common/error_of.h"
 #include "tests/common/temp_dir.h"
 
@@ -302,24 +302,12 @@ TEST(Protocol, QueriesNeverAreOrShareAGroupWithAnExemplar) {
 // eval classify's patch descriptors carry a centre-weighted model's weights (descriptor.h): each row
 // is the unweighted row with every cell scaled by sqrt(a), normalised again.
 TEST(Protocol, PatchDescriptorsCarryTheModelsCentreWeighting) {
-  class CentreWeighted : public DescriptorBackend {
-   public:
-    std::string backendName() const override { return "classic"; }
-    std::string modelName() const override { return "centred"; }
-    Json params() const override { return Json::object(); }
-    int channels() const override { return m_inner.channels(); }
-    double centreSigma() const override { return 0.375; }
-    DescriptorBatch describe(const std::vector<cv::Mat>& images) override { return m_inner.describe(images); }
-
-   private:
-    ClassicBackend m_inner{ClassicOptions{1}};
-  };
   TempDir tmp("reef_eval_centre");
   makeImageFolder(tmp.path, {3, 3}, 2, 112);
   const PatchSet set = readImageFolder(tmp.path);
   SilentJobContext ctx;
   auto plainBackend = classic();
-  CentreWeighted weighted;
+  test::CentreWeightedClassic weighted(0.375);
   const PatchDescriptors p = describePatches(set, *plainBackend, ctx), w = describePatches(set, weighted, ctx);
   ASSERT_EQ(p.n, w.n);
   ASSERT_EQ(p.dim, w.dim);

@@ -14,6 +14,7 @@
 #include "core/search/overlay.h"
 #include "core/util/error.h"
 #include "search_test_util.h"
+#include "tests/common/centre_weighted_backend.h"
 #include "tests/common/error_of.h"
 
 namespace reef {
@@ -85,25 +86,11 @@ TEST(SearchEngine, EqualsTheSlowReferenceComputation) {
   }
 }
 
-// The classic backend as a centre-weighted model would report it (descriptor.h, centreSigma).
-class CentreWeighted : public DescriptorBackend {
- public:
-  std::string backendName() const override { return "classic"; }
-  std::string modelName() const override { return "centred"; }
-  Json params() const override { return Json::object(); }
-  int channels() const override { return m_inner.channels(); }
-  double centreSigma() const override { return 0.375; }
-  DescriptorBatch describe(const std::vector<cv::Mat>& images) override { return m_inner.describe(images); }
-
- private:
-  ClassicBackend m_inner{ClassicOptions{1}};
-};
-
 // The engine weights its windows with the backend's centre weighting, centred on the frame or not:
 // the same maps as the weighted plain loops, unlike the unweighted ones, and an exemplar still
 // peaks at its own place.
 TEST(SearchEngine, CentreWeightedModelWeightsItsWindows) {
-  auto backend = std::make_shared<CentreWeighted>();
+  auto backend = std::make_shared<test::CentreWeightedClassic>(0.375);
   cv::Mat frame = test::seabed({200, 100}, {512, 512});
   const cv::Rect box(128, 160, 128, 128);  // window (5, 4)
   auto grids = describeExemplars(*backend, {{exemplarImage(frame, box), 1.0, false, "own"},
