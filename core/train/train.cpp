@@ -402,52 +402,6 @@ struct Evaluator {
   }
 };
 
-// Channel statistics of the classic descriptors of every patch the run read, both sides of the split
-// (every cell, at most kStatsPatches patches in a fixed order): a new head standardises its input
-// with them. They use no label, so the validation side's patches take part: on a small import (SUIM:
-// three training images and one validation image) the training side alone gave a channel less than
-// half its spread over the four, and the standardised start lost 3.4 points at 5 shots on other images.
-constexpr std::size_t kStatsPatches = 4000;
-void trainingStatistics(const TrainData& d, const TrainOptions& o, std::vector<float>* mean, std::vector<float>* invStd) {
-  std::vector<std::int64_t> ids;
-  for (const auto& s : d.sequences)
-    for (auto p : s.patches) ids.push_back(p);
-  if (ids.size() > kStatsPatches) {
-    std::vector<std::int64_t> pick;
-    for (std::size_t k = 0; k < kStatsPatches; ++k) pick.push_back(ids[k * ids.size() / kStatsPatches]);
-    ids.swap(pick);
-  }
-  ClassicOptions co;
-  co.threads = o.threads;
-  ClassicBackend classic(co);
-  std::vector<double> sum(kClassicChannels, 0.0), sq(kClassicChannels, 0.0);
-  double count = 0;
-  for (std::size_t b = 0; b < ids.size(); b += 256) {
-    std::vector<cv::Mat> imgs;
-    for (std::size_t k = b; k < std::min(ids.size(), b + 256); ++k) imgs.push_back(decodeTrainPatch(d, ids[k], o.inputSize));
-    const DescriptorBatch batch = classic.describe(imgs);
-    const std::size_t cells = static_cast<std::size_t>(batch.rows) * batch.cols;
-    for (int i = 0; i < batch.n; ++i)
-      for (int c = 0; c < kClassicChannels; ++c)
-        for (std::size_t k = 0; k < cells; ++k) {
-          const double v = batch.image(i)[static_cast<std::size_t>(c) * cells + k];
-          sum[static_cast<std::size_t>(c)] += v;
-          sq[static_cast<std::size_t>(c)] += v * v;
-        }
-    count += static_cast<double>(batch.n) * static_cast<double>(cells);
-  }
-  REEF_CHECK(count > 0, "training: no training patch to take the input statistics from");
-  mean->assign(kClassicChannels, 0.0f);
-  invStd->assign(kClassicChannels, 1.0f);
-  for (int c = 0; c < kClassicChannels; ++c) {
-    const double m = sum[static_cast<std::size_t>(c)] / count;
-    const double var = std::max(0.0, sq[static_cast<std::size_t>(c)] / count - m * m);
-    (*mean)[static_cast<std::size_t>(c)] = static_cast<float>(m);
-    // A constant channel (e.g. no hue in grey footage) is left unscaled rather than blown up.
-    (*invStd)[static_cast<std::size_t>(c)] = static_cast<float>(1.0 / std::max(std::sqrt(var), 1e-3));
-  }
-}
-
 std::string runKey(const TrainOptions& o, const TrainStart& s, const TrainData& d) {
   Json k = trainOptionsKeyJson(o);
   // What does not change the result stays out of the key (threads, reembed, evaluation folder, name).
@@ -568,7 +522,7 @@ TrainReport runTraining(const TrainOptions& given, const TrainStart& start, cons
   no.threads = o.threads;
   no.precision = start.blob.backend == "resnet18" ? resolvePrecision(o.precision) : Precision::FP32;
   if (newHead) {
-    trainingStatistics(data, o, &no.inputMean, &no.inputInvStd);
+    inputStatistics(data, o.inputSize, o.threads, &no.inputMean, &no.inputInvStd);
     no.headWidths = o.headWidths;
     no.identityStart = o.headInit == "identity";
     no.initSeed = o.seed;

@@ -5,9 +5,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 #include <sstream>
 
+#include "core/embed/classic.h"
 #include "core/store/database.h"
 #include "core/util/error.h"
 #include "core/util/options.h"
@@ -404,6 +406,50 @@ std::vector<ValTriplet> sampleValTriplets(const TrainData& data, int count, std:
     return t;
   });
   return out;
+}
+
+namespace {
+constexpr std::size_t kStatsPatches = 4000;  // at most this many patches, in a fixed order
+}  // namespace
+
+void inputStatistics(const TrainData& d, int inputSize, int threads, std::vector<float>* mean, std::vector<float>* invStd) {
+  std::vector<std::int64_t> ids;
+  for (const auto& s : d.sequences)
+    for (auto p : s.patches) ids.push_back(p);
+  if (ids.size() > kStatsPatches) {
+    std::vector<std::int64_t> pick;
+    for (std::size_t k = 0; k < kStatsPatches; ++k) pick.push_back(ids[k * ids.size() / kStatsPatches]);
+    ids.swap(pick);
+  }
+  ClassicOptions co;
+  co.threads = threads;
+  ClassicBackend classic(co);
+  std::vector<double> sum(kClassicChannels, 0.0), sq(kClassicChannels, 0.0);
+  double count = 0;
+  for (std::size_t b = 0; b < ids.size(); b += 256) {
+    std::vector<cv::Mat> imgs;
+    for (std::size_t k = b; k < std::min(ids.size(), b + 256); ++k) imgs.push_back(decodeTrainPatch(d, ids[k], inputSize));
+    const DescriptorBatch batch = classic.describe(imgs);
+    const std::size_t cells = static_cast<std::size_t>(batch.rows) * batch.cols;
+    for (int i = 0; i < batch.n; ++i)
+      for (int c = 0; c < kClassicChannels; ++c)
+        for (std::size_t k = 0; k < cells; ++k) {
+          const double v = batch.image(i)[static_cast<std::size_t>(c) * cells + k];
+          sum[static_cast<std::size_t>(c)] += v;
+          sq[static_cast<std::size_t>(c)] += v * v;
+        }
+    count += static_cast<double>(batch.n) * static_cast<double>(cells);
+  }
+  REEF_CHECK(count > 0, "training: no training patch to take the input statistics from");
+  mean->assign(kClassicChannels, 0.0f);
+  invStd->assign(kClassicChannels, 1.0f);
+  for (int c = 0; c < kClassicChannels; ++c) {
+    const double m = sum[static_cast<std::size_t>(c)] / count;
+    const double var = std::max(0.0, sq[static_cast<std::size_t>(c)] / count - m * m);
+    (*mean)[static_cast<std::size_t>(c)] = static_cast<float>(m);
+    // A constant channel (e.g. no hue in grey footage) is left unscaled rather than blown up.
+    (*invStd)[static_cast<std::size_t>(c)] = static_cast<float>(1.0 / std::max(std::sqrt(var), 1e-3));
+  }
 }
 
 }  // namespace reef

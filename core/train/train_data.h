@@ -67,6 +67,15 @@ TrainData loadTrainData(Database& db, const std::string& mode, double valFractio
 // Decodes a patch and resizes it to size x size (BGR CV_8UC3).
 cv::Mat decodeTrainPatch(const TrainData& data, std::int64_t patchId, int size);
 
+// The channel means and inverse stds of the classic descriptors of every patch the run read, both
+// sides of the split (every cell, at most 4,000 patches in a fixed order, resized to inputSize): a
+// new classic head standardises its input with them. They use no label, so the validation side's
+// patches take part: on a small import (SUIM: three training images and one validation image) the
+// training side alone gave a channel less than half its spread over the four, and the standardised
+// start lost 3.4 points at 5 shots on other images. A constant channel keeps an inverse std of 1/1e-3.
+void inputStatistics(const TrainData& data, int inputSize, int threads, std::vector<float>* mean,
+                     std::vector<float>* invStd);
+
 // A uniform double in [0, 1) from 53 bits of the generator (portable, unlike std distributions).
 double uniform01(std::mt19937_64& rng);
 std::size_t uniformIndex(std::mt19937_64& rng, std::size_t n);  // in [0, n)
