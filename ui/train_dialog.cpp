@@ -167,9 +167,12 @@ void TrainDialog::buildUi() {
   headRow->addWidget(m_headWidths, 1);
   headRow->addWidget(new QLabel(tr("Head start:"), netBox));
   headRow->addWidget(m_headInit, 2);
-  headRow->addWidget(new QLabel(tr("Centre σ:"), netBox));
-  headRow->addWidget(m_centreSigma);
   netForm->addRow(tr("Head widths:"), headRow);
+  // On its own row: beside the head's fields it widened the form and squeezed the result panel.
+  auto* centreRow = new QHBoxLayout;
+  centreRow->addWidget(m_centreSigma);
+  centreRow->addWidget(new QLabel(tr("of a patch's side: its centre cells count most (off: all alike)"), netBox), 1);
+  netForm->addRow(tr("Centre σ:"), centreRow);
   settings->addWidget(netBox);
 
   auto* runBox = new QGroupBox(tr("Run"), this);
@@ -582,6 +585,7 @@ QString TrainDialog::fieldLabel(const std::string& key) {
       {"augment", QT_TR_NOOP("Augment")},
       {"head_widths", QT_TR_NOOP("Head widths")},
       {"head_init", QT_TR_NOOP("Head start")},
+      {"centre_sigma", QT_TR_NOOP("Centre σ")},
       {"eval_folder", QT_TR_NOOP("Eval folder")},
       {"name", QT_TR_NOOP("Model name")},
       {"precision", QT_TR_NOOP("Tools > ResNet18 precision")},
