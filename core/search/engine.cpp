@@ -130,8 +130,11 @@ void SearchEngine::check(const std::vector<ExemplarGrid>& exemplars) const {
 void SearchEngine::setExemplars(std::vector<ExemplarGrid> exemplars) {
   check(exemplars);
   m_exemplars = std::move(exemplars);
+  // One weights array per grid size, shared by its exemplars (slidingCosineBatch reuses its norms).
   m_cellWeights.clear();
-  for (const auto& g : m_exemplars) m_cellWeights.push_back(centreWeights(m_backend->centreSigma(), g.rows, g.cols));
+  for (const auto& g : m_exemplars)
+    if (!m_cellWeights.count({g.rows, g.cols}))
+      m_cellWeights[{g.rows, g.cols}] = centreWeights(m_backend->centreSigma(), g.rows, g.cols);
   m_uniformGrid = true;
   for (const auto& g : m_exemplars)
     m_uniformGrid = m_uniformGrid && g.rows == m_exemplars.front().rows && g.cols == m_exemplars.front().cols;
@@ -180,7 +183,8 @@ HeatmapResult SearchEngine::heatmap(const FrameDescriptor& frame) const {
   views.reserve(m_exemplars.size());
   for (std::size_t k = 0; k < m_exemplars.size(); ++k) {
     views.push_back(m_exemplars[k].view());
-    if (!m_cellWeights[k].empty()) views.back().weights = m_cellWeights[k].data();
+    const std::vector<float>& a = m_cellWeights.at({m_exemplars[k].rows, m_exemplars[k].cols});
+    if (!a.empty()) views.back().weights = a.data();
   }
   if (m_settings.centre == Centre::Frame) {
     const CentredGrids centred = centreOnFrame(fv, views);

@@ -24,6 +24,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -138,7 +139,8 @@ class SearchEngine {
   void check(const std::vector<ExemplarGrid>& exemplars) const;
   std::shared_ptr<DescriptorBackend> m_backend;
   std::vector<ExemplarGrid> m_exemplars;
-  std::vector<std::vector<float>> m_cellWeights;  // per exemplar: the backend's centreWeights (or empty)
+  // Per exemplar grid size: the backend's centreWeights (empty without a centre weighting).
+  std::map<std::pair<int, int>, std::vector<float>> m_cellWeights;
   EngineSettings m_settings;
   bool m_uniformGrid = true;  // all exemplars have one grid size
 };

@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <functional>
 #include <vector>
@@ -188,10 +189,27 @@ std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector
     for (int x = 0; x < W; ++x)
       prefix[(y + 1) * (W + 1) + x + 1] = cellSq[y * W + x] + prefix[y * (W + 1) + x + 1] +
                                           prefix[(y + 1) * (W + 1) + x] - prefix[y * (W + 1) + x];
+  // Weighted window norms, once per weights array (exemplars of one model and size share theirs).
+  std::map<const float*, std::vector<double>> weightedSq;
   for (std::size_t k = 0; k < exemplars.size(); ++k) {
     const GridView& ex = exemplars[k];
     const int h = ex.rows, w = ex.cols, outH = H - h + 1, outW = W - w + 1;
     const float* a = ex.weights;
+    const std::vector<double>* windowSq = nullptr;
+    if (a) {
+      auto [it, fresh] = weightedSq.try_emplace(a);
+      if (fresh) {
+        it->second.assign(static_cast<std::size_t>(outH) * static_cast<std::size_t>(outW), 0.0);
+        for (int i = 0; i < outH; ++i)
+          for (int j = 0; j < outW; ++j) {
+            double sq = 0;
+            for (int dy = 0; dy < h; ++dy)
+              for (int dx = 0; dx < w; ++dx) sq += a[dy * w + dx] * cellSq[(i + dy) * W + j + dx];
+            it->second[static_cast<std::size_t>(i) * outW + j] = sq;
+          }
+      }
+      windowSq = &it->second;
+    }
     double exSq = 0;
     for (std::size_t i = 0; i < static_cast<std::size_t>(C) * h * w; ++i)
       exSq += static_cast<double>(ex.data[i]) * ex.data[i] * (a ? a[i % (static_cast<std::size_t>(h) * w)] : 1.0f);
@@ -204,14 +222,9 @@ std::vector<cv::Mat> slidingCosineBatch(const GridView& frame, const std::vector
           const float* drow = d.data() + static_cast<std::size_t>((i + dy) * W + j) * d.cols() + offset[k] + dy * w;
           for (int dx = 0; dx < w; ++dx) dot += drow[static_cast<std::size_t>(dx) * d.cols() + dx];
         }
-        double sq = 0;
-        if (a) {  // the window's weighted squared norm (h * w cells: cheap beside the product)
-          for (int dy = 0; dy < h; ++dy)
-            for (int dx = 0; dx < w; ++dx) sq += a[dy * w + dx] * cellSq[(i + dy) * W + j + dx];
-        } else {
-          sq = prefix[(i + h) * (W + 1) + j + w] - prefix[i * (W + 1) + j + w] - prefix[(i + h) * (W + 1) + j] +
-               prefix[i * (W + 1) + j];
-        }
+        const double sq = windowSq ? (*windowSq)[static_cast<std::size_t>(i) * outW + j]
+                                   : prefix[(i + h) * (W + 1) + j + w] - prefix[i * (W + 1) + j + w] -
+                                         prefix[(i + h) * (W + 1) + j] + prefix[i * (W + 1) + j];
         const double denom = std::sqrt(std::max(sq, 0.0)) * exNorm;
         m.at<float>(i, j) = denom > 0 ? static_cast<float>(std::clamp(dot / denom, -1.0, 1.0)) : 0.0f;
       }

@@ -35,6 +35,8 @@ struct GridView {
   // An exemplar's cell weights a_i (rows * cols, row-major; core/embed/descriptor.h's
   // centreWeights of the model's centre sigma): the cosine of a window is weighted by them, on the
   // window's cells and the exemplar's alike. Null: every cell counts the same. Ignored on a frame.
+  // slidingCosineBatch computes the weighted window norms once per weights array: exemplars of one
+  // size should share one.
   const float* weights = nullptr;
 };
 
